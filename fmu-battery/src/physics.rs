@@ -1,0 +1,1 @@
+//! Physics of the battery FMU (safe Rust, no FFI).

@@ -1,0 +1,1 @@
+//! Physics of the driver FMU (safe Rust, no FFI).

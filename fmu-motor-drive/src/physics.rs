@@ -1,0 +1,1 @@
+//! Physics of the motor-drive FMU (safe Rust, no FFI).

@@ -1,0 +1,1 @@
+//! Physics of the vehicle FMU (safe Rust, no FFI).
