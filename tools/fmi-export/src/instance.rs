@@ -1,0 +1,887 @@
+//! One FMU instance: the FMI 2.0 co-simulation state machine, value access by value
+//! reference, stepping with the model's internal steps, and FMU states. Safe Rust: the C ABI
+//! (ffi.rs) only converts arguments and forwards here.
+
+use crate::blob;
+use crate::model::{EventLog, InitContext, Model, StepOutcome};
+use crate::variables::{
+    check_integer_range, check_real_range, Access, BaseType, Causality, VrIndex,
+};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::ffi::CString;
+use std::path::PathBuf;
+
+/// FMI status, in increasing severity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Status {
+    Ok,
+    Warning,
+    Discard,
+    Error,
+    Fatal,
+}
+
+/// The log categories declared in modelDescription.xml.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Category {
+    Events,
+    Warning,
+    Discard,
+    Error,
+    Fatal,
+    All,
+}
+
+pub const CATEGORIES: &[(Category, &str, &str)] = &[
+    (
+        Category::Events,
+        "logEvents",
+        "Model events: depletion, segment changes, stops",
+    ),
+    (
+        Category::Warning,
+        "logStatusWarning",
+        "Calls that return fmi2Warning",
+    ),
+    (
+        Category::Discard,
+        "logStatusDiscard",
+        "Calls that return fmi2Discard",
+    ),
+    (
+        Category::Error,
+        "logStatusError",
+        "Calls that return fmi2Error: what was wrong",
+    ),
+    (
+        Category::Fatal,
+        "logStatusFatal",
+        "Calls that return fmi2Fatal",
+    ),
+    (Category::All, "logAll", "Every FMI call with its arguments"),
+];
+
+impl Category {
+    pub fn name(self) -> &'static str {
+        CATEGORIES
+            .iter()
+            .find(|c| c.0 == self)
+            .map_or("logAll", |c| c.1)
+    }
+    fn bit(self) -> u8 {
+        1 << (CATEGORIES.iter().position(|c| c.0 == self).unwrap_or(5) as u8)
+    }
+    /// Status categories are on unless disabled by name; debug ones need loggingOn.
+    fn is_debug(self) -> bool {
+        matches!(self, Category::Events | Category::All)
+    }
+}
+
+/// Where log lines go: the importer's logger callback, or a test's buffer.
+pub trait LogSink {
+    fn emit(&self, status: Status, category: Category, message: &str);
+}
+
+/// The states of the FMI 2.0 co-simulation state machine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+    Fatal,
+}
+
+impl Phase {
+    const fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+    fn describe(self) -> &'static str {
+        match self {
+            Phase::Instantiated => "instantiated",
+            Phase::InitializationMode => "initialization mode",
+            Phase::StepComplete => "step complete",
+            Phase::StepFailed => "step failed",
+            Phase::Terminated => "terminated",
+            Phase::Error => "error",
+            Phase::Fatal => "fatal",
+        }
+    }
+}
+
+/// A set of phases, as a bit mask (Reference-FMUs style).
+#[derive(Clone, Copy)]
+pub struct Allowed(u8);
+
+const fn allowed(phases: &[Phase]) -> Allowed {
+    let mut mask = 0;
+    let mut i = 0;
+    while i < phases.len() {
+        mask |= phases[i].bit();
+        i += 1;
+    }
+    Allowed(mask)
+}
+
+use Phase::*;
+pub const SETUP_EXPERIMENT: Allowed = allowed(&[Instantiated]);
+pub const ENTER_INIT: Allowed = allowed(&[Instantiated]);
+pub const EXIT_INIT: Allowed = allowed(&[InitializationMode]);
+pub const TERMINATE: Allowed = allowed(&[StepComplete, StepFailed]);
+pub const RESET: Allowed = allowed(&[
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+]);
+pub const GET: Allowed = allowed(&[InitializationMode, StepComplete, StepFailed, Terminated]);
+pub const SET: Allowed = allowed(&[Instantiated, InitializationMode, StepComplete]);
+pub const DO_STEP: Allowed = allowed(&[StepComplete]);
+pub const STATUS: Allowed = allowed(&[StepComplete, StepFailed, Terminated]);
+pub const GET_STATE: Allowed = allowed(&[
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+]);
+pub const SET_STATE: Allowed = allowed(&[
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+]);
+pub const ANY_BUT_FATAL: Allowed = allowed(&[
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+]);
+
+fn describe_mask(mask: Allowed) -> String {
+    [
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+        Fatal,
+    ]
+    .iter()
+    .filter(|p| mask.0 & p.bit() != 0)
+    .map(|p| p.describe())
+    .collect::<Vec<_>>()
+    .join(", ")
+}
+
+/// Everything an FMU state holds: the model value and the runtime's own state.
+#[derive(Clone, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Snapshot<M: Model> {
+    model: M,
+    phase: Phase,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    last_successful_time: f64,
+    terminated: bool,
+    needs_init: bool,
+}
+
+/// Adapts the instance's logger to the model's event log.
+struct Events<'a> {
+    sink: &'a dyn LogSink,
+    on: bool,
+}
+
+impl EventLog for Events<'_> {
+    fn event(&mut self, message: &str) {
+        if self.on {
+            self.sink.emit(Status::Ok, Category::Events, message);
+        }
+    }
+}
+
+pub struct Instance<M: Model> {
+    sink: Box<dyn LogSink>,
+    logging_on: bool,
+    /// Categories switched off by name through fmi2SetDebugLogging.
+    disabled: u8,
+    /// Categories switched on by name (debug categories need this or loggingOn).
+    enabled: u8,
+    resource_dir: Option<PathBuf>,
+    index: VrIndex,
+    s: Snapshot<M>,
+    /// Outputs must be recomputed before the next read.
+    outputs_stale: bool,
+    /// FMU states handed out by fmi2GetFMUstate / fmi2DeSerializeFMUstate, by address.
+    states: HashMap<usize, Box<Snapshot<M>>>,
+    /// Strings returned by fmi2GetString live until the next call that returns strings.
+    returned: Vec<CString>,
+    /// The blob measured by fmi2SerializedFMUstateSize, reused by fmi2SerializeFMUstate.
+    serialized: Option<(usize, Vec<u8>)>,
+}
+
+/// Time comparison tolerance for communication points (masters accumulate time in floating point).
+fn time_tolerance(t: f64, h: f64) -> f64 {
+    1e-9 * t.abs().max(h.abs()).max(1.0)
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(sink: Box<dyn LogSink>, logging_on: bool, resource_dir: Option<PathBuf>) -> Self {
+        Instance {
+            sink,
+            logging_on,
+            disabled: 0,
+            enabled: 0,
+            resource_dir,
+            index: VrIndex::new(M::variables()),
+            s: Self::fresh_snapshot(),
+            outputs_stale: true,
+            states: HashMap::new(),
+            returned: Vec::new(),
+            serialized: None,
+        }
+    }
+
+    fn fresh_snapshot() -> Snapshot<M> {
+        Snapshot {
+            model: M::new(),
+            phase: Phase::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            last_successful_time: 0.0,
+            terminated: false,
+            needs_init: true,
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.s.phase
+    }
+
+    pub fn model(&self) -> &M {
+        &self.s.model
+    }
+
+    // ---- logging -------------------------------------------------------------------------
+
+    fn category_on(&self, category: Category) -> bool {
+        let bit = category.bit();
+        if self.disabled & bit != 0 {
+            return false;
+        }
+        !category.is_debug() || self.logging_on || self.enabled & bit != 0
+    }
+
+    pub fn log(&self, status: Status, category: Category, message: &str) {
+        if self.category_on(category) {
+            self.sink.emit(status, category, message);
+        }
+    }
+
+    /// Logs a refusal and returns fmi2Error.
+    pub fn error(&self, message: &str) -> Status {
+        self.log(Status::Error, Category::Error, message);
+        Status::Error
+    }
+
+    /// Logs a successful call under logAll; the message is built only when someone listens.
+    pub fn trace(&self, message: impl FnOnce() -> String) {
+        if self.category_on(Category::All) {
+            self.sink.emit(Status::Ok, Category::All, &message());
+        }
+    }
+
+    /// Marks the instance fatal after a panic inside a call.
+    pub fn fatal(&mut self, message: &str) -> Status {
+        self.s.phase = Phase::Fatal;
+        self.log(Status::Fatal, Category::Fatal, message);
+        Status::Fatal
+    }
+
+    /// The state-machine check every call makes first.
+    pub fn check(&self, call: &str, mask: Allowed) -> Result<(), Status> {
+        if mask.0 & self.s.phase.bit() != 0 {
+            Ok(())
+        } else {
+            Err(self.error(&format!(
+                "{call}: not allowed in state '{}'; allowed in: {}",
+                self.s.phase.describe(),
+                describe_mask(mask)
+            )))
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
+        if let Err(s) = self.check("fmi2SetDebugLogging", ANY_BUT_FATAL) {
+            return s;
+        }
+        if categories.is_empty() {
+            self.logging_on = on;
+            self.disabled = 0;
+            self.enabled = 0;
+            return Status::Ok;
+        }
+        let mut bits = 0u8;
+        for name in categories {
+            match CATEGORIES.iter().find(|c| c.1 == name.as_str()) {
+                Some(c) => bits |= c.0.bit(),
+                None => {
+                    let known: Vec<&str> = CATEGORIES.iter().map(|c| c.1).collect();
+                    return self.error(&format!(
+                        "fmi2SetDebugLogging: unknown log category '{name}'; known: {}",
+                        known.join(", ")
+                    ));
+                }
+            }
+        }
+        if on {
+            self.enabled |= bits;
+            self.disabled &= !bits;
+        } else {
+            self.disabled |= bits;
+            self.enabled &= !bits;
+        }
+        Status::Ok
+    }
+
+    // ---- life cycle ----------------------------------------------------------------------
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status {
+        if let Err(s) = self.check("fmi2SetupExperiment", SETUP_EXPERIMENT) {
+            return s;
+        }
+        if !start.is_finite() {
+            return self.error(&format!(
+                "fmi2SetupExperiment: startTime = {start} is not a finite number"
+            ));
+        }
+        if let Some(stop) = stop {
+            if stop.is_nan() || stop < start {
+                return self.error(&format!(
+                    "fmi2SetupExperiment: stopTime = {stop} must be a number >= startTime = {start}"
+                ));
+            }
+        }
+        self.s.start_time = start;
+        self.s.time = start;
+        self.s.last_successful_time = start;
+        self.s.stop_time = stop;
+        self.s.needs_init = true;
+        self.trace(|| format!("fmi2SetupExperiment(start = {start}, stop = {stop:?})"));
+        Status::Ok
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2EnterInitializationMode", ENTER_INIT) {
+            return s;
+        }
+        self.s.phase = Phase::InitializationMode;
+        self.s.needs_init = true;
+        self.outputs_stale = true;
+        self.trace(|| "fmi2EnterInitializationMode".into());
+        Status::Ok
+    }
+
+    /// Runs the model's initialization if parameters changed since the last one.
+    fn ensure_initialized(&mut self, call: &str) -> Result<(), Status> {
+        if !self.s.needs_init {
+            return Ok(());
+        }
+        let ctx = InitContext {
+            start_time: self.s.start_time,
+            resource_dir: self.resource_dir.as_deref(),
+        };
+        let mut events = Events {
+            sink: &*self.sink,
+            on: self.logging_on,
+        };
+        match self.s.model.initialize(&ctx, &mut events) {
+            Ok(()) => {
+                self.s.needs_init = false;
+                self.outputs_stale = true;
+                Ok(())
+            }
+            Err(msg) => Err(self.error(&format!("{call}: initialization failed: {msg}"))),
+        }
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2ExitInitializationMode", EXIT_INIT) {
+            return s;
+        }
+        if let Err(s) = self.ensure_initialized("fmi2ExitInitializationMode") {
+            self.s.phase = Phase::Error;
+            return s;
+        }
+        if let Err(s) = self.refresh_outputs("fmi2ExitInitializationMode") {
+            self.s.phase = Phase::Error;
+            return s;
+        }
+        self.s.phase = Phase::StepComplete;
+        self.trace(|| "fmi2ExitInitializationMode".into());
+        Status::Ok
+    }
+
+    pub fn terminate(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2Terminate", TERMINATE) {
+            return s;
+        }
+        self.s.phase = Phase::Terminated;
+        self.trace(|| "fmi2Terminate".into());
+        Status::Ok
+    }
+
+    pub fn reset(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2Reset", RESET) {
+            return s;
+        }
+        self.s = Self::fresh_snapshot();
+        self.outputs_stale = true;
+        self.serialized = None;
+        self.trace(|| "fmi2Reset".into());
+        Status::Ok
+    }
+
+    // ---- values --------------------------------------------------------------------------
+
+    fn lookup(&self, call: &str, base: BaseType, vr: u32) -> Result<usize, Status> {
+        let table = self.index.of(base);
+        table.get(vr as usize).copied().ok_or_else(|| {
+            let range = if table.is_empty() {
+                format!("this FMU has no {} variables", base.as_str())
+            } else {
+                format!(
+                    "{} value references are 0..{}",
+                    base.as_str(),
+                    table.len() - 1
+                )
+            };
+            self.error(&format!("{call}: unknown value reference {vr} ({range})"))
+        })
+    }
+
+    fn refresh_outputs(&mut self, call: &str) -> Result<(), Status> {
+        if self.outputs_stale {
+            if let Err(msg) = self.s.model.update_outputs() {
+                return Err(self.error(&format!("{call}: cannot compute the outputs: {msg}")));
+            }
+            self.outputs_stale = false;
+        }
+        Ok(())
+    }
+
+    fn prepare_get(&mut self, call: &str) -> Result<(), Status> {
+        self.check(call, GET)?;
+        if self.s.phase == Phase::InitializationMode {
+            self.ensure_initialized(call)?;
+        }
+        self.refresh_outputs(call)
+    }
+
+    /// Reads values through `read`, one per value reference, after the common checks.
+    fn get_values<T>(
+        &mut self,
+        call: &str,
+        base: BaseType,
+        vrs: &[u32],
+        out: &mut [T],
+        read: impl Fn(&Access<M>, &M) -> T,
+    ) -> Status {
+        if let Err(s) = self.prepare_get(call) {
+            return s;
+        }
+        let vars = M::variables();
+        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            match self.lookup(call, base, *vr) {
+                Ok(i) => *slot = read(&vars[i].access, &self.s.model),
+                Err(s) => return s,
+            }
+        }
+        Status::Ok
+    }
+
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
+        self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
+            Access::Real { get, .. } => get(m),
+            _ => f64::NAN,
+        })
+    }
+
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
+        self.get_values(
+            "fmi2GetInteger",
+            BaseType::Integer,
+            vrs,
+            out,
+            |a, m| match a {
+                Access::Integer { get, .. } | Access::Enumeration { get, .. } => get(m),
+                _ => 0,
+            },
+        )
+    }
+
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
+        self.get_values(
+            "fmi2GetBoolean",
+            BaseType::Boolean,
+            vrs,
+            out,
+            |a, m| match a {
+                Access::Boolean { get, .. } => get(m),
+                _ => false,
+            },
+        )
+    }
+
+    /// The returned C strings stay valid until the next fmi2GetString on this instance.
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<&[CString], Status> {
+        self.prepare_get("fmi2GetString")?;
+        let vars = M::variables();
+        let mut strings = Vec::with_capacity(vrs.len());
+        for vr in vrs {
+            let i = self.lookup("fmi2GetString", BaseType::String, *vr)?;
+            if let Access::String { get, .. } = &vars[i].access {
+                let text = get(&self.s.model).replace('\0', " ");
+                strings.push(CString::new(text).unwrap_or_default());
+            }
+        }
+        self.returned = strings;
+        Ok(&self.returned)
+    }
+
+    /// Validates every value first, then applies them all: a refused call changes nothing.
+    fn set_values<T: Copy>(
+        &mut self,
+        call: &str,
+        base: BaseType,
+        vrs: &[u32],
+        values: &[T],
+        check: impl Fn(&Access<M>, &'static str, T) -> Result<(), String>,
+        write: impl Fn(&Access<M>, &mut M, T),
+    ) -> Status {
+        if let Err(s) = self.check(call, SET) {
+            return s;
+        }
+        let vars = M::variables();
+        let mut targets = Vec::with_capacity(vrs.len());
+        for (vr, value) in vrs.iter().zip(values) {
+            let i = match self.lookup(call, base, *vr) {
+                Ok(i) => i,
+                Err(s) => return s,
+            };
+            let var = &vars[i];
+            let phase_ok = match var.causality {
+                Causality::Input => true,
+                Causality::Parameter => self.s.phase != Phase::StepComplete,
+                _ => false,
+            };
+            if !phase_ok {
+                let why = match var.causality {
+                    Causality::Parameter => format!(
+                        "is a fixed parameter and can only be set before fmi2ExitInitializationMode (state is '{}')",
+                        self.s.phase.describe()
+                    ),
+                    c => format!("is a variable of causality '{}' and cannot be set", c.as_str()),
+                };
+                return self.error(&format!("{call}: {} (vr {vr}) {why}", var.name));
+            }
+            if let Err(msg) = check(&var.access, var.name, *value) {
+                return self.error(&format!("{call}: {msg}"));
+            }
+            targets.push(i);
+        }
+        let mut parameter_changed = false;
+        for (&i, value) in targets.iter().zip(values) {
+            write(&vars[i].access, &mut self.s.model, *value);
+            parameter_changed |= vars[i].causality == Causality::Parameter;
+        }
+        if parameter_changed {
+            self.s.needs_init = true;
+        }
+        self.outputs_stale = true;
+        Status::Ok
+    }
+
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        self.set_values(
+            "fmi2SetReal",
+            BaseType::Real,
+            vrs,
+            values,
+            |a, name, v| match a {
+                Access::Real { min, max, unit, .. } => check_real_range(name, v, *min, *max, unit),
+                _ => Ok(()),
+            },
+            |a, m, v| {
+                if let Access::Real { set: Some(set), .. } = a {
+                    set(m, v)
+                }
+            },
+        )
+    }
+
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
+        self.set_values(
+            "fmi2SetInteger",
+            BaseType::Integer,
+            vrs,
+            values,
+            |a, name, v| match a {
+                Access::Integer { min, max, .. } => check_integer_range(name, v, *min, *max),
+                Access::Enumeration {
+                    items, type_name, ..
+                } => {
+                    if v >= 1 && (v as usize) <= items.len() {
+                        Ok(())
+                    } else {
+                        let names: Vec<String> = items
+                            .iter()
+                            .enumerate()
+                            .map(|(k, it)| format!("{} = {}", k + 1, it.0))
+                            .collect();
+                        Err(format!(
+                            "{name} = {v} is not an item of {type_name}: must be one of {}",
+                            names.join(", ")
+                        ))
+                    }
+                }
+                _ => Ok(()),
+            },
+            |a, m, v| match a {
+                Access::Integer { set: Some(set), .. }
+                | Access::Enumeration { set: Some(set), .. } => set(m, v),
+                _ => {}
+            },
+        )
+    }
+
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Status {
+        self.set_values(
+            "fmi2SetBoolean",
+            BaseType::Boolean,
+            vrs,
+            values,
+            |_, _, _| Ok(()),
+            |a, m, v| {
+                if let Access::Boolean { set: Some(set), .. } = a {
+                    set(m, v)
+                }
+            },
+        )
+    }
+
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Status {
+        self.set_values(
+            "fmi2SetString",
+            BaseType::String,
+            vrs,
+            values,
+            |_, _, _| Ok(()),
+            |a, m, v| {
+                if let Access::String { set: Some(set), .. } = a {
+                    set(m, v)
+                }
+            },
+        )
+    }
+
+    // ---- stepping ------------------------------------------------------------------------
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Status {
+        if let Err(s) = self.check("fmi2DoStep", DO_STEP) {
+            return s;
+        }
+        if !(h > 0.0 && h.is_finite()) {
+            return self.error(&format!(
+                "fmi2DoStep: communicationStepSize = {h} must be a finite number > 0"
+            ));
+        }
+        if !t.is_finite() || (t - self.s.time).abs() > time_tolerance(self.s.time, h) {
+            return self.error(&format!(
+                "fmi2DoStep: currentCommunicationPoint = {t} does not continue from the previous step, which ended at {}",
+                self.s.time
+            ));
+        }
+        if let Some(stop) = self.s.stop_time {
+            if t + h > stop + time_tolerance(stop, h) {
+                return self.error(&format!(
+                    "fmi2DoStep: the step from {t} by {h} ends past the stop time {stop} given to fmi2SetupExperiment"
+                ));
+            }
+        }
+        let max_step = self.s.model.max_step();
+        let substeps = (h / max_step).ceil().max(1.0);
+        if substeps.is_nan() || substeps > 1e9 {
+            return self.error(&format!(
+                "fmi2DoStep: a step of {h} s needs {substeps} internal steps of solver.max_step = {max_step} s: too many"
+            ));
+        }
+        let n = substeps as u64;
+        self.outputs_stale = true;
+        let mut events = Events {
+            sink: &*self.sink,
+            on: self.logging_on,
+        };
+        let mut t_k = t;
+        for k in 1..=n {
+            // Internal points from the master's time directly, so the last one is exactly t + h.
+            let t_next = if k == n {
+                t + h
+            } else {
+                t + h * (k as f64 / n as f64)
+            };
+            match self.s.model.step(t_k, t_next - t_k, &mut events) {
+                StepOutcome::Continue => {}
+                StepOutcome::Stop { time, reason } => {
+                    self.s.time = time;
+                    self.s.last_successful_time = time;
+                    self.s.terminated = true;
+                    self.s.phase = Phase::StepFailed;
+                    self.log(
+                        Status::Discard,
+                        Category::Discard,
+                        &format!("fmi2DoStep: stopped at t = {time} s: {reason}"),
+                    );
+                    return Status::Discard;
+                }
+                StepOutcome::Fail(msg) => {
+                    self.s.phase = Phase::Error;
+                    return self.error(&format!(
+                        "fmi2DoStep: integration failed at t = {t_k} s: {msg}"
+                    ));
+                }
+            }
+            t_k = t_next;
+        }
+        self.s.time = t + h;
+        self.s.last_successful_time = t + h;
+        self.trace(|| format!("fmi2DoStep(t = {t}, h = {h}): {n} internal steps"));
+        Status::Ok
+    }
+
+    pub fn terminated(&self) -> Result<bool, Status> {
+        self.check("fmi2GetBooleanStatus", STATUS)?;
+        Ok(self.s.terminated)
+    }
+
+    pub fn last_successful_time(&self) -> Result<f64, Status> {
+        self.check("fmi2GetRealStatus", STATUS)?;
+        Ok(self.s.last_successful_time)
+    }
+
+    // ---- FMU states ----------------------------------------------------------------------
+
+    /// Stores a copy of the whole state; returns its handle (an address owned by the instance).
+    /// With `into` naming an existing handle, that state is overwritten.
+    pub fn get_fmu_state(&mut self, into: Option<usize>) -> Result<usize, Status> {
+        self.check("fmi2GetFMUstate", GET_STATE)?;
+        if let Some(handle) = into {
+            match self.states.get_mut(&handle) {
+                Some(state) => {
+                    **state = self.s.clone();
+                    return Ok(handle);
+                }
+                None => {
+                    return Err(self.error(&format!(
+                        "fmi2GetFMUstate: *FMUstate = {handle:#x} is not a state of this instance (pass NULL for a new one)"
+                    )))
+                }
+            }
+        }
+        Ok(self.adopt(Box::new(self.s.clone())))
+    }
+
+    fn adopt(&mut self, state: Box<Snapshot<M>>) -> usize {
+        let handle = &*state as *const Snapshot<M> as usize;
+        self.states.insert(handle, state);
+        handle
+    }
+
+    fn state_of(&self, call: &str, handle: usize) -> Result<&Snapshot<M>, Status> {
+        self.states.get(&handle).map(|b| &**b).ok_or_else(|| {
+            self.error(&format!(
+                "{call}: FMUstate {handle:#x} was not created by this instance or was freed"
+            ))
+        })
+    }
+
+    pub fn set_fmu_state(&mut self, handle: usize) -> Status {
+        if let Err(s) = self.check("fmi2SetFMUstate", SET_STATE) {
+            return s;
+        }
+        match self.state_of("fmi2SetFMUstate", handle) {
+            Ok(state) => {
+                self.s = state.clone();
+                self.outputs_stale = true;
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    pub fn free_fmu_state(&mut self, handle: usize) -> Status {
+        if let Err(s) = self.check("fmi2FreeFMUstate", ANY_BUT_FATAL) {
+            return s;
+        }
+        if self.states.remove(&handle).is_none() {
+            return self.error(&format!("fmi2FreeFMUstate: FMUstate {handle:#x} was not created by this instance or was freed"));
+        }
+        Status::Ok
+    }
+
+    fn encode_state(&self, call: &str, handle: usize) -> Result<Vec<u8>, Status> {
+        let state = self.state_of(call, handle)?;
+        blob::encode(M::INFO.guid, state).map_err(|msg| self.error(&format!("{call}: {msg}")))
+    }
+
+    pub fn serialized_size(&mut self, handle: usize) -> Result<usize, Status> {
+        self.check("fmi2SerializedFMUstateSize", GET_STATE)?;
+        let bytes = self.encode_state("fmi2SerializedFMUstateSize", handle)?;
+        let len = bytes.len();
+        self.serialized = Some((handle, bytes));
+        Ok(len)
+    }
+
+    pub fn serialize(&mut self, handle: usize, out: &mut [u8]) -> Status {
+        if let Err(s) = self.check("fmi2SerializeFMUstate", GET_STATE) {
+            return s;
+        }
+        let bytes = match self.serialized.take() {
+            Some((h, bytes)) if h == handle && self.states.contains_key(&handle) => bytes,
+            _ => match self.encode_state("fmi2SerializeFMUstate", handle) {
+                Ok(b) => b,
+                Err(s) => return s,
+            },
+        };
+        if out.len() != bytes.len() {
+            return self.error(&format!(
+                "fmi2SerializeFMUstate: size = {} but this state serializes to {} bytes (ask fmi2SerializedFMUstateSize)",
+                out.len(),
+                bytes.len()
+            ));
+        }
+        out.copy_from_slice(&bytes);
+        Status::Ok
+    }
+
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<usize, Status> {
+        self.check("fmi2DeSerializeFMUstate", SET_STATE)?;
+        match blob::decode::<Snapshot<M>>(M::INFO.guid, bytes) {
+            Ok(state) => Ok(self.adopt(Box::new(state))),
+            Err(msg) => Err(self.error(&format!("fmi2DeSerializeFMUstate: {msg}"))),
+        }
+    }
+}

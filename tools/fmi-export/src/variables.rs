@@ -1,0 +1,510 @@
+//! The variable table: each FMU declares its variables once, here, and the value references,
+//! modelDescription.xml, the documentation and the get/set dispatch all come from that table.
+
+/// FMI 2.0 causality.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+}
+
+impl Causality {
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        }
+    }
+}
+
+/// FMI 2.0 variability.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+impl Variability {
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// One end of the allowed range of a Real. FMI's `min`/`max` are inclusive; an exclusive bound
+/// is written as the same number in the XML and enforced strictly by the runtime.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bound {
+    None,
+    Inclusive(f64),
+    Exclusive(f64),
+}
+
+impl Bound {
+    pub fn value(self) -> Option<f64> {
+        match self {
+            Bound::None => None,
+            Bound::Inclusive(v) | Bound::Exclusive(v) => Some(v),
+        }
+    }
+}
+
+/// How a variable is read and written, by base type. The getters read the model value; the
+/// setters (absent for outputs and calculated parameters) write it.
+pub enum Access<M> {
+    Real {
+        get: fn(&M) -> f64,
+        set: Option<fn(&mut M, f64)>,
+        unit: &'static str,
+        display_unit: Option<&'static str>,
+        min: Bound,
+        max: Bound,
+    },
+    Integer {
+        get: fn(&M) -> i32,
+        set: Option<fn(&mut M, i32)>,
+        min: Option<i32>,
+        max: Option<i32>,
+    },
+    Boolean {
+        get: fn(&M) -> bool,
+        set: Option<fn(&mut M, bool)>,
+    },
+    String {
+        get: fn(&M) -> &str,
+        set: Option<fn(&mut M, &str)>,
+    },
+    /// Accessed through fmi2Get/SetInteger; `items` are (name, description), values 1-based.
+    Enumeration {
+        type_name: &'static str,
+        items: &'static [(&'static str, &'static str)],
+        get: fn(&M) -> i32,
+        set: Option<fn(&mut M, i32)>,
+    },
+}
+
+/// The FMI base type a variable is accessed with (Enumeration goes through Integer).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl BaseType {
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            BaseType::Real => "Real",
+            BaseType::Integer => "Integer",
+            BaseType::Boolean => "Boolean",
+            BaseType::String => "String",
+        }
+    }
+}
+
+/// One declared variable.
+pub struct Variable<M> {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub access: Access<M>,
+    /// For outputs: the names of the inputs it depends on directly (direct feedthrough).
+    /// Empty means the output depends only on the state.
+    pub depends_on: &'static [&'static str],
+}
+
+impl<M> Variable<M> {
+    /// A continuous Real output; refine with the builder methods.
+    pub const fn real(
+        name: &'static str,
+        unit: &'static str,
+        description: &'static str,
+        get: fn(&M) -> f64,
+    ) -> Self {
+        Variable {
+            name,
+            description,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            access: Access::Real {
+                get,
+                set: None,
+                unit,
+                display_unit: None,
+                min: Bound::None,
+                max: Bound::None,
+            },
+            depends_on: &[],
+        }
+    }
+
+    pub const fn integer(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> i32,
+    ) -> Self {
+        Variable {
+            name,
+            description,
+            causality: Causality::Output,
+            variability: Variability::Discrete,
+            access: Access::Integer {
+                get,
+                set: None,
+                min: None,
+                max: None,
+            },
+            depends_on: &[],
+        }
+    }
+
+    pub const fn boolean(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> bool,
+    ) -> Self {
+        Variable {
+            name,
+            description,
+            causality: Causality::Output,
+            variability: Variability::Discrete,
+            access: Access::Boolean { get, set: None },
+            depends_on: &[],
+        }
+    }
+
+    pub const fn string(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> &str,
+    ) -> Self {
+        Variable {
+            name,
+            description,
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            access: Access::String { get, set: None },
+            depends_on: &[],
+        }
+    }
+
+    pub const fn enumeration(
+        name: &'static str,
+        type_name: &'static str,
+        items: &'static [(&'static str, &'static str)],
+        description: &'static str,
+        get: fn(&M) -> i32,
+    ) -> Self {
+        Variable {
+            name,
+            description,
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            access: Access::Enumeration {
+                type_name,
+                items,
+                get,
+                set: None,
+            },
+            depends_on: &[],
+        }
+    }
+
+    /// A fixed parameter written by `set` (Real).
+    pub const fn parameter(mut self, set: fn(&mut M, f64)) -> Self {
+        self.causality = Causality::Parameter;
+        self.variability = Variability::Fixed;
+        if let Access::Real { set: s, .. } = &mut self.access {
+            *s = Some(set);
+        }
+        self
+    }
+
+    /// A continuous Real input written by `set`.
+    pub const fn input(mut self, set: fn(&mut M, f64)) -> Self {
+        self.causality = Causality::Input;
+        self.variability = Variability::Continuous;
+        if let Access::Real { set: s, .. } = &mut self.access {
+            *s = Some(set);
+        }
+        self
+    }
+
+    /// A fixed parameter of a non-Real type.
+    pub const fn parameter_integer(mut self, set: fn(&mut M, i32)) -> Self {
+        self.causality = Causality::Parameter;
+        self.variability = Variability::Fixed;
+        match &mut self.access {
+            Access::Integer { set: s, .. } | Access::Enumeration { set: s, .. } => *s = Some(set),
+            _ => {}
+        }
+        self
+    }
+
+    pub const fn parameter_boolean(mut self, set: fn(&mut M, bool)) -> Self {
+        self.causality = Causality::Parameter;
+        self.variability = Variability::Fixed;
+        if let Access::Boolean { set: s, .. } = &mut self.access {
+            *s = Some(set);
+        }
+        self
+    }
+
+    pub const fn parameter_string(mut self, set: fn(&mut M, &str)) -> Self {
+        self.causality = Causality::Parameter;
+        self.variability = Variability::Fixed;
+        if let Access::String { set: s, .. } = &mut self.access {
+            *s = Some(set);
+        }
+        self
+    }
+
+    /// A discrete Boolean input.
+    pub const fn input_boolean(mut self, set: fn(&mut M, bool)) -> Self {
+        self.causality = Causality::Input;
+        self.variability = Variability::Discrete;
+        if let Access::Boolean { set: s, .. } = &mut self.access {
+            *s = Some(set);
+        }
+        self
+    }
+
+    /// A parameter computed from the others (fixed).
+    pub const fn calculated_parameter(mut self) -> Self {
+        self.causality = Causality::CalculatedParameter;
+        self.variability = Variability::Fixed;
+        self
+    }
+
+    /// A local (internal) variable exposed for diagnostics.
+    pub const fn local(mut self) -> Self {
+        self.causality = Causality::Local;
+        self
+    }
+
+    /// An output that is piecewise constant between communication points.
+    pub const fn discrete(mut self) -> Self {
+        self.variability = Variability::Discrete;
+        self
+    }
+
+    /// Inputs this output depends on directly.
+    pub const fn depends_on(mut self, inputs: &'static [&'static str]) -> Self {
+        self.depends_on = inputs;
+        self
+    }
+
+    pub const fn display(mut self, unit: &'static str) -> Self {
+        if let Access::Real { display_unit, .. } = &mut self.access {
+            *display_unit = Some(unit);
+        }
+        self
+    }
+
+    /// Lower bound, inclusive.
+    pub const fn min(mut self, value: f64) -> Self {
+        if let Access::Real { min, .. } = &mut self.access {
+            *min = Bound::Inclusive(value);
+        }
+        self
+    }
+
+    /// Lower bound, exclusive (value must be greater).
+    pub const fn above(mut self, value: f64) -> Self {
+        if let Access::Real { min, .. } = &mut self.access {
+            *min = Bound::Exclusive(value);
+        }
+        self
+    }
+
+    /// Upper bound, inclusive.
+    pub const fn max(mut self, value: f64) -> Self {
+        if let Access::Real { max, .. } = &mut self.access {
+            *max = Bound::Inclusive(value);
+        }
+        self
+    }
+
+    /// Upper bound, exclusive.
+    pub const fn below(mut self, value: f64) -> Self {
+        if let Access::Real { max, .. } = &mut self.access {
+            *max = Bound::Exclusive(value);
+        }
+        self
+    }
+
+    /// Integer range, inclusive.
+    pub const fn range(mut self, lo: i32, hi: Option<i32>) -> Self {
+        if let Access::Integer { min, max, .. } = &mut self.access {
+            *min = Some(lo);
+            *max = hi;
+        }
+        self
+    }
+
+    pub const fn base_type(&self) -> BaseType {
+        match self.access {
+            Access::Real { .. } => BaseType::Real,
+            Access::Integer { .. } | Access::Enumeration { .. } => BaseType::Integer,
+            Access::Boolean { .. } => BaseType::Boolean,
+            Access::String { .. } => BaseType::String,
+        }
+    }
+
+    pub const fn is_settable(&self) -> bool {
+        matches!(self.causality, Causality::Parameter | Causality::Input)
+    }
+
+    /// The FMI `initial` attribute implied by causality (None where it must be omitted).
+    pub const fn initial(&self) -> Option<&'static str> {
+        match self.causality {
+            Causality::Parameter => Some("exact"),
+            Causality::CalculatedParameter | Causality::Output | Causality::Local => {
+                Some("calculated")
+            }
+            Causality::Input => None,
+        }
+    }
+
+    /// Whether the XML carries a start value (parameters and inputs).
+    pub const fn has_start(&self) -> bool {
+        self.is_settable()
+    }
+}
+
+/// Checks a Real against its declared range; the message names the variable, the value and
+/// the allowed range.
+pub fn check_real_range(
+    name: &str,
+    value: f64,
+    min: Bound,
+    max: Bound,
+    unit: &str,
+) -> Result<(), String> {
+    if !value.is_finite() {
+        return Err(format!("{name} = {value} is not a finite number"));
+    }
+    let unit = if unit == "1" || unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    let low_ok = match min {
+        Bound::None => true,
+        Bound::Inclusive(lo) => value >= lo,
+        Bound::Exclusive(lo) => value > lo,
+    };
+    let high_ok = match max {
+        Bound::None => true,
+        Bound::Inclusive(hi) => value <= hi,
+        Bound::Exclusive(hi) => value < hi,
+    };
+    if low_ok && high_ok {
+        return Ok(());
+    }
+    let lower = match min {
+        Bound::None => None,
+        Bound::Inclusive(lo) => Some(format!(">= {lo}{unit}")),
+        Bound::Exclusive(lo) => Some(format!("> {lo}{unit}")),
+    };
+    let upper = match max {
+        Bound::None => None,
+        Bound::Inclusive(hi) => Some(format!("<= {hi}{unit}")),
+        Bound::Exclusive(hi) => Some(format!("< {hi}{unit}")),
+    };
+    let range = match (lower, upper) {
+        (Some(l), Some(u)) => format!("{l} and {u}"),
+        (Some(l), None) => l,
+        (None, Some(u)) => u,
+        (None, None) => String::new(),
+    };
+    Err(format!(
+        "{name} = {value}{unit} is out of range: must be {range}"
+    ))
+}
+
+pub fn check_integer_range(
+    name: &str,
+    value: i32,
+    min: Option<i32>,
+    max: Option<i32>,
+) -> Result<(), String> {
+    match (min, max) {
+        (Some(lo), _) if value < lo => Err(match max {
+            Some(hi) => format!("{name} = {value} is out of range: must be between {lo} and {hi}"),
+            None => format!("{name} = {value} is out of range: must be >= {lo}"),
+        }),
+        (lo, Some(hi)) if value > hi => Err(match lo {
+            Some(lo) => format!("{name} = {value} is out of range: must be between {lo} and {hi}"),
+            None => format!("{name} = {value} is out of range: must be <= {hi}"),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Value references: each base type numbers its variables from 0 in declaration order.
+/// Returned as, per base type, the table index of each value reference.
+pub struct VrIndex {
+    pub real: Vec<usize>,
+    pub integer: Vec<usize>,
+    pub boolean: Vec<usize>,
+    pub string: Vec<usize>,
+}
+
+impl VrIndex {
+    pub fn new<M>(vars: &[Variable<M>]) -> Self {
+        let mut index = VrIndex {
+            real: Vec::new(),
+            integer: Vec::new(),
+            boolean: Vec::new(),
+            string: Vec::new(),
+        };
+        for (i, v) in vars.iter().enumerate() {
+            index.of_mut(v.base_type()).push(i);
+        }
+        index
+    }
+
+    pub fn of(&self, base: BaseType) -> &[usize] {
+        match base {
+            BaseType::Real => &self.real,
+            BaseType::Integer => &self.integer,
+            BaseType::Boolean => &self.boolean,
+            BaseType::String => &self.string,
+        }
+    }
+
+    fn of_mut(&mut self, base: BaseType) -> &mut Vec<usize> {
+        match base {
+            BaseType::Real => &mut self.real,
+            BaseType::Integer => &mut self.integer,
+            BaseType::Boolean => &mut self.boolean,
+            BaseType::String => &mut self.string,
+        }
+    }
+}
+
+/// The value reference of variable `table_index` (its position among variables of its base type).
+pub fn value_reference<M>(vars: &[Variable<M>], table_index: usize) -> u32 {
+    let base = vars[table_index].base_type();
+    vars[..table_index]
+        .iter()
+        .filter(|v| v.base_type() == base)
+        .count() as u32
+}
