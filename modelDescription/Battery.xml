@@ -1,0 +1,233 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Battery" guid="{a8e94e2f-e0d6-4d10-b536-3060ffb2d996}" description="Li-ion battery pack (run-time model, two RC pairs) with auxiliary loads and the HV battery cable" author="evsim" version="0.1.0" generationTool="evsim fmi-export 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="Battery" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="1">
+      <BaseUnit/>
+      <DisplayUnit name="%" factor="100"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="h" factor="0.0002777777777777778"/>
+      <DisplayUnit name="ms" factor="1000"/>
+      <DisplayUnit name="us" factor="1000000"/>
+    </Unit>
+    <Unit name="J">
+      <BaseUnit kg="1" m="2" s="-2"/>
+      <DisplayUnit name="kWh" factor="2.7777777777777776e-7"/>
+      <DisplayUnit name="Wh" factor="0.0002777777777777778"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+      <DisplayUnit name="mOhm" factor="1000"/>
+    </Unit>
+    <Unit name="F">
+      <BaseUnit kg="-1" m="-2" s="4" A="2"/>
+    </Unit>
+    <Unit name="C">
+      <BaseUnit s="1" A="1"/>
+      <DisplayUnit name="A.h" factor="0.0002777777777777778"/>
+    </Unit>
+    <Unit name="W">
+      <BaseUnit kg="1" m="2" s="-3"/>
+      <DisplayUnit name="kW" factor="0.001"/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+      <DisplayUnit name="km" factor="0.001"/>
+      <DisplayUnit name="mm" factor="1000"/>
+    </Unit>
+    <Unit name="m2">
+      <BaseUnit m="2"/>
+      <DisplayUnit name="mm2" factor="1000000"/>
+    </Unit>
+    <Unit name="Ohm.m">
+      <BaseUnit kg="1" m="3" s="-3" A="-2"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Model events: depletion, segment changes, stops"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Calls that return fmi2Discard"/>
+    <Category name="logStatusError" description="Calls that return fmi2Error: what was wrong"/>
+    <Category name="logStatusFatal" description="Calls that return fmi2Fatal"/>
+    <Category name="logAll" description="Every FMI call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="3600" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="i_load_1" valueReference="0" description="Current drawn at the DC bus by load 1 (&gt;= 0 driving, &lt; 0 regenerating)" causality="input" variability="continuous">
+      <Real unit="A" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_load_2" valueReference="1" description="Current drawn at the DC bus by load 2 (&gt;= 0 driving, &lt; 0 regenerating)" causality="input" variability="continuous">
+      <Real unit="A" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_bus" valueReference="2" description="DC bus voltage at the loads (after the battery cable)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_terminal" valueReference="3" description="Pack terminal voltage" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_ocv" valueReference="4" description="Pack open-circuit voltage" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="soc" valueReference="5" description="State of charge" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" displayUnit="%"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_batt" valueReference="6" description="Pack current (loads + auxiliaries), positive discharging" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_aux" valueReference="7" description="Auxiliary current drawn at the bus" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="depleted" valueReference="0" description="Terminal voltage has reached the end-of-discharge voltage (latched)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <ScalarVariable name="t_depleted" valueReference="8" description="Time the end-of-discharge voltage was first reached (-1 while not reached)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_ocv" valueReference="9" description="Energy delivered by the OCV source" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_internal" valueReference="10" description="Ohmic and RC losses in the pack" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_cable" valueReference="11" description="Battery cable loss" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_aux" valueReference="12" description="Energy drawn by the auxiliaries (DC/DC loss included)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_load" valueReference="13" description="Energy delivered to the loads at the bus" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_rc_stored" valueReference="14" description="Energy stored in the two RC capacitors" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_nom" valueReference="15" description="Nominal pack energy N_s N_p C_N V_nom" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.resistance" valueReference="16" description="Battery cable resistance rho L / A" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <Real unit="Ohm" displayUnit="mOhm"/>
+    </ScalarVariable>
+    <ScalarVariable name="N_s" valueReference="0" description="Cells in series" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" start="42"/>
+    </ScalarVariable>
+    <ScalarVariable name="N_p" valueReference="1" description="Cells in parallel" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" start="48"/>
+    </ScalarVariable>
+    <ScalarVariable name="soc_0" valueReference="17" description="Initial state of charge" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.R_series" valueReference="18" description="Series resistance of one cell" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.019"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.R_ts" valueReference="19" description="Short-time RC pair resistance of one cell" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.012"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.C_ts" valueReference="20" description="Short-time RC pair capacitance of one cell" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="F" min="0" start="700"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.R_tl" valueReference="21" description="Long-time RC pair resistance of one cell" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.012"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.C_tl" valueReference="22" description="Long-time RC pair capacitance of one cell" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="F" min="0" start="4500"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.capacity" valueReference="23" description="Nominal capacity of one cell" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="C" displayUnit="A.h" min="0" start="10440"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.V_nom" valueReference="24" description="Nominal cell voltage (for the nominal pack energy only)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" min="0" start="3.6"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.V_min" valueReference="25" description="End-of-discharge cell voltage" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" min="0" start="2.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="ocv.a0" valueReference="26" description="OCV fit: a0 exp(a1 x) + a2 exp(a3 x), x = (SOC - x_mean) / x_scale" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="3.672"/>
+    </ScalarVariable>
+    <ScalarVariable name="ocv.a1" valueReference="27" description="OCV fit exponent a1" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="0.06615"/>
+    </ScalarVariable>
+    <ScalarVariable name="ocv.a2" valueReference="28" description="OCV fit coefficient a2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" start="-1.907e-11"/>
+    </ScalarVariable>
+    <ScalarVariable name="ocv.a3" valueReference="29" description="OCV fit exponent a3" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="-14.22"/>
+    </ScalarVariable>
+    <ScalarVariable name="ocv.x_mean" valueReference="30" description="OCV fit centring of SOC" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="0.4983"/>
+    </ScalarVariable>
+    <ScalarVariable name="ocv.x_scale" valueReference="31" description="OCV fit scaling of SOC (non-zero)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="0.2503"/>
+    </ScalarVariable>
+    <ScalarVariable name="aux.P_LV" valueReference="32" description="Low-voltage loads, fed through the DC/DC converter" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W" min="0" start="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="aux.P_HV" valueReference="33" description="High-voltage loads, fed from the bus directly" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="aux.eta_dcdc" valueReference="34" description="DC/DC converter efficiency" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0.92"/>
+    </ScalarVariable>
+    <ScalarVariable name="aux.t_on" valueReference="35" description="Time the auxiliaries start drawing (the original delayed them by 1 s)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.length" valueReference="36" description="Battery cable, total length" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="8"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.area" valueReference="37" description="Battery cable cross-section" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m2" displayUnit="mm2" min="0" start="9.5e-5"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.resistivity" valueReference="38" description="Battery cable resistivity (copper 1.68e-8)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm.m" min="0" start="1.68e-8"/>
+    </ScalarVariable>
+    <ScalarVariable name="stop_on_depletion" valueReference="1" description="Stop (fmi2Discard + fmi2Terminated) at the end-of-discharge crossing" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="solver.max_step" valueReference="39" description="Longest internal step (the update is exact for the held current)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="1"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="3" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="4" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="8" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="13" dependencies=""/>
+      <Unknown index="14" dependencies=""/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

@@ -1,0 +1,5 @@
+//! evsim: packages the project's FMUs and runs them as a system through the FMI C ABI.
+
+pub mod fmu;
+pub mod md;
+pub mod package;
