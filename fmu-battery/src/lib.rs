@@ -228,21 +228,8 @@ fmi_export::export_fmu!(Battery);
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
-    /// The committed modelDescription/Battery.xml is the human-readable contract; it must be
-    /// what the binary declares. UPDATE_MODEL_DESCRIPTIONS=1 rewrites it.
     #[test]
     fn committed_model_description_is_current() {
-        let xml = fmi_export::model_description::<Battery>().unwrap();
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../modelDescription/Battery.xml");
-        if std::env::var_os("UPDATE_MODEL_DESCRIPTIONS").is_some() {
-            std::fs::write(path, &xml).unwrap();
-        }
-        let committed = std::fs::read_to_string(path).unwrap_or_default();
-        assert!(
-            committed == xml,
-            "modelDescription/Battery.xml differs from the declarations; run UPDATE_MODEL_DESCRIPTIONS=1 cargo test -p fmu-battery"
-        );
+        fmi_export::check_committed_model_description::<super::Battery>(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
     }
 }

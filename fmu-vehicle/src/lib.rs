@@ -1,1 +1,199 @@
+//! Vehicle.fmu: the drivetrain paths and longitudinal dynamics of model.md section 3 behind
+//! the Vehicle interface of interface.md. The physics is in [`physics`]; this file is the
+//! variable table and the mapping onto the FMI runtime.
+
 pub mod physics;
+
+use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
+use physics::{Inputs, Outputs, Params, State};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Vehicle {
+    p: Params,
+    u: Inputs,
+    s: State,
+    y: Outputs,
+}
+
+const ALL_INPUTS: &[&str] = &["T_motor_1", "T_motor_2", "T_brake", "grade"];
+
+type V = Variable<Vehicle>;
+
+macro_rules! param {
+    ($name:literal, $unit:literal, $desc:literal, $field:ident) => {
+        V::real($name, $unit, $desc, |m| m.p.$field).parameter(|m, v| m.p.$field = v)
+    };
+}
+
+const VARIABLES: &[V] = &[
+    V::real("T_motor_1", "N.m", "Shaft torque of drivetrain path 1", |m| m.u.t_motor_1).input(|m, v| m.u.t_motor_1 = v),
+    V::real("T_motor_2", "N.m", "Shaft torque of drivetrain path 2 (unused with n_paths = 1)", |m| m.u.t_motor_2)
+        .input(|m, v| m.u.t_motor_2 = v),
+    V::real("T_brake", "N.m", "Friction brake torque at the wheels, total (>= 0; negative counts as 0)", |m| m.u.t_brake)
+        .input(|m, v| m.u.t_brake = v),
+    V::real("grade", "rad", "Road inclination (uphill positive)", |m| m.u.grade)
+        .input(|m, v| m.u.grade = v)
+        .min(-1.5707963267948966)
+        .max(1.5707963267948966)
+        .display("deg"),
+    V::real("v", "m/s", "Vehicle speed (never negative)", |m| m.y.v).display("km/h"),
+    V::real("s", "m", "Distance driven", |m| m.y.s).display("km"),
+    V::real("a", "m/s2", "Acceleration", |m| m.y.a).depends_on(ALL_INPUTS),
+    V::real("w_motor_1", "rad/s", "Rotor speed on path 1", |m| m.y.w_motor_1).display("rpm"),
+    V::real("w_motor_2", "rad/s", "Rotor speed on path 2 (0 with n_paths = 1)", |m| m.y.w_motor_2).display("rpm"),
+    V::real("F_rr", "N", "Rolling resistance, both axles", |m| m.y.f_rr).depends_on(ALL_INPUTS),
+    V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero),
+    V::real("F_grade", "N", "Grade force m g sin(grade)", |m| m.y.f_grade).depends_on(&["grade"]),
+    V::real("F_zf", "N", "Normal load, front axle", |m| m.y.f_zf).depends_on(ALL_INPUTS),
+    V::real("F_zr", "N", "Normal load, rear axle", |m| m.y.f_zr).depends_on(ALL_INPUTS),
+    V::real("F_brake", "N", "Friction brake force applied (negative while holding against rolling back)", |m| {
+        m.y.f_brake
+    })
+    .depends_on(ALL_INPUTS),
+    V::real("T_wheel", "N.m", "Wheel torque from the motors, sum over paths", |m| m.y.t_wheel)
+        .depends_on(&["T_motor_1", "T_motor_2"]),
+    V::real("E_rr", "J", "Energy dissipated by rolling resistance", |m| m.y.e_rr).display("kWh"),
+    V::real("E_aero", "J", "Energy dissipated by aerodynamic drag", |m| m.y.e_aero).display("kWh"),
+    V::real("E_grade", "J", "Net work against the grade", |m| m.y.e_grade).display("kWh"),
+    V::real("E_brake", "J", "Energy dissipated by the friction brakes", |m| m.y.e_brake).display("kWh"),
+    V::real("E_drivetrain", "J", "Drivetrain efficiency losses, all paths", |m| m.y.e_drivetrain).display("kWh"),
+    V::real("E_shaft", "J", "Energy delivered by the motors at their shafts", |m| m.y.e_shaft).display("kWh"),
+    V::real("E_kinetic", "J", "Kinetic energy including rotating parts, 0.5 m_eq v^2", |m| m.y.e_kinetic).display("kWh"),
+    V::real("m_eq", "kg", "Equivalent mass including reflected rotating inertia", |m| m.p.m_eq()).calculated_parameter(),
+    param!("m", "kg", "Vehicle mass (including driver)", m).above(0.0),
+    param!("f", "m", "Centre of gravity to front axle", f).above(0.0),
+    param!("r", "m", "Centre of gravity to rear axle", r).above(0.0),
+    param!("h", "m", "Centre of gravity height", h).min(0.0),
+    param!("tyre.pressure", "Pa", "Tyre pressure (used in kPa inside SAE J2452)", tyre_pressure).above(0.0).display("bar"),
+    param!("rr.a", "1", "SAE J2452 coefficient a", rr_a).min(0.0),
+    param!("rr.b", "1", "SAE J2452 coefficient b (per km/h)", rr_b).min(0.0),
+    param!("rr.c", "1", "SAE J2452 coefficient c (per (km/h)^2)", rr_c).min(0.0),
+    param!("rr.alpha", "1", "SAE J2452 pressure exponent alpha", rr_alpha),
+    param!("rr.beta", "1", "SAE J2452 load exponent beta", rr_beta).above(0.0),
+    param!("rr.v_blend", "m/s", "Speed band over which rolling resistance blends in from standstill", rr_v_blend).above(0.0),
+    param!("R_wheel", "m", "Effective wheel radius", r_wheel).above(0.0),
+    param!("rho_air", "kg/m3", "Air density", rho_air).min(0.0),
+    param!("C_d", "1", "Drag coefficient", c_d).min(0.0),
+    param!("A_front", "m2", "Frontal area", a_front).min(0.0),
+    param!("v_wind", "m/s", "Head wind (positive against the car)", v_wind).display("km/h"),
+    param!("v_0", "m/s", "Initial speed", v_0).min(0.0).display("km/h"),
+    V::integer("n_paths", "Number of drivetrain paths (1 or 2)", |m| m.p.n_paths)
+        .parameter_integer(|m, v| m.p.n_paths = v)
+        .range(1, Some(2)),
+    param!("dt.G_gearbox", "1", "Gearbox ratio", g_gearbox).above(0.0),
+    param!("dt.G_diff", "1", "Differential ratio", g_diff).above(0.0),
+    param!("dt.eta_clutch", "1", "Clutch efficiency", eta_clutch).above(0.0).max(1.0),
+    param!("dt.eta_gearbox", "1", "Gearbox efficiency", eta_gearbox).above(0.0).max(1.0),
+    param!("dt.eta_diff", "1", "Differential efficiency", eta_diff).above(0.0).max(1.0),
+    param!("dt.eta_axle", "1", "Axle shaft efficiency", eta_axle).above(0.0).max(1.0),
+    param!("dt.J_gearbox", "kg.m2", "Gearbox inertia (input side, turns at motor speed)", j_gearbox).min(0.0),
+    param!("dt.J_diff", "kg.m2", "Differential inertia (input side, turns G_diff times the wheel)", j_diff).min(0.0),
+    param!("dt.J_axle", "kg.m2", "Axle shaft inertia", j_axle).min(0.0),
+    param!("dt.J_wheel", "kg.m2", "Inertia of the wheels this path drives", j_wheel).min(0.0),
+    param!("dt.J_rotor", "kg.m2", "Rotor inertia of the motor on this path (turns G times the wheel)", j_rotor).min(0.0),
+    param!("solver.max_step", "s", "Longest internal RK4 step", max_step).above(0.0),
+];
+
+const DOCUMENTATION: &str = r#"<h2>Model</h2>
+<pre>
+G = G_gearbox G_diff,   eta = eta_clutch eta_gearbox eta_diff eta_axle
+T_wheel = G eta T_shaft   (T_shaft >= 0),   G T_shaft / eta   (T_shaft < 0: regeneration loss still a loss)
+omega_motor = G v / R_wheel
+J_path = G^2 (J_rotor + J_gearbox) + G_diff^2 J_diff + J_axle + J_wheel
+m_eq = m + sum_paths J_path / R_wheel^2
+m_eq dv/dt = sum T_wheel / R_wheel - F_brake - F_rr - F_aero - F_grade
+F_zf = m g (r cos e - h sin e)/l - m a h/l,   F_zr = m g (f cos e + h sin e)/l + m a h/l
+F_rr = sum_axles P^alpha F_z^beta (a + b v + c v^2)   (P in kPa, F_z in N, v in km/h), blended in over rr.v_blend
+F_aero = 0.5 rho C_d A |v + v_wind| (v + v_wind),   F_grade = m g sin(e)
+</pre>
+<p>The acceleration is an implicit equation (rolling resistance depends on it through the axle loads)
+and is solved by Newton's method at each evaluation. Integration: classic RK4 with the energies as
+integrated states, steps cut where v crosses rr.v_blend; a stop is located exactly (v = 0) and the
+friction brakes then hold the car up to their capacity, never pushing it backwards. Reverse driving is
+not modelled: a net backward force beyond the brake's capacity leaves the car held at v = 0.</p>
+<p>Inertias are reflected with the square of each part's speed ratio to the wheel (the original's
+Eq. 2.8 is consistent only for G = 1, which the Mamba has).</p>
+"#;
+
+impl Model for Vehicle {
+    const INFO: ModelInfo = ModelInfo {
+        identifier: "Vehicle",
+        name: "Vehicle",
+        guid: "{a0b6136d-49e4-4d8b-83ab-f8cd51b5ca0b}",
+        description: "Drivetrain paths and longitudinal vehicle dynamics (rolling resistance, drag, grade, brakes)",
+        version: env!("CARGO_PKG_VERSION"),
+        default_step: 0.1,
+        default_stop: 60.0,
+        documentation: DOCUMENTATION,
+    };
+
+    fn variables() -> &'static [Variable<Self>] {
+        VARIABLES
+    }
+
+    fn new() -> Self {
+        let p = Params::default();
+        let s = State::initial(&p);
+        let u = Inputs::default();
+        let y = p.outputs(&s, &u).unwrap_or_else(|_| zero_outputs());
+        Vehicle { p, u, s, y }
+    }
+
+    fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {
+        self.p.validate()?;
+        self.s = State::initial(&self.p);
+        self.s.time = ctx.start_time;
+        Ok(())
+    }
+
+    fn max_step(&self) -> f64 {
+        self.p.max_step
+    }
+
+    fn step(&mut self, _t: f64, dt: f64, _log: &mut dyn EventLog) -> StepOutcome {
+        match self.p.step(&mut self.s, &self.u, dt) {
+            physics::StepOutcome::Continue => StepOutcome::Continue,
+            physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
+        }
+    }
+
+    fn update_outputs(&mut self) -> Result<(), String> {
+        self.y = self.p.outputs(&self.s, &self.u)?;
+        Ok(())
+    }
+}
+
+fn zero_outputs() -> Outputs {
+    Outputs {
+        v: 0.0,
+        s: 0.0,
+        a: 0.0,
+        w_motor_1: 0.0,
+        w_motor_2: 0.0,
+        f_rr: 0.0,
+        f_aero: 0.0,
+        f_grade: 0.0,
+        f_zf: 0.0,
+        f_zr: 0.0,
+        f_brake: 0.0,
+        t_wheel: 0.0,
+        e_rr: 0.0,
+        e_aero: 0.0,
+        e_grade: 0.0,
+        e_brake: 0.0,
+        e_drivetrain: 0.0,
+        e_shaft: 0.0,
+        e_kinetic: 0.0,
+    }
+}
+
+fmi_export::export_fmu!(Vehicle);
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn committed_model_description_is_current() {
+        fmi_export::check_committed_model_description::<super::Vehicle>(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
+    }
+}

@@ -23,7 +23,10 @@ impl FmuCrate {
     }
 }
 
-pub const FMUS: &[FmuCrate] = &[FmuCrate { package: "fmu-battery", model_identifier: "Battery" }];
+pub const FMUS: &[FmuCrate] = &[
+    FmuCrate { package: "fmu-battery", model_identifier: "Battery" },
+    FmuCrate { package: "fmu-vehicle", model_identifier: "Vehicle" },
+];
 
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap_or_else(|_| PathBuf::from("."))

@@ -20,7 +20,7 @@ mod xml;
 pub use doc::documentation;
 pub use model::{EventLog, InitContext, Model, ModelInfo, StepOutcome};
 pub use variables::{Access, Bound, Causality, Variability, Variable};
-pub use xml::{format_real, model_description};
+pub use xml::{check_committed_model_description, format_real, model_description};
 
 /// The FMI 2.0 C types (from the official headers, through fmi-sys), for the export macro.
 pub mod fmi2 {

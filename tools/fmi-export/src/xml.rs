@@ -364,3 +364,22 @@ pub fn check_table<M: Model>(vars: &[Variable<M>]) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// For each FMU crate's tests: the committed modelDescription/<id>.xml (the human-readable
+/// contract) must equal what the declarations generate. With UPDATE_MODEL_DESCRIPTIONS set,
+/// the file is rewritten first.
+pub fn check_committed_model_description<M: Model>(workspace_root: &str) -> Result<(), String> {
+    let xml = model_description::<M>()?;
+    let path = format!("{workspace_root}/modelDescription/{}.xml", M::INFO.identifier);
+    if std::env::var_os("UPDATE_MODEL_DESCRIPTIONS").is_some() {
+        std::fs::write(&path, &xml).map_err(|e| format!("{path}: {e}"))?;
+    }
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    if committed == xml {
+        Ok(())
+    } else {
+        Err(format!(
+            "{path} differs from the variable declarations; regenerate it with UPDATE_MODEL_DESCRIPTIONS=1 cargo test"
+        ))
+    }
+}

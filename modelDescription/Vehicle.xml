@@ -1,0 +1,283 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Vehicle" guid="{a0b6136d-49e4-4d8b-83ab-f8cd51b5ca0b}" description="Drivetrain paths and longitudinal vehicle dynamics (rolling resistance, drag, grade, brakes)" author="evsim" version="0.1.0" generationTool="evsim fmi-export 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="Vehicle" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+      <DisplayUnit name="km/h" factor="3.6"/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+      <DisplayUnit name="km" factor="0.001"/>
+      <DisplayUnit name="mm" factor="1000"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.54929658551372"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="J">
+      <BaseUnit kg="1" m="2" s="-2"/>
+      <DisplayUnit name="kWh" factor="2.7777777777777776e-7"/>
+      <DisplayUnit name="Wh" factor="0.0002777777777777778"/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
+    <Unit name="Pa">
+      <BaseUnit kg="1" m="-1" s="-2"/>
+      <DisplayUnit name="bar" factor="1e-5"/>
+      <DisplayUnit name="kPa" factor="0.001"/>
+    </Unit>
+    <Unit name="1">
+      <BaseUnit/>
+      <DisplayUnit name="%" factor="100"/>
+    </Unit>
+    <Unit name="kg/m3">
+      <BaseUnit kg="1" m="-3"/>
+    </Unit>
+    <Unit name="m2">
+      <BaseUnit m="2"/>
+      <DisplayUnit name="mm2" factor="1000000"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="h" factor="0.0002777777777777778"/>
+      <DisplayUnit name="ms" factor="1000"/>
+      <DisplayUnit name="us" factor="1000000"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Model events: depletion, segment changes, stops"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Calls that return fmi2Discard"/>
+    <Category name="logStatusError" description="Calls that return fmi2Error: what was wrong"/>
+    <Category name="logStatusFatal" description="Calls that return fmi2Fatal"/>
+    <Category name="logAll" description="Every FMI call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="60" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="T_motor_1" valueReference="0" description="Shaft torque of drivetrain path 1" causality="input" variability="continuous">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_motor_2" valueReference="1" description="Shaft torque of drivetrain path 2 (unused with n_paths = 1)" causality="input" variability="continuous">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_brake" valueReference="2" description="Friction brake torque at the wheels, total (&gt;= 0; negative counts as 0)" causality="input" variability="continuous">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="grade" valueReference="3" description="Road inclination (uphill positive)" causality="input" variability="continuous">
+      <Real unit="rad" displayUnit="deg" min="-1.5707963267948966" max="1.5707963267948966" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="v" valueReference="4" description="Vehicle speed (never negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s" displayUnit="km/h"/>
+    </ScalarVariable>
+    <ScalarVariable name="s" valueReference="5" description="Distance driven" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m" displayUnit="km"/>
+    </ScalarVariable>
+    <ScalarVariable name="a" valueReference="6" description="Acceleration" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s2"/>
+    </ScalarVariable>
+    <ScalarVariable name="w_motor_1" valueReference="7" description="Rotor speed on path 1" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
+    <ScalarVariable name="w_motor_2" valueReference="8" description="Rotor speed on path 2 (0 with n_paths = 1)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
+    <ScalarVariable name="F_rr" valueReference="9" description="Rolling resistance, both axles" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="F_aero" valueReference="10" description="Aerodynamic drag" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="F_grade" valueReference="11" description="Grade force m g sin(grade)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="F_zf" valueReference="12" description="Normal load, front axle" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="F_zr" valueReference="13" description="Normal load, rear axle" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="F_brake" valueReference="14" description="Friction brake force applied (negative while holding against rolling back)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_wheel" valueReference="15" description="Wheel torque from the motors, sum over paths" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_rr" valueReference="16" description="Energy dissipated by rolling resistance" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_aero" valueReference="17" description="Energy dissipated by aerodynamic drag" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_grade" valueReference="18" description="Net work against the grade" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_brake" valueReference="19" description="Energy dissipated by the friction brakes" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_drivetrain" valueReference="20" description="Drivetrain efficiency losses, all paths" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_shaft" valueReference="21" description="Energy delivered by the motors at their shafts" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_kinetic" valueReference="22" description="Kinetic energy including rotating parts, 0.5 m_eq v^2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_eq" valueReference="23" description="Equivalent mass including reflected rotating inertia" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <Real unit="kg"/>
+    </ScalarVariable>
+    <ScalarVariable name="m" valueReference="24" description="Vehicle mass (including driver)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" min="0" start="657"/>
+    </ScalarVariable>
+    <ScalarVariable name="f" valueReference="25" description="Centre of gravity to front axle" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="1.2563"/>
+    </ScalarVariable>
+    <ScalarVariable name="r" valueReference="26" description="Centre of gravity to rear axle" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="1.0937"/>
+    </ScalarVariable>
+    <ScalarVariable name="h" valueReference="27" description="Centre of gravity height" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.3809"/>
+    </ScalarVariable>
+    <ScalarVariable name="tyre.pressure" valueReference="28" description="Tyre pressure (used in kPa inside SAE J2452)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Pa" displayUnit="bar" min="0" start="250000"/>
+    </ScalarVariable>
+    <ScalarVariable name="rr.a" valueReference="29" description="SAE J2452 coefficient a" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="0.111"/>
+    </ScalarVariable>
+    <ScalarVariable name="rr.b" valueReference="30" description="SAE J2452 coefficient b (per km/h)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="0.000253"/>
+    </ScalarVariable>
+    <ScalarVariable name="rr.c" valueReference="31" description="SAE J2452 coefficient c (per (km/h)^2)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="8.67e-7"/>
+    </ScalarVariable>
+    <ScalarVariable name="rr.alpha" valueReference="32" description="SAE J2452 pressure exponent alpha" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="-0.388"/>
+    </ScalarVariable>
+    <ScalarVariable name="rr.beta" valueReference="33" description="SAE J2452 load exponent beta" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="0.94"/>
+    </ScalarVariable>
+    <ScalarVariable name="rr.v_blend" valueReference="34" description="Speed band over which rolling resistance blends in from standstill" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" min="0" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_wheel" valueReference="35" description="Effective wheel radius" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.3172"/>
+    </ScalarVariable>
+    <ScalarVariable name="rho_air" valueReference="36" description="Air density" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg/m3" min="0" start="1.25"/>
+    </ScalarVariable>
+    <ScalarVariable name="C_d" valueReference="37" description="Drag coefficient" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="0.33725"/>
+    </ScalarVariable>
+    <ScalarVariable name="A_front" valueReference="38" description="Frontal area" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m2" min="0" start="1.55"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_wind" valueReference="39" description="Head wind (positive against the car)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" displayUnit="km/h" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_0" valueReference="40" description="Initial speed" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" displayUnit="km/h" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="n_paths" valueReference="0" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="2" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.G_gearbox" valueReference="41" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.G_diff" valueReference="42" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.eta_clutch" valueReference="43" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.eta_gearbox" valueReference="44" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.eta_diff" valueReference="45" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.eta_axle" valueReference="46" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0.995"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.J_gearbox" valueReference="47" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.J_diff" valueReference="48" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.J_axle" valueReference="49" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="0.000615"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.J_wheel" valueReference="50" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="1.06"/>
+    </ScalarVariable>
+    <ScalarVariable name="dt.J_rotor" valueReference="51" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="0.368"/>
+    </ScalarVariable>
+    <ScalarVariable name="solver.max_step" valueReference="52" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0.05"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies="4" dependenciesKind="dependent"/>
+      <Unknown index="13" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="14" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="15" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="16" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
