@@ -1,1 +1,1218 @@
-//! Physics of the driver FMU (safe Rust, no FFI).
+//! Physics of the driver FMU (safe Rust, no FFI): the test procedure as a schedule of
+//! segments, the speed PID, the torque limiter and the end conditions (model.md section 4).
+//!
+//! One [`Driver`] holds the parameters and the speed traces (fixed after initialisation);
+//! everything that evolves is in [`State`]. The runtime calls [`Driver::step`] for each
+//! internal step (inputs held over the communication step) and [`Driver::outputs`] at
+//! communication points.
+//!
+//! PID: `u = Kp e + Ki I + Kd D` with `e = v_ref - v`, `I = integral of e`, and the filtered
+//! derivative `D = (e - x) / T_f`, where `x` low-passes `e` with time constant `T_f`
+//! (`T_f dx/dt = e - x`). The derivative acts on the error (as the original Simulink PID
+//! block did), so it carries `Kd dv_ref/dt` as an acceleration feed-forward. Within a
+//! step `v` is held and `v_ref` is piecewise linear; the step is cut at every breakpoint
+//! of `v_ref`, so `x` is integrated exactly (exponential solution for a ramp input) and
+//! `I` exactly (trapezoid of a linear error), whatever `T_f` is relative to the step.
+//! Anti-windup is conditional integration (the "clamping" of Simulink's PID block): over
+//! a piece, `I` is frozen when the unsaturated output at the piece's end lies beyond a
+//! limit and the increment would push it further out.
+
+use serde::{Deserialize, Serialize};
+
+use crate::trace::show;
+pub use crate::trace::{
+    parse_trace, Trace, TraceError, TraceErrorKind, WLTC_CLASS3B_FILE, WLTC_EXTRA_HIGH_END_S,
+    WLTC_HIGH_END_S, WLTC_LOW_END_S, WLTC_MEDIUM_END_S,
+};
+
+/// Breakpoints and segment ends closer than this are treated as reached, s. Far above the
+/// rounding of times up to ~1e6 s (ulp 1e-10) and far below any physical time scale.
+const SNAP: f64 = 1e-9;
+
+/// Upper bound of pieces (breakpoints, crossings, segment changes) within one step; only a
+/// pathological trace (points 1e-9 s apart) or a huge max_step can reach it.
+const MAX_EVENTS_PER_STEP: usize = 1_000_000;
+
+/// Interface `procedure`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Procedure {
+    /// One WLTC (four phases, or three without `extra_high`), then finished.
+    Wltc,
+    /// The city cycle (low + medium, 0..1022 s) repeated until the end condition.
+    City,
+    /// WLTC followed by a city cycle, repeated.
+    Consecutive,
+    /// Shortened test procedure: DS1, CSS_M, DS2, CSS_E; each DS = one WLTC + one city.
+    Stp,
+    /// The custom trace of `cycle_file`, once (then finished) or repeated (`repeat`).
+    Custom,
+}
+
+/// Interface `stop_on`: the end condition that finishes a procedure that has no end of
+/// its own. Both events are always detected and reported.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StopOn {
+    Depletion,
+    BreakOff,
+    Either,
+}
+
+impl StopOn {
+    fn on_depletion(self) -> bool {
+        matches!(self, Self::Depletion | Self::Either)
+    }
+    fn on_break_off(self) -> bool {
+        matches!(self, Self::BreakOff | Self::Either)
+    }
+}
+
+/// The kind of one segment of a procedure's schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SegmentKind {
+    /// The WLTC trace from 0 to 1800 s (`extra_high`) or to 1477 s.
+    Wltc,
+    /// The WLTC trace from 0 to 1022 s.
+    City,
+    /// The custom trace, first to last point.
+    Custom,
+    /// Ramp up at `ramp.accel` to `css_speed`, hold, ramp down at `ramp.decel` to 0.
+    CssM,
+    /// Ramp up at `ramp.accel` to `css_speed`, hold until the end condition.
+    CssE,
+}
+
+/// All parameters; the comment gives each interface name and unit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// `procedure`.
+    pub procedure: Procedure,
+    /// `extra_high`: four-phase WLTC when true, three-phase (0..1477 s) when false.
+    pub extra_high: bool,
+    /// `css_speed`, m/s: speed of CSS_M and CSS_E.
+    pub css_speed: f64,
+    /// `css_m_duration`, s: length of the CSS_M hold at `css_speed` (ramps excluded);
+    /// 0 = automatic (see [`Driver::step`]).
+    pub css_m_duration: f64,
+    /// `css_energy_fraction`, 1: share of the battery (as SOC) meant to be left when
+    /// CSS_E starts, for the automatic CSS_M.
+    pub css_energy_fraction: f64,
+    /// `cycle_file`: the custom trace's file name; read by the runtime, not here.
+    pub cycle_file: String,
+    /// `repeat`: repeat the custom trace until the end condition.
+    pub repeat: bool,
+    /// `Kp`, N.m/(m/s).
+    pub kp: f64,
+    /// `Ki`, N.m/m.
+    pub ki: f64,
+    /// `Kd`, N.m/(m/s^2).
+    pub kd: f64,
+    /// `T_f`, s: time constant of the derivative filter.
+    pub t_f: f64,
+    /// `T_max`, N.m: drive torque limit per motor.
+    pub t_max: f64,
+    /// `T_gen_max`, N.m: regeneration torque limit per motor (> 0, a magnitude).
+    pub t_gen_max: f64,
+    /// `soc_regen`, 1: regeneration only below this SOC.
+    pub soc_regen: f64,
+    /// `brake_gain`, 1: wheel brake torque per N.m of negative request (paths x G).
+    pub brake_gain: f64,
+    /// `break_off.tolerance`, m/s: allowed |v - v_ref|.
+    pub break_off_tolerance: f64,
+    /// `break_off.duration`, s: how long the tolerance may be exceeded continuously.
+    pub break_off_duration: f64,
+    /// `stop_on`.
+    pub stop_on: StopOn,
+    /// `ramp.accel`, m/s^2: ramp into a CSS.
+    pub ramp_accel: f64,
+    /// `ramp.decel`, m/s^2: ramp out of CSS_M.
+    pub ramp_decel: f64,
+    /// `stop_on_finish` (an option beyond the interface table): when true, a step ends at
+    /// the time the procedure finishes with [`StepOutcome::Stop`]; when false (default)
+    /// the driver brakes the car to a stop, holds it and keeps stepping.
+    pub stop_on_finish: bool,
+    /// `solver.max_step`, s: longest internal step.
+    pub max_step: f64,
+}
+
+impl Default for Params {
+    /// The Mamba values of model.md section 4, with the brief's choices for what it leaves
+    /// open: city procedure, CSS at 100 km/h, automatic CSS_M leaving 10 %, break-off after
+    /// 4 s outside 2 km/h (GTR 15's STP break-off), ramps of 0.5 m/s^2 (gentle: under a third
+    /// of the WLTC's 1.67 m/s^2 peak), stop at end of discharge (the original's criterion).
+    fn default() -> Self {
+        Self {
+            procedure: Procedure::City,
+            extra_high: true,
+            css_speed: 100.0 / 3.6,
+            css_m_duration: 0.0,
+            css_energy_fraction: 0.1,
+            cycle_file: String::new(),
+            repeat: false,
+            kp: 200.0,
+            ki: 100.0,
+            kd: 25.0,
+            t_f: 0.01,
+            t_max: 400.0,
+            t_gen_max: 400.0,
+            soc_regen: 0.96,
+            brake_gain: 2.0,
+            break_off_tolerance: 2.0 / 3.6,
+            break_off_duration: 4.0,
+            stop_on: StopOn::Depletion,
+            ramp_accel: 0.5,
+            ramp_decel: 0.5,
+            stop_on_finish: false,
+            max_step: 0.05,
+        }
+    }
+}
+
+impl Params {
+    /// Checks every range and cross-parameter constraint; the message names the interface
+    /// variable, its value and the allowed range.
+    pub fn validate(&self) -> Result<(), String> {
+        let check = |name: &str, value: f64, ok: bool, rule: &str| -> Result<(), String> {
+            let ok_finite = value.is_finite();
+            let value = show(value);
+            if !ok_finite {
+                Err(format!("{name} = {value} is out of range: must be finite"))
+            } else if !ok {
+                Err(format!("{name} = {value} is out of range: must be {rule}"))
+            } else {
+                Ok(())
+            }
+        };
+        let positive = |name: &str, value: f64, unit: &str| {
+            check(name, value, value > 0.0, &format!("> 0 {unit}"))
+        };
+        let non_negative = |name: &str, value: f64, unit: &str| {
+            check(name, value, value >= 0.0, &format!(">= 0 {unit}"))
+        };
+        positive("css_speed", self.css_speed, "m/s")?;
+        non_negative("css_m_duration", self.css_m_duration, "s (0 = automatic)")?;
+        let f = self.css_energy_fraction;
+        check(
+            "css_energy_fraction",
+            f,
+            (0.0..1.0).contains(&f),
+            "in [0, 1)",
+        )?;
+        non_negative("Kp", self.kp, "N.m/(m/s)")?;
+        non_negative("Ki", self.ki, "N.m/m")?;
+        non_negative("Kd", self.kd, "N.m/(m/s2)")?;
+        positive("T_f", self.t_f, "s")?;
+        positive("T_max", self.t_max, "N.m")?;
+        positive("T_gen_max", self.t_gen_max, "N.m")?;
+        let s = self.soc_regen;
+        check("soc_regen", s, (0.0..=1.0).contains(&s), "in [0, 1]")?;
+        non_negative("brake_gain", self.brake_gain, "")?;
+        positive("break_off.tolerance", self.break_off_tolerance, "m/s")?;
+        non_negative("break_off.duration", self.break_off_duration, "s")?;
+        positive("ramp.accel", self.ramp_accel, "m/s2")?;
+        positive("ramp.decel", self.ramp_decel, "m/s2")?;
+        positive("solver.max_step", self.max_step, "s")?;
+        // Cross-parameter constraints.
+        for (name, ramp) in [
+            ("ramp.accel", self.ramp_accel),
+            ("ramp.decel", self.ramp_decel),
+        ] {
+            if !(self.css_speed / ramp).is_finite() {
+                return Err(format!(
+                    "{name} = {} is out of range: css_speed / {name} must be a finite ramp \
+                     time",
+                    show(ramp)
+                ));
+            }
+        }
+        if !(self.kd / self.t_f).is_finite() {
+            return Err(format!(
+                "T_f = {} is out of range: Kd / T_f must be finite",
+                show(self.t_f)
+            ));
+        }
+        if self.procedure == Procedure::Custom && self.cycle_file.trim().is_empty() {
+            return Err(
+                "cycle_file = \"\" is out of range: procedure = custom needs a cycle file"
+                    .to_string(),
+            );
+        }
+        Ok(())
+    }
+
+    /// The kind of segment `index` of the schedule; `None` past the end of a procedure
+    /// that ends by itself. STP: 0 DS1 WLTC, 1 DS1 city, 2 CSS_M, 3 DS2 WLTC, 4 DS2 city,
+    /// 5 CSS_E. Repeated procedures count on (consecutive: even WLTC, odd city).
+    pub fn segment_kind(&self, index: i32) -> Option<SegmentKind> {
+        use SegmentKind as K;
+        if index < 0 {
+            return None;
+        }
+        match self.procedure {
+            Procedure::Wltc => (index == 0).then_some(K::Wltc),
+            Procedure::City => Some(K::City),
+            Procedure::Consecutive => Some(if index % 2 == 0 { K::Wltc } else { K::City }),
+            Procedure::Stp => [K::Wltc, K::City, K::CssM, K::Wltc, K::City, K::CssE]
+                .get(usize::try_from(index).ok()?)
+                .copied(),
+            Procedure::Custom => (self.repeat || index == 0).then_some(K::Custom),
+        }
+    }
+
+    fn wltc_end(&self) -> f64 {
+        if self.extra_high {
+            WLTC_EXTRA_HIGH_END_S
+        } else {
+            WLTC_HIGH_END_S
+        }
+    }
+
+    fn ramp_up_time(&self) -> f64 {
+        self.css_speed / self.ramp_accel
+    }
+
+    fn ramp_down_time(&self) -> f64 {
+        self.css_speed / self.ramp_decel
+    }
+}
+
+/// Time and distance at which something happened.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Mark {
+    /// s.
+    pub time: f64,
+    /// m, the driver's own distance.
+    pub distance: f64,
+}
+
+/// SOC and distance at one instant (for the automatic CSS_M).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SocMark {
+    pub soc: f64,
+    /// m.
+    pub distance: f64,
+}
+
+/// Everything that evolves.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// s.
+    pub time: f64,
+    /// Index of the running segment (output `segment`); kept when the procedure finishes.
+    pub segment: i32,
+    /// Time at which the running segment started, s.
+    pub segment_start: f64,
+    /// CSS_M: time from the segment start at which the hold ends (ramp down starts), s;
+    /// `None` while not yet decided (automatic) and for CSS_E.
+    pub css_hold_end: Option<f64>,
+    /// CSS_M: SOC and distance at the first communication point of the hold.
+    pub css_hold_ref: Option<SocMark>,
+    /// STP: SOC input at the start and at the end of DS1.
+    pub ds1_soc_start: Option<f64>,
+    pub ds1_soc_end: Option<f64>,
+    /// PID: integral of the speed error, m.
+    pub integral: f64,
+    /// PID: low-passed speed error (derivative filter state), m/s.
+    pub filter: f64,
+    /// Integral of the input v, m (output `distance`).
+    pub distance: f64,
+    /// How long |v - v_ref| has exceeded the tolerance without interruption, s.
+    pub deviation_time: f64,
+    /// When the procedure finished.
+    pub finished: Option<Mark>,
+    /// When the depleted input was first seen true.
+    pub depleted: Option<Mark>,
+    /// When the break-off criterion was first met.
+    pub break_off: Option<Mark>,
+}
+
+/// Inputs, held over a communication step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    /// `v`, m/s.
+    pub v: f64,
+    /// `soc`, 1.
+    pub soc: f64,
+    /// `depleted`.
+    pub depleted: bool,
+}
+
+/// Outputs at a communication point. Times and distances of events are -1 when the event
+/// has not happened.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    /// `v_ref`, m/s.
+    pub v_ref: f64,
+    /// `T_ref`, N.m: motor torque request to every drive (after the limiter).
+    pub t_ref: f64,
+    /// `T_brake`, N.m: friction brake torque at the wheels, >= 0.
+    pub t_brake: f64,
+    /// `T_request`, N.m: saturated PID output before the limiter (diagnostic).
+    pub t_request: f64,
+    /// `grade`, rad.
+    pub grade: f64,
+    /// `segment`.
+    pub segment: i32,
+    /// `finished`.
+    pub finished: bool,
+    /// `break_off` (latched).
+    pub break_off: bool,
+    /// `distance`, m.
+    pub distance: f64,
+    /// `t_depleted`, s; `s_depleted`, m.
+    pub t_depleted: f64,
+    pub s_depleted: f64,
+    /// `t_break_off`, s; `s_break_off`, m.
+    pub t_break_off: f64,
+    pub s_break_off: f64,
+    /// `t_finished`, s; `s_finished`, m (the range when an end condition finished it).
+    pub t_finished: f64,
+    pub s_finished: f64,
+}
+
+/// Result of one internal step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum StepOutcome {
+    /// The whole step was integrated.
+    Continue,
+    /// Only with `stop_on_finish`: the procedure finished at `time` (inside the step or at
+    /// its start); the state is at that time.
+    Stop { time: f64 },
+    /// A numerical failure; the state is unusable.
+    Err(String),
+}
+
+/// The torque limiter of model.md: `(motor torque, wheel brake torque)` for a request.
+/// Exactly the table: drive when the request is positive; regenerate below `soc_regen`,
+/// friction-brake at or above it, while `v >= 0`; nothing otherwise (also for a NaN
+/// request).
+pub fn limit_torque(request: f64, v: f64, soc: f64, soc_regen: f64, brake_gain: f64) -> (f64, f64) {
+    if request > 0.0 {
+        (request, 0.0)
+    } else if request < 0.0 && v >= 0.0 {
+        if soc < soc_regen {
+            (request, 0.0)
+        } else {
+            (0.0, -request * brake_gain)
+        }
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// `x` limited to `[lo, hi]`; unlike `f64::clamp` it cannot panic on bad bounds.
+fn bounded(x: f64, lo: f64, hi: f64) -> f64 {
+    x.max(lo).min(hi)
+}
+
+/// The reference on the current linear piece.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Reference {
+    speed: f64,
+    slope: f64,
+    grade: f64,
+    /// Time until the slope changes or the segment ends, s.
+    to_breakpoint: f64,
+}
+
+const STANDSTILL: Reference = Reference {
+    speed: 0.0,
+    slope: 0.0,
+    grade: 0.0,
+    to_breakpoint: f64::INFINITY,
+};
+
+/// The parameters and traces of one driver instance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Driver {
+    params: Params,
+    wltc: Trace,
+    custom: Option<Trace>,
+}
+
+impl Driver {
+    /// Validates the parameters and checks that the traces cover the procedure: `wltc` is
+    /// the shipped `wltc_class3b.csv`, `custom` the trace of `cycle_file` (needed only for
+    /// the custom procedure).
+    pub fn new(params: Params, wltc: Trace, custom: Option<Trace>) -> Result<Self, String> {
+        params.validate()?;
+        let needed = match params.procedure {
+            Procedure::City => WLTC_MEDIUM_END_S,
+            Procedure::Wltc | Procedure::Consecutive | Procedure::Stp => params.wltc_end(),
+            Procedure::Custom => 0.0,
+        };
+        if wltc.duration() < needed {
+            return Err(format!(
+                "{WLTC_CLASS3B_FILE}: the trace lasts {} s, the procedure needs {needed} s",
+                wltc.duration()
+            ));
+        }
+        if params.procedure == Procedure::Custom && custom.is_none() {
+            return Err(format!(
+                "cycle_file = \"{}\": procedure = custom needs its trace",
+                params.cycle_file
+            ));
+        }
+        Ok(Self {
+            params,
+            wltc,
+            custom,
+        })
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The state at `start_time`: first segment, PID at rest, nothing happened yet.
+    pub fn initial_state(&self, start_time: f64) -> State {
+        State {
+            time: start_time,
+            segment: 0,
+            segment_start: start_time,
+            css_hold_end: None,
+            css_hold_ref: None,
+            ds1_soc_start: None,
+            ds1_soc_end: None,
+            integral: 0.0,
+            filter: 0.0,
+            distance: 0.0,
+            deviation_time: 0.0,
+            finished: None,
+            depleted: None,
+            break_off: None,
+        }
+    }
+
+    /// Outputs at a communication point. Direct feedthrough: `T_ref`, `T_brake` and
+    /// `T_request` depend on the input `v` (PID and limiter) and `T_ref`, `T_brake` on `soc`
+    /// (limiter); nothing depends on `depleted` (it acts at the next step). Every other
+    /// output is a function of the state only.
+    pub fn outputs(&self, state: &State, inputs: &Inputs) -> Outputs {
+        let p = &self.params;
+        let r = self.reference(state);
+        let error = r.speed - inputs.v;
+        let derivative = (error - state.filter) / p.t_f;
+        let unsaturated = p.kp * error + p.ki * state.integral + p.kd * derivative;
+        let request = bounded(unsaturated, -p.t_gen_max, p.t_max);
+        let (t_ref, t_brake) = if state.finished.is_some() {
+            // Done: no traction, stop with the friction brake and hold.
+            (0.0, (-request).max(0.0) * p.brake_gain)
+        } else {
+            limit_torque(request, inputs.v, inputs.soc, p.soc_regen, p.brake_gain)
+        };
+        let time = |m: Option<Mark>| m.map_or(-1.0, |m| m.time);
+        let dist = |m: Option<Mark>| m.map_or(-1.0, |m| m.distance);
+        Outputs {
+            v_ref: r.speed,
+            t_ref,
+            t_brake,
+            t_request: request,
+            grade: r.grade,
+            segment: state.segment,
+            finished: state.finished.is_some(),
+            break_off: state.break_off.is_some(),
+            distance: state.distance,
+            t_depleted: time(state.depleted),
+            s_depleted: dist(state.depleted),
+            t_break_off: time(state.break_off),
+            s_break_off: dist(state.break_off),
+            t_finished: time(state.finished),
+            s_finished: dist(state.finished),
+        }
+    }
+
+    /// Advances `state` by `dt` with the inputs held.
+    ///
+    /// At the step's start (a communication point) the held inputs are examined: a first
+    /// `depleted` is recorded (and finishes the procedure if `stop_on` says so); in an
+    /// automatic CSS_M hold the ramp down starts when
+    /// `soc - (DS1's SOC drop + SOC per metre of the hold so far x ramp-down distance)
+    /// <= css_energy_fraction`, i.e. when the estimate says that fraction will be left at
+    /// the start of CSS_E (DS2 is taken to draw what DS1 drew). Inside the step the pieces
+    /// end at every breakpoint of `v_ref`, every tolerance-band crossing of `v - v_ref`,
+    /// segment ends and the located break-off time.
+    pub fn step(&self, state: &mut State, inputs: &Inputs, dt: f64) -> StepOutcome {
+        let p = &self.params;
+        if !(dt >= 0.0 && dt.is_finite()) {
+            return StepOutcome::Err(format!("step size {dt} s is not a finite value >= 0"));
+        }
+        if !(inputs.v.is_finite() && inputs.soc.is_finite()) {
+            return StepOutcome::Err(format!(
+                "inputs v = {} m/s, soc = {} must be finite",
+                inputs.v, inputs.soc
+            ));
+        }
+        let stop = |state: &State| match state.finished {
+            Some(m) if p.stop_on_finish => Some(StepOutcome::Stop { time: m.time }),
+            _ => None,
+        };
+        if let Some(outcome) = stop(state) {
+            return outcome;
+        }
+        if inputs.depleted && state.depleted.is_none() {
+            state.depleted = Some(self.mark(state));
+            if p.stop_on.on_depletion() {
+                self.finish(state, inputs.v);
+            }
+        }
+        if p.procedure == Procedure::Stp && state.ds1_soc_start.is_none() {
+            state.ds1_soc_start = Some(inputs.soc);
+        }
+        self.decide_css_m_end(state, inputs.soc);
+
+        let t_end = state.time + dt;
+        let mut budget = MAX_EVENTS_PER_STEP;
+        loop {
+            if !self.advance_segments(state, inputs, &mut budget) {
+                return too_many_events(dt);
+            }
+            if let Some(outcome) = stop(state) {
+                return outcome;
+            }
+            let remaining = t_end - state.time;
+            if remaining <= 0.0 {
+                break;
+            }
+            budget = match budget.checked_sub(1) {
+                Some(b) => b,
+                None => return too_many_events(dt),
+            };
+            self.integrate_piece(state, inputs, remaining, t_end);
+        }
+        let finite = [state.integral, state.filter, state.distance, state.time];
+        if finite.iter().all(|x| x.is_finite()) {
+            StepOutcome::Continue
+        } else {
+            StepOutcome::Err(format!(
+                "non-finite driver state at t = {} s (integral {}, filter {})",
+                state.time, state.integral, state.filter
+            ))
+        }
+    }
+
+    /// Integrates one piece on which `v_ref` is linear and the break-off status constant.
+    fn integrate_piece(&self, state: &mut State, inputs: &Inputs, remaining: f64, t_end: f64) {
+        let p = &self.params;
+        let r = self.reference(state);
+        let mut tau = remaining.min(r.to_breakpoint.max(0.0));
+
+        // Break-off: d(t) = v - v_ref(t) is linear on the piece; cut it where |d| crosses
+        // the tolerance, so that the piece is entirely inside or outside the band.
+        let monitoring = state.finished.is_none();
+        let tol = p.break_off_tolerance;
+        let d0 = inputs.v - r.speed;
+        if monitoring && r.slope != 0.0 {
+            for band_edge in [tol, -tol] {
+                let crossing = (band_edge - d0) / -r.slope;
+                if crossing > SNAP {
+                    tau = tau.min(crossing);
+                }
+            }
+        }
+        let outside = monitoring && (d0 - r.slope * 0.5 * tau).abs() > tol;
+        let mut latch = false;
+        if outside && state.break_off.is_none() {
+            let left = (p.break_off_duration - state.deviation_time).max(0.0);
+            if left <= tau {
+                tau = left;
+                latch = true;
+            }
+        }
+
+        self.integrate_pid(state, inputs.v, r.speed, r.slope, tau);
+        state.distance += inputs.v * tau;
+        state.time = if tau >= remaining {
+            t_end
+        } else {
+            state.time + tau
+        };
+        state.deviation_time = if outside {
+            state.deviation_time + tau
+        } else {
+            0.0
+        };
+        if latch {
+            state.break_off = Some(self.mark(state));
+            if p.stop_on.on_break_off() {
+                self.finish(state, inputs.v);
+            }
+        }
+    }
+
+    /// Exact PID state update over `tau` for `e(t) = e0 + slope t`.
+    fn integrate_pid(&self, state: &mut State, v: f64, v_ref: f64, slope: f64, tau: f64) {
+        let p = &self.params;
+        let e0 = v_ref - v;
+        let e1 = e0 + slope * tau;
+        // x(t) = e(t) - slope T_f + (x0 - e0 + slope T_f) exp(-t / T_f); keep e - x directly
+        // to avoid cancellation.
+        let decay = (-tau / p.t_f).exp();
+        let lag = slope * p.t_f - (state.filter - e0 + slope * p.t_f) * decay;
+        let increment = 0.5 * tau * (e0 + e1);
+        let candidate = p.kp * e1 + p.ki * (state.integral + increment) + p.kd * lag / p.t_f;
+        let winding_up = (candidate > p.t_max && increment > 0.0)
+            || (candidate < -p.t_gen_max && increment < 0.0);
+        if !winding_up {
+            state.integral += increment;
+        }
+        state.filter = e1 - lag;
+    }
+
+    /// Starts every segment whose predecessor has ended by `state.time` (several when
+    /// segments are very short). Returns false when the event budget is exhausted.
+    fn advance_segments(&self, state: &mut State, inputs: &Inputs, budget: &mut usize) -> bool {
+        while state.finished.is_none() {
+            let Some(length) = self.segment_length(state) else {
+                return true;
+            };
+            if state.time - state.segment_start < length - SNAP {
+                return true;
+            }
+            *budget = match budget.checked_sub(1) {
+                Some(b) => b,
+                None => return false,
+            };
+            let end = state.segment_start + length;
+            let next = state.segment.saturating_add(1);
+            match self.params.segment_kind(next) {
+                None => {
+                    state.finished = Some(Mark {
+                        time: end,
+                        distance: state.distance,
+                    });
+                    self.finish_controller(state, inputs.v);
+                }
+                Some(kind) => {
+                    state.segment = next;
+                    state.segment_start = end;
+                    state.css_hold_ref = None;
+                    state.css_hold_end = None;
+                    if kind == SegmentKind::CssM {
+                        state.ds1_soc_end = Some(inputs.soc);
+                        if self.params.css_m_duration > 0.0 {
+                            state.css_hold_end =
+                                Some(self.params.ramp_up_time() + self.params.css_m_duration);
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Length of the running segment, s; `None` while unknown or unbounded.
+    fn segment_length(&self, state: &State) -> Option<f64> {
+        let p = &self.params;
+        match p.segment_kind(state.segment)? {
+            SegmentKind::Wltc => Some(p.wltc_end()),
+            SegmentKind::City => Some(WLTC_MEDIUM_END_S),
+            SegmentKind::Custom => self.custom.as_ref().map(Trace::duration),
+            SegmentKind::CssM => state.css_hold_end.map(|h| h + p.ramp_down_time()),
+            SegmentKind::CssE => None,
+        }
+    }
+
+    /// The reference speed at `state.time` and how long it stays linear.
+    fn reference(&self, state: &State) -> Reference {
+        let p = &self.params;
+        if state.finished.is_some() {
+            return STANDSTILL;
+        }
+        let Some(kind) = p.segment_kind(state.segment) else {
+            return STANDSTILL;
+        };
+        // A new segment may start up to SNAP after the located end: never look before it.
+        let elapsed = (state.time - state.segment_start).max(0.0);
+        let on_trace = |trace: Option<&Trace>, length: f64| {
+            let Some(trace) = trace else {
+                return STANDSTILL;
+            };
+            let s = trace.sample(elapsed, SNAP);
+            Reference {
+                speed: s.speed,
+                slope: s.slope,
+                grade: s.grade,
+                to_breakpoint: s.to_breakpoint.min(length - elapsed),
+            }
+        };
+        let ramp_up = p.ramp_up_time();
+        match kind {
+            SegmentKind::Wltc => on_trace(Some(&self.wltc), p.wltc_end()),
+            SegmentKind::City => on_trace(Some(&self.wltc), WLTC_MEDIUM_END_S),
+            SegmentKind::Custom => {
+                let trace = self.custom.as_ref();
+                on_trace(trace, trace.map_or(0.0, Trace::duration))
+            }
+            SegmentKind::CssM | SegmentKind::CssE if elapsed < ramp_up - SNAP => Reference {
+                speed: bounded(p.ramp_accel * elapsed, 0.0, p.css_speed),
+                slope: p.ramp_accel,
+                grade: 0.0,
+                to_breakpoint: ramp_up - elapsed,
+            },
+            SegmentKind::CssM | SegmentKind::CssE => match state.css_hold_end {
+                Some(hold_end) if elapsed >= hold_end - SNAP => {
+                    let down = elapsed - hold_end;
+                    Reference {
+                        speed: bounded(p.css_speed - p.ramp_decel * down, 0.0, p.css_speed),
+                        slope: -p.ramp_decel,
+                        grade: 0.0,
+                        to_breakpoint: p.ramp_down_time() - down,
+                    }
+                }
+                hold_end => Reference {
+                    speed: p.css_speed,
+                    slope: 0.0,
+                    grade: 0.0,
+                    to_breakpoint: hold_end.map_or(f64::INFINITY, |h| h - elapsed),
+                },
+            },
+        }
+    }
+
+    /// The automatic end of the CSS_M hold (see [`Driver::step`]).
+    fn decide_css_m_end(&self, state: &mut State, soc: f64) {
+        let p = &self.params;
+        let in_auto_hold = state.finished.is_none()
+            && p.segment_kind(state.segment) == Some(SegmentKind::CssM)
+            && state.css_hold_end.is_none()
+            && state.time - state.segment_start >= p.ramp_up_time() - SNAP;
+        if !in_auto_hold {
+            return;
+        }
+        let start = *state.css_hold_ref.get_or_insert(SocMark {
+            soc,
+            distance: state.distance,
+        });
+        let ds1_drop = match (state.ds1_soc_start, state.ds1_soc_end) {
+            (Some(a), Some(b)) => a - b,
+            _ => 0.0,
+        };
+        let held = state.distance - start.distance;
+        let soc_per_metre = if held > 0.0 {
+            ((start.soc - soc) / held).max(0.0)
+        } else {
+            0.0
+        };
+        let ramp_down_distance = 0.5 * p.css_speed * p.ramp_down_time();
+        let left_at_css_e = soc - (ds1_drop + soc_per_metre * ramp_down_distance);
+        if left_at_css_e <= p.css_energy_fraction {
+            let elapsed = state.time - state.segment_start;
+            state.css_hold_end = Some(elapsed.max(p.ramp_up_time()));
+        }
+    }
+
+    fn mark(&self, state: &State) -> Mark {
+        Mark {
+            time: state.time,
+            distance: state.distance,
+        }
+    }
+
+    /// Finishes the procedure now (an end condition).
+    fn finish(&self, state: &mut State, v: f64) {
+        if state.finished.is_none() {
+            state.finished = Some(self.mark(state));
+            self.finish_controller(state, v);
+        }
+    }
+
+    /// From now on v_ref = 0: restart the PID so that neither a wound integral nor the
+    /// jump of v_ref kicks the car (the derivative starts at 0).
+    fn finish_controller(&self, state: &mut State, v: f64) {
+        state.integral = 0.0;
+        state.filter = -v;
+        state.deviation_time = 0.0;
+    }
+}
+
+fn too_many_events(dt: f64) -> StepOutcome {
+    StepOutcome::Err(format!(
+        "more than {MAX_EVENTS_PER_STEP} trace breakpoints or segment changes in one step \
+         of {dt} s: reduce solver.max_step or check the trace"
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wltc() -> Trace {
+        parse_trace(
+            include_str!("../resources/wltc_class3b.csv"),
+            WLTC_CLASS3B_FILE,
+        )
+        .unwrap()
+    }
+
+    fn custom_driver(params: Params, text: &str) -> Driver {
+        let params = Params {
+            procedure: Procedure::Custom,
+            cycle_file: "c.csv".into(),
+            ..params
+        };
+        let trace = parse_trace(text, "c.csv").unwrap();
+        Driver::new(params, wltc(), Some(trace)).unwrap()
+    }
+
+    fn inputs(v: f64, soc: f64) -> Inputs {
+        Inputs {
+            v,
+            soc,
+            depleted: false,
+        }
+    }
+
+    #[test]
+    fn limiter_truth_table() {
+        let (regen, gain) = (0.96, 2.0);
+        // (request, v, soc) -> (motor, brake)
+        let table = [
+            ((150.0, 10.0, 0.5), (150.0, 0.0)),   // drive
+            ((150.0, 10.0, 0.99), (150.0, 0.0)),  // drive at high SOC
+            ((150.0, -1.0, 0.5), (150.0, 0.0)),   // drive whatever v
+            ((-150.0, 10.0, 0.5), (-150.0, 0.0)), // regenerate below soc_regen
+            ((-150.0, 0.0, 0.5), (-150.0, 0.0)),  // v = 0 counts as v >= 0
+            ((-150.0, 10.0, 0.96), (0.0, 300.0)), // at soc_regen: friction brake
+            ((-150.0, 10.0, 1.0), (0.0, 300.0)),  // above: friction brake
+            ((-150.0, -0.1, 0.5), (0.0, 0.0)),    // v < 0: neither
+            ((-150.0, -0.1, 1.0), (0.0, 0.0)),
+            ((0.0, 10.0, 0.5), (0.0, 0.0)), // no request
+            ((0.0, 10.0, 1.0), (0.0, 0.0)),
+            ((f64::NAN, 10.0, 0.5), (0.0, 0.0)),
+        ];
+        for ((request, v, soc), want) in table {
+            assert_eq!(
+                limit_torque(request, v, soc, regen, gain),
+                want,
+                "request {request}, v {v}, soc {soc}"
+            );
+        }
+    }
+
+    /// The exact piecewise integration against the closed form for a ramp reference and
+    /// held v: e = s t - v, x = e - s T + (x0 - e0 + s T) exp(-t / T), I = s t^2 / 2 - v t.
+    #[test]
+    fn pid_matches_the_closed_form_for_a_ramp() {
+        let params = Params {
+            kp: 10.0,
+            ki: 2.0,
+            kd: 3.0,
+            t_f: 0.3,
+            t_max: 1e6,
+            t_gen_max: 1e6,
+            max_step: 1.0,
+            ..Params::default()
+        };
+        let d = custom_driver(params, "time_s,speed_mps\n0,0\n100,50\n");
+        let (s, v, tf) = (0.5, 1.0, 0.3);
+        let held = inputs(v, 0.5);
+        let mut state = d.initial_state(0.0);
+        for k in 1..=40 {
+            // Steps of 0.25 s, almost one T_f: an explicit integrator would be far off.
+            assert_eq!(d.step(&mut state, &held, 0.25), StepOutcome::Continue);
+            let t = 0.25 * k as f64;
+            let e = s * t - v;
+            let x = e - s * tf + (0.0 - (-v) + s * tf) * (-t / tf).exp();
+            let integral = 0.5 * s * t * t - v * t;
+            let u = 10.0 * e + 2.0 * integral + 3.0 * (e - x) / tf;
+            // Values up to ~1e3 from a handful of operations: rounding ~1e-12.
+            assert!((state.filter - x).abs() < 1e-9, "x at {t}");
+            assert!((state.integral - integral).abs() < 1e-9, "I at {t}");
+            assert!(
+                (d.outputs(&state, &held).t_request - u).abs() < 1e-9,
+                "u at {t}"
+            );
+        }
+    }
+
+    /// Kinks of v_ref inside the steps: compare with an independent fine explicit
+    /// integration (RK4 for the filter, trapezoid for the integral, dt = 1e-4 s).
+    #[test]
+    fn pid_is_exact_across_breakpoints_inside_a_step() {
+        let params = Params {
+            kp: 10.0,
+            ki: 2.0,
+            kd: 3.0,
+            t_f: 0.05,
+            t_max: 1e6,
+            t_gen_max: 1e6,
+            max_step: 1.0,
+            ..Params::default()
+        };
+        let text = "time_s,speed_mps\n0,0\n1.3,1\n2,0.2\n5,3\n";
+        let d = custom_driver(params, text);
+        let trace = parse_trace(text, "c.csv").unwrap();
+        let v = 0.4;
+        let mut state = d.initial_state(0.0);
+        let steps = 7;
+        for _ in 0..steps {
+            // 0.7 s steps: kinks at 1.3 and 2.0 s fall inside the 2nd and 3rd steps.
+            assert_eq!(
+                d.step(&mut state, &inputs(v, 0.5), 0.7),
+                StepOutcome::Continue
+            );
+        }
+        let error = |t: f64| trace.sample(t, 0.0).speed - v;
+        let (mut x, mut integral, dt) = (0.0_f64, 0.0_f64, 1e-4);
+        let n = (0.7 * steps as f64 / dt).round() as usize;
+        let f = |t: f64, x: f64| (error(t) - x) / 0.05;
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let k1 = f(t, x);
+            let k2 = f(t + dt / 2.0, x + dt / 2.0 * k1);
+            let k3 = f(t + dt / 2.0, x + dt / 2.0 * k2);
+            let k4 = f(t + dt, x + dt * k3);
+            x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            integral += 0.5 * dt * (error(t) + error(t + dt));
+        }
+        // RK4 with dt / T_f = 2e-3 is ~1e-12 accurate on smooth pieces; its steps straddle
+        // the two kinks, where it loses O(dt^2 |slope change|) ~ 1e-8 each.
+        assert!((state.filter - x).abs() < 1e-7, "{} vs {x}", state.filter);
+        assert!((state.integral - integral).abs() < 1e-7);
+    }
+
+    #[test]
+    fn torque_outputs_feed_through_from_v_and_soc() {
+        let d = Driver::new(Params::default(), wltc(), None).unwrap();
+        let state = d.initial_state(0.0);
+        let low = d.outputs(&state, &inputs(0.001, 0.5));
+        let high = d.outputs(&state, &inputs(0.002, 0.5));
+        // dT/dv = -(Kp + Kd / T_f) = -2700 N.m per m/s while unsaturated (1e-9: rounding).
+        let slope = (high.t_request - low.t_request) / 0.001;
+        assert!((slope + 2700.0).abs() < 1e-6, "{slope}");
+        assert_eq!(low.t_ref, low.t_request);
+        // Same request at a full battery: friction brake instead of regeneration.
+        let full = d.outputs(&state, &inputs(0.001, 0.97));
+        assert_eq!((full.t_ref, full.t_brake), (0.0, -2.0 * low.t_request));
+        // v_ref and the other state outputs do not depend on the inputs.
+        assert_eq!(
+            (low.v_ref, low.grade, low.segment),
+            (full.v_ref, full.grade, full.segment)
+        );
+    }
+
+    /// A point-mass car (no drag) asked to jump from 0 to 25 m/s saturates the drive for
+    /// ~6 s. The same loop with a textbook PID without anti-windup (run alongside as the
+    /// contrast) winds its integral up to tens of metres and overshoots by metres per
+    /// second; ours freezes the integral while saturated.
+    #[test]
+    fn saturated_run_does_not_wind_up() {
+        let params = Params {
+            max_step: 0.01,
+            ..Params::default()
+        };
+        let d = custom_driver(params.clone(), "time_s,speed_mps\n0,0\n0.1,25\n60,25\n");
+        let (mass, radius, h) = (686.0, 0.3172, 0.01);
+        let car = |v: f64, out_t_ref: f64, t_brake: f64| {
+            (v + h * (2.0 * out_t_ref - t_brake) / radius / mass).max(0.0)
+        };
+        let mut state = d.initial_state(0.0);
+        let mut v = 0.0_f64;
+        let (mut v_max, mut saturated_for, mut integral_while_saturated) = (0.0_f64, 0.0, 0.0_f64);
+        // The contrast: u = Kp e + Ki I + Kd D, I += e h unconditionally.
+        let (mut v_naive, mut i_naive, mut x_naive, mut v_naive_max) = (0.0_f64, 0.0, 0.0, 0.0_f64);
+        for k in 0..6000 {
+            let inp = inputs(v, 0.5);
+            let out = d.outputs(&state, &inp);
+            if out.t_request == params.t_max {
+                saturated_for += h;
+                integral_while_saturated = integral_while_saturated.max(state.integral.abs());
+            }
+            assert_eq!(d.step(&mut state, &inp, h), StepOutcome::Continue);
+            v = car(v, out.t_ref, out.t_brake);
+            v_max = v_max.max(v);
+
+            let e = (250.0 * k as f64 * h).min(25.0) - v_naive;
+            let u = 200.0 * e + 100.0 * i_naive + 25.0 * (e - x_naive) / 0.01;
+            let (t_ref, t_brake) = limit_torque(u.clamp(-400.0, 400.0), v_naive, 0.5, 0.96, 2.0);
+            i_naive += e * h;
+            x_naive = e + (x_naive - e) * (-h / 0.01_f64).exp();
+            v_naive = car(v_naive, t_ref, t_brake);
+            v_naive_max = v_naive_max.max(v_naive);
+        }
+        assert!(
+            saturated_for > 5.0,
+            "the run must saturate: {saturated_for} s"
+        );
+        // The contrast overshoots by 18 m/s.
+        assert!(
+            v_naive_max - 25.0 > 5.0,
+            "contrast overshoot {}",
+            v_naive_max - 25.0
+        );
+        // Frozen while saturated: already the first step ends saturated, so the integral
+        // never moves from 0 until the drive leaves saturation.
+        assert_eq!(integral_while_saturated, 0.0);
+        // What is left is the unsaturated loop's own overshoot from the ~2 m/s error at
+        // which the drive leaves saturation (0.39 m/s seen); 0.5 m/s keeps a margin while
+        // any windup shows as metres per second.
+        assert!(v_max - 25.0 < 0.5, "overshoot {}", v_max - 25.0);
+        // Settles: at rest error 0 and I -> 0 (no drag to hold); 1e-3 m/s after 60 s.
+        assert!((v - 25.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn defaults_are_valid_and_every_range_is_checked() {
+        assert_eq!(Params::default().validate(), Ok(()));
+        type Edit = fn(&mut Params);
+        let cases: [(Edit, &str); 22] = [
+            (
+                |p| p.css_speed = 0.0,
+                "css_speed = 0 is out of range: must be > 0 m/s",
+            ),
+            (
+                |p| p.css_speed = f64::NAN,
+                "css_speed = NaN is out of range: must be finite",
+            ),
+            (
+                |p| p.css_m_duration = -1.0,
+                "css_m_duration = -1 is out of range: must be >= 0 s (0 = automatic)",
+            ),
+            (
+                |p| p.css_energy_fraction = 1.0,
+                "css_energy_fraction = 1 is out of range: must be in [0, 1)",
+            ),
+            (
+                |p| p.css_energy_fraction = -0.1,
+                "css_energy_fraction = -0.1 is out of range: must be in [0, 1)",
+            ),
+            (
+                |p| p.kp = -1.0,
+                "Kp = -1 is out of range: must be >= 0 N.m/(m/s)",
+            ),
+            (
+                |p| p.ki = -1.0,
+                "Ki = -1 is out of range: must be >= 0 N.m/m",
+            ),
+            (
+                |p| p.kd = f64::INFINITY,
+                "Kd = inf is out of range: must be finite",
+            ),
+            (|p| p.t_f = 0.0, "T_f = 0 is out of range: must be > 0 s"),
+            (
+                |p| p.t_max = 0.0,
+                "T_max = 0 is out of range: must be > 0 N.m",
+            ),
+            (
+                |p| p.t_gen_max = -5.0,
+                "T_gen_max = -5 is out of range: must be > 0 N.m",
+            ),
+            (
+                |p| p.soc_regen = 1.5,
+                "soc_regen = 1.5 is out of range: must be in [0, 1]",
+            ),
+            (
+                |p| p.brake_gain = -2.0,
+                "brake_gain = -2 is out of range: must be >= 0 ",
+            ),
+            (
+                |p| p.break_off_tolerance = 0.0,
+                "break_off.tolerance = 0 is out of range: must be > 0 m/s",
+            ),
+            (
+                |p| p.break_off_duration = -1.0,
+                "break_off.duration = -1 is out of range: must be >= 0 s",
+            ),
+            (
+                |p| p.ramp_accel = 0.0,
+                "ramp.accel = 0 is out of range: must be > 0 m/s2",
+            ),
+            (
+                |p| p.ramp_decel = -1.0,
+                "ramp.decel = -1 is out of range: must be > 0 m/s2",
+            ),
+            (
+                |p| p.max_step = 0.0,
+                "solver.max_step = 0 is out of range: must be > 0 s",
+            ),
+            (
+                |p| p.ramp_accel = 1e-310,
+                "ramp.accel = 1e-310 is out of range: css_speed / ramp.accel must be a finite \
+                 ramp time",
+            ),
+            (
+                |p| p.t_f = 1e-320,
+                "T_f = 1e-320 is out of range: Kd / T_f must be finite",
+            ),
+            (
+                |p| p.procedure = Procedure::Custom,
+                "cycle_file = \"\" is out of range: procedure = custom needs a cycle file",
+            ),
+            (
+                |p| {
+                    p.procedure = Procedure::Custom;
+                    p.cycle_file = "  ".into();
+                },
+                "cycle_file = \"\" is out of range: procedure = custom needs a cycle file",
+            ),
+        ];
+        for (edit, want) in cases {
+            let mut p = Params::default();
+            edit(&mut p);
+            assert_eq!(p.validate(), Err(want.to_string()));
+            assert_eq!(Driver::new(p, wltc(), None), Err(want.to_string()));
+        }
+    }
+
+    #[test]
+    fn driver_needs_the_traces_its_procedure_uses() {
+        let custom = Params {
+            procedure: Procedure::Custom,
+            cycle_file: "mine.csv".into(),
+            ..Params::default()
+        };
+        assert_eq!(
+            Driver::new(custom, wltc(), None),
+            Err("cycle_file = \"mine.csv\": procedure = custom needs its trace".to_string())
+        );
+        let short = parse_trace("time_s,speed_kmh\n0,0\n1500,0\n", "short.csv").unwrap();
+        let wltc_proc = Params {
+            procedure: Procedure::Wltc,
+            ..Params::default()
+        };
+        assert_eq!(
+            Driver::new(wltc_proc.clone(), short.clone(), None),
+            Err("wltc_class3b.csv: the trace lasts 1500 s, the procedure needs 1800 s".into())
+        );
+        // Three phases fit in 1500 s.
+        let three = Params {
+            extra_high: false,
+            ..wltc_proc
+        };
+        assert!(Driver::new(three, short, None).is_ok());
+    }
+
+    #[test]
+    fn bad_steps_are_errors_not_panics() {
+        let d = Driver::new(Params::default(), wltc(), None).unwrap();
+        let mut state = d.initial_state(0.0);
+        for (v, soc, dt) in [
+            (f64::NAN, 0.5, 0.1),
+            (1.0, f64::INFINITY, 0.1),
+            (1.0, 0.5, -0.1),
+            (1.0, 0.5, f64::NAN),
+        ] {
+            let outcome = d.step(&mut state, &inputs(v, soc), dt);
+            assert!(matches!(outcome, StepOutcome::Err(_)), "{outcome:?}");
+        }
+        assert_eq!(state, d.initial_state(0.0));
+        // Zero-length steps are fine and change nothing.
+        assert_eq!(
+            d.step(&mut state, &inputs(1.0, 0.5), 0.0),
+            StepOutcome::Continue
+        );
+        assert_eq!(state.time, 0.0);
+        // A custom trace with points 1e-9 s apart, repeated, cannot hang a step: it ends
+        // with an error once the event budget is spent.
+        let tiny = custom_driver(
+            Params {
+                repeat: true,
+                ..Params::default()
+            },
+            "time_s,speed_mps\n0,0\n0.000000001,0\n",
+        );
+        let mut state = tiny.initial_state(0.0);
+        let outcome = tiny.step(&mut state, &inputs(0.0, 0.5), 0.01);
+        assert!(matches!(outcome, StepOutcome::Err(_)), "{outcome:?}");
+    }
+}

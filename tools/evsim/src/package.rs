@@ -26,6 +26,7 @@ impl FmuCrate {
 pub const FMUS: &[FmuCrate] = &[
     FmuCrate { package: "fmu-battery", model_identifier: "Battery" },
     FmuCrate { package: "fmu-vehicle", model_identifier: "Vehicle" },
+    FmuCrate { package: "fmu-driver", model_identifier: "Driver" },
 ];
 
 pub fn workspace_root() -> PathBuf {

@@ -1,0 +1,551 @@
+//! Speed traces: the shipped WLTC and custom CSV traces.
+//!
+//! # CSV format
+//! UTF-8 text, one record per line, fields separated by commas (spaces around a field are
+//! ignored, `\r\n` line ends and a leading byte-order mark are accepted). Blank lines and
+//! lines starting with `#` are skipped (they still count for line numbers).
+//! The first other line is the header; its column names carry the units:
+//!
+//! | column | accepted names | unit |
+//! |---|---|---|
+//! | 1, time | `time_s` or `time` | s |
+//! | 2, speed | `speed_kmh` or `speed_mps` | km/h or m/s |
+//! | 3, grade (optional) | `grade_percent` or `grade_rad` | % (100 * rise/run) or rad |
+//!
+//! Names are case-insensitive. Every data row has as many fields as the header; times are
+//! finite and strictly increasing (the first time need not be 0: the trace is played from
+//! its first point), speeds finite and >= 0, grades finite. At least two rows are needed.
+//! The speed is linearly interpolated between rows, and so is the grade.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// File name of the shipped WLTC class 3b trace inside the FMU's `resources/`.
+pub const WLTC_CLASS3B_FILE: &str = "wltc_class3b.csv";
+
+/// Ends of the WLTC class 3b phases, seconds from the start of the trace (UN GTR No. 15):
+/// low 0-589, medium 589-1022, high 1022-1477, extra high 1477-1800. They are properties
+/// of the regulation's trace, not model parameters.
+pub const WLTC_LOW_END_S: f64 = 589.0;
+pub const WLTC_MEDIUM_END_S: f64 = 1022.0;
+pub const WLTC_HIGH_END_S: f64 = 1477.0;
+pub const WLTC_EXTRA_HIGH_END_S: f64 = 1800.0;
+
+/// A piecewise-linear speed (and grade) trace, SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Trace {
+    /// Times, s, strictly increasing, at least two.
+    time: Vec<f64>,
+    /// Speeds, m/s, >= 0.
+    speed: Vec<f64>,
+    /// Road grade, rad (all zero when the file has no grade column).
+    grade: Vec<f64>,
+}
+
+/// Where a trace is sampled: the value, its slope, and how long it stays linear.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceSample {
+    /// Speed, m/s.
+    pub speed: f64,
+    /// d speed / dt on the current linear piece, m/s^2.
+    pub slope: f64,
+    /// Grade, rad.
+    pub grade: f64,
+    /// Time from the sample to the next breakpoint (or the trace end), s.
+    pub to_breakpoint: f64,
+}
+
+impl Trace {
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    /// Never true for a parsed trace (at least two points); here for clippy's sake.
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+
+    /// Times as given in the file, s.
+    pub fn times(&self) -> &[f64] {
+        &self.time
+    }
+
+    /// Speeds, m/s.
+    pub fn speeds(&self) -> &[f64] {
+        &self.speed
+    }
+
+    /// Grades, rad.
+    pub fn grades(&self) -> &[f64] {
+        &self.grade
+    }
+
+    /// Last time minus first time, s.
+    pub fn duration(&self) -> f64 {
+        match (self.time.first(), self.time.last()) {
+            (Some(first), Some(last)) => last - first,
+            _ => 0.0,
+        }
+    }
+
+    /// Samples the trace `elapsed` seconds after its first point. A breakpoint closer than
+    /// `snap` seconds ahead counts as passed, so callers stepping to breakpoints make
+    /// progress despite rounding. Outside the trace the end values are held (slope 0).
+    pub fn sample(&self, elapsed: f64, snap: f64) -> TraceSample {
+        let n = self.time.len().min(self.speed.len()).min(self.grade.len());
+        let hold = |i: usize| TraceSample {
+            speed: self.speed.get(i).copied().unwrap_or(0.0),
+            slope: 0.0,
+            grade: self.grade.get(i).copied().unwrap_or(0.0),
+            to_breakpoint: f64::INFINITY,
+        };
+        let Some(&t_first) = self.time.first() else {
+            return hold(0);
+        };
+        if n < 2 {
+            return hold(0);
+        }
+        let t = t_first + elapsed;
+        if t + snap < t_first {
+            return TraceSample {
+                to_breakpoint: t_first - t,
+                ..hold(0)
+            };
+        }
+        // Index of the piece [time[i], time[i + 1]] that holds t (breakpoints within snap
+        // ahead are treated as passed).
+        let after = self.time[..n].partition_point(|&ti| ti <= t + snap);
+        if after >= n {
+            return hold(n - 1);
+        }
+        let i = after.saturating_sub(1);
+        let (t0, t1) = (self.time[i], self.time[i + 1]);
+        let span = t1 - t0;
+        let fraction = (t - t0) / span;
+        let lerp = |v: &[f64]| v[i] + (v[i + 1] - v[i]) * fraction;
+        TraceSample {
+            speed: lerp(&self.speed),
+            slope: (self.speed[i + 1] - self.speed[i]) / span,
+            grade: lerp(&self.grade),
+            to_breakpoint: t1 - t,
+        }
+    }
+}
+
+/// A number for a message: plain (`12`, `0.5`) unless tiny or huge (`1e-310`).
+pub(crate) fn show(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// A refused trace file: which file, which line (1-based) and what is wrong.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceError {
+    pub file: String,
+    pub line: usize,
+    pub kind: TraceErrorKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum TraceErrorKind {
+    /// No header line (the file is empty or holds only blank and comment lines).
+    Empty,
+    /// The header's column names are not the accepted ones.
+    BadHeader { header: String },
+    /// A data row has a different number of fields than the header.
+    ColumnCount { found: usize, expected: usize },
+    /// A field is not a number.
+    NotANumber { column: String, text: String },
+    /// A field parses to NaN or an infinity.
+    NotFinite { column: String, text: String },
+    /// A time is not greater than the previous one.
+    TimeNotIncreasing { time: f64, previous: f64 },
+    /// A speed is below zero (reverse driving is not modelled).
+    NegativeSpeed { text: String, unit: String },
+    /// Fewer than two data rows.
+    TooFewPoints { found: usize },
+}
+
+impl fmt::Display for TraceErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Empty => write!(
+                f,
+                "the file has no header line (expected e.g. time_s,speed_kmh)"
+            ),
+            Self::BadHeader { header } => write!(
+                f,
+                "bad header \"{header}\": expected time_s or time, then speed_kmh or \
+                 speed_mps, then optionally grade_percent or grade_rad"
+            ),
+            Self::ColumnCount { found, expected } => {
+                write!(f, "{found} columns where the header has {expected}")
+            }
+            Self::NotANumber { column, text } => write!(f, "{column} \"{text}\" is not a number"),
+            Self::NotFinite { column, text } => write!(f, "{column} {text} is not finite"),
+            Self::TimeNotIncreasing { time, previous } => write!(
+                f,
+                "time {} is not greater than the previous time {}",
+                show(*time),
+                show(*previous)
+            ),
+            Self::NegativeSpeed { text, unit } => {
+                write!(f, "speed {text} {unit} is negative (must be >= 0)")
+            }
+            Self::TooFewPoints { found } => {
+                write!(f, "{found} data row(s), a trace needs at least 2")
+            }
+        }
+    }
+}
+
+impl fmt::Display for TraceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: {}", self.file, self.line, self.kind)
+    }
+}
+
+impl std::error::Error for TraceError {}
+
+#[derive(Clone, Copy)]
+enum SpeedUnit {
+    Kmh,
+    Mps,
+}
+
+#[derive(Clone, Copy)]
+enum GradeUnit {
+    Percent,
+    Rad,
+}
+
+fn parse_header(fields: &[&str]) -> Option<(SpeedUnit, Option<GradeUnit>)> {
+    let names: Vec<String> = fields.iter().map(|s| s.to_ascii_lowercase()).collect();
+    let time_ok = matches!(names.first().map(String::as_str), Some("time_s" | "time"));
+    let speed = match names.get(1).map(String::as_str) {
+        Some("speed_kmh") => SpeedUnit::Kmh,
+        Some("speed_mps") => SpeedUnit::Mps,
+        _ => return None,
+    };
+    let grade = match names.get(2).map(String::as_str) {
+        None => None,
+        Some("grade_percent") => Some(GradeUnit::Percent),
+        Some("grade_rad") => Some(GradeUnit::Rad),
+        Some(_) => return None,
+    };
+    (time_ok && names.len() <= 3).then_some((speed, grade))
+}
+
+/// Parses a trace file's text (format in the module documentation). `file_name` only
+/// labels the errors.
+pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
+    let error = |line: usize, kind: TraceErrorKind| TraceError {
+        file: file_name.to_string(),
+        line,
+        kind,
+    };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut records = text
+        .lines()
+        .enumerate()
+        .map(|(i, raw)| (i + 1, raw.trim()))
+        .filter(|(_, line)| !line.is_empty() && !line.starts_with('#'));
+
+    let Some((header_line, header)) = records.next() else {
+        return Err(error(text.lines().count().max(1), TraceErrorKind::Empty));
+    };
+    let header_fields: Vec<&str> = header.split(',').map(str::trim).collect();
+    let (speed_unit, grade_unit) = parse_header(&header_fields).ok_or_else(|| {
+        error(
+            header_line,
+            TraceErrorKind::BadHeader {
+                header: header.to_string(),
+            },
+        )
+    })?;
+    let columns = header_fields.len();
+    let column_names = ["time", "speed", "grade"];
+
+    let mut trace = Trace {
+        time: Vec::new(),
+        speed: Vec::new(),
+        grade: Vec::new(),
+    };
+    let mut last_line = header_line;
+    for (line_no, line) in records {
+        last_line = line_no;
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != columns {
+            return Err(error(
+                line_no,
+                TraceErrorKind::ColumnCount {
+                    found: fields.len(),
+                    expected: columns,
+                },
+            ));
+        }
+        let mut values = [0.0_f64; 3];
+        for ((value, text), name) in values.iter_mut().zip(&fields).zip(column_names) {
+            let parsed: f64 = text.parse().map_err(|_| {
+                error(
+                    line_no,
+                    TraceErrorKind::NotANumber {
+                        column: name.to_string(),
+                        text: text.to_string(),
+                    },
+                )
+            })?;
+            if !parsed.is_finite() {
+                return Err(error(
+                    line_no,
+                    TraceErrorKind::NotFinite {
+                        column: name.to_string(),
+                        text: text.to_string(),
+                    },
+                ));
+            }
+            *value = parsed;
+        }
+        let [time, speed, grade] = values;
+        if let Some(&previous) = trace.time.last() {
+            if time <= previous {
+                return Err(error(
+                    line_no,
+                    TraceErrorKind::TimeNotIncreasing { time, previous },
+                ));
+            }
+        }
+        if speed < 0.0 {
+            let unit = match speed_unit {
+                SpeedUnit::Kmh => "km/h",
+                SpeedUnit::Mps => "m/s",
+            };
+            return Err(error(
+                line_no,
+                TraceErrorKind::NegativeSpeed {
+                    text: fields.get(1).copied().unwrap_or_default().to_string(),
+                    unit: unit.to_string(),
+                },
+            ));
+        }
+        trace.time.push(time);
+        trace.speed.push(match speed_unit {
+            SpeedUnit::Kmh => speed / 3.6,
+            SpeedUnit::Mps => speed,
+        });
+        trace.grade.push(match grade_unit {
+            None => 0.0,
+            Some(GradeUnit::Percent) => (grade / 100.0).atan(),
+            Some(GradeUnit::Rad) => grade,
+        });
+    }
+    if trace.time.len() < 2 {
+        return Err(error(
+            last_line,
+            TraceErrorKind::TooFewPoints {
+                found: trace.time.len(),
+            },
+        ));
+    }
+    Ok(trace)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const WLTC: &str = include_str!("../resources/wltc_class3b.csv");
+
+    fn wltc() -> Trace {
+        parse_trace(WLTC, WLTC_CLASS3B_FILE).expect("the shipped trace parses")
+    }
+
+    /// Trapezoid distance of the 1 Hz trace between two whole seconds, km.
+    fn phase_km(trace: &Trace, from_s: f64, to_s: f64) -> f64 {
+        let t = trace.times();
+        let v = trace.speeds();
+        let mut metres = 0.0;
+        for i in 1..t.len() {
+            if t[i - 1] >= from_s && t[i] <= to_s {
+                metres += 0.5 * (v[i - 1] + v[i]) * (t[i] - t[i - 1]);
+            }
+        }
+        metres / 1000.0
+    }
+
+    #[test]
+    fn shipped_wltc_has_1801_points_and_the_gtr_checksum() {
+        let trace = wltc();
+        assert_eq!(trace.len(), 1801);
+        assert_eq!(trace.times().first(), Some(&0.0));
+        assert_eq!(trace.times().last(), Some(&WLTC_EXTRA_HIGH_END_S));
+        // 1 Hz: every time is its own index.
+        assert!(trace
+            .times()
+            .iter()
+            .enumerate()
+            .all(|(i, &t)| t == i as f64));
+        // GTR 15 checksum of the km/h column; 0.05 is half the last printed digit, and the
+        // km/h -> m/s -> km/h round trip costs only ~1e-10.
+        let sum_kmh: f64 = trace.speeds().iter().map(|v| v * 3.6).sum();
+        assert!((sum_kmh - 83758.6).abs() < 0.05, "sum {sum_kmh}");
+        assert!(trace.grades().iter().all(|&g| g == 0.0));
+    }
+
+    #[test]
+    fn shipped_wltc_phases_and_distances() {
+        let trace = wltc();
+        assert_eq!(
+            [
+                WLTC_LOW_END_S,
+                WLTC_MEDIUM_END_S,
+                WLTC_HIGH_END_S,
+                WLTC_EXTRA_HIGH_END_S
+            ],
+            [589.0, 1022.0, 1477.0, 1800.0]
+        );
+        // Each phase starts and ends at standstill, which is what lets the procedures
+        // chain phases and cycles without a speed jump.
+        for end in [0.0, 589.0, 1022.0, 1477.0, 1800.0] {
+            assert_eq!(trace.sample(end, 0.0).speed, 0.0, "speed at {end} s");
+        }
+        // Phase distances of GTR 15 (printed to 1 m): 0.001 km is one printed digit; the
+        // exact trapezoids are 3.09453, 4.75589, 7.16172, 8.25414 km.
+        let bounds = [0.0, 589.0, 1022.0, 1477.0, 1800.0];
+        let expected = [3.095, 4.756, 7.162, 8.254];
+        for (k, want) in expected.iter().enumerate() {
+            let km = phase_km(&trace, bounds[k], bounds[k + 1]);
+            assert!((km - want).abs() < 0.001, "phase {k}: {km} km");
+        }
+    }
+
+    #[test]
+    fn sample_interpolates_and_reports_breakpoints() {
+        let trace = parse_trace("time,speed_mps\n0,0\n2,4\n3,1\n", "t.csv").unwrap();
+        let s = trace.sample(0.5, 1e-9);
+        // Exact binary fractions: compare exactly.
+        assert_eq!((s.speed, s.slope, s.to_breakpoint), (1.0, 2.0, 1.5));
+        let s = trace.sample(2.5, 1e-9);
+        assert_eq!((s.speed, s.slope, s.to_breakpoint), (2.5, -3.0, 0.5));
+        // Within snap of a breakpoint: already on the next piece.
+        let s = trace.sample(2.0 - 1e-12, 1e-9);
+        assert_eq!(s.slope, -3.0);
+        // After the end: the last value is held.
+        let s = trace.sample(10.0, 1e-9);
+        assert_eq!((s.speed, s.slope), (1.0, 0.0));
+        assert_eq!(trace.duration(), 3.0);
+    }
+
+    #[test]
+    fn formats_units_comments_and_grade() {
+        let text = "\u{feff}# a comment\r\n\r\nTime_s , Speed_kmh, grade_percent\r\n\
+                    10, 36, 5\r\n# inner comment\r\n11, 72, -5\r\n";
+        let trace = parse_trace(text, "g.csv").unwrap();
+        assert_eq!(trace.times(), &[10.0, 11.0]);
+        // km/h -> m/s: 36/3.6 is 10 up to one rounding.
+        assert!((trace.speeds()[0] - 10.0).abs() < 1e-12);
+        assert!((trace.speeds()[1] - 20.0).abs() < 1e-12);
+        assert_eq!(trace.grades(), &[0.05_f64.atan(), (-0.05_f64).atan()]);
+        // The trace plays from its first point.
+        assert_eq!(trace.duration(), 1.0);
+        assert!((trace.sample(0.5, 0.0).speed - 15.0).abs() < 1e-12);
+        let rad = parse_trace("time_s,speed_mps,grade_rad\n0,1,0.1\n1,1,0.2\n", "r.csv").unwrap();
+        assert_eq!(rad.grades(), &[0.1, 0.2]);
+    }
+
+    fn message(text: &str) -> String {
+        match parse_trace(text, "cycle.csv") {
+            Ok(_) => panic!("accepted: {text:?}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn refuses_bad_files_naming_file_line_and_problem() {
+        let cases = [
+            (
+                "",
+                "cycle.csv:1: the file has no header line (expected e.g. time_s,speed_kmh)",
+            ),
+            (
+                "# only a comment\n\n",
+                "cycle.csv:2: the file has no header line (expected e.g. time_s,speed_kmh)",
+            ),
+            (
+                "t,v\n0,0\n",
+                "cycle.csv:1: bad header \"t,v\": expected time_s or time, then speed_kmh or \
+                 speed_mps, then optionally grade_percent or grade_rad",
+            ),
+            (
+                "time,speed\n0,0\n",
+                "cycle.csv:1: bad header \"time,speed\": expected time_s or time, then \
+                 speed_kmh or speed_mps, then optionally grade_percent or grade_rad",
+            ),
+            (
+                "time_s,speed_kmh,grade_percent,x\n",
+                "cycle.csv:1: bad header \"time_s,speed_kmh,grade_percent,x\": expected \
+                 time_s or time, then speed_kmh or speed_mps, then optionally grade_percent \
+                 or grade_rad",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1,2,3\n",
+                "cycle.csv:3: 3 columns where the header has 2",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1\n",
+                "cycle.csv:3: 1 columns where the header has 2",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1,fast\n",
+                "cycle.csv:3: speed \"fast\" is not a number",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n,1\n",
+                "cycle.csv:3: time \"\" is not a number",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1,NaN\n",
+                "cycle.csv:3: speed NaN is not finite",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\ninf,1\n",
+                "cycle.csv:3: time inf is not finite",
+            ),
+            (
+                "time_s,speed_kmh,grade_percent\n0,0,0\n1,1,-inf\n",
+                "cycle.csv:3: grade -inf is not finite",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n# c\n12,1\n12,2\n",
+                "cycle.csv:5: time 12 is not greater than the previous time 12",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n12.5,1\n3,2\n",
+                "cycle.csv:4: time 3 is not greater than the previous time 12.5",
+            ),
+            (
+                "time_s,speed_kmh\n0,0\n1,-0.5\n",
+                "cycle.csv:3: speed -0.5 km/h is negative (must be >= 0)",
+            ),
+            (
+                "time_s,speed_mps\n0,-1\n1,0\n",
+                "cycle.csv:2: speed -1 m/s is negative (must be >= 0)",
+            ),
+            (
+                "time_s,speed_kmh\n",
+                "cycle.csv:1: 0 data row(s), a trace needs at least 2",
+            ),
+            (
+                "time_s,speed_kmh\n0,5\n\n",
+                "cycle.csv:2: 1 data row(s), a trace needs at least 2",
+            ),
+        ];
+        for (text, want) in cases {
+            assert_eq!(message(text), want, "for {text:?}");
+        }
+    }
+}

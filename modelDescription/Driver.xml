@@ -1,0 +1,229 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Driver" guid="{2b1dae74-0e9b-4600-a96a-7bfaa66e6c9c}" description="Driver: WLTC trace and test procedures, speed PID, torque limiter, end conditions" author="evsim" version="0.1.0" generationTool="evsim fmi-export 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="Driver" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+      <DisplayUnit name="km/h" factor="3.6"/>
+    </Unit>
+    <Unit name="1">
+      <BaseUnit/>
+      <DisplayUnit name="%" factor="100"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+      <DisplayUnit name="km" factor="0.001"/>
+      <DisplayUnit name="mm" factor="1000"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="h" factor="0.0002777777777777778"/>
+      <DisplayUnit name="ms" factor="1000"/>
+      <DisplayUnit name="us" factor="1000000"/>
+    </Unit>
+    <Unit name="N.s">
+      <BaseUnit kg="1" m="1" s="-1"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="N.s2">
+      <BaseUnit kg="1" m="1"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="Procedure">
+      <Enumeration>
+        <Item name="wltc" value="1" description="One WLTC (three or four phases, see extra_high), then finished"/>
+        <Item name="city" value="2" description="The city cycle (low + medium phases) repeated until the end condition"/>
+        <Item name="consecutive" value="3" description="WLTC followed by a city cycle, repeated until the end condition"/>
+        <Item name="stp" value="4" description="Shortened test procedure: DS1, CSS_M, DS2, CSS_E (each DS = WLTC + city)"/>
+        <Item name="custom" value="5" description="The speed trace of cycle_file, once or repeated"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="StopOn">
+      <Enumeration>
+        <Item name="depletion" value="1" description="The battery&apos;s end-of-discharge flag"/>
+        <Item name="break_off" value="2" description="The WLTP break-off criterion"/>
+        <Item name="either" value="3" description="Whichever comes first"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Model events: depletion, segment changes, stops"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Calls that return fmi2Discard"/>
+    <Category name="logStatusError" description="Calls that return fmi2Error: what was wrong"/>
+    <Category name="logStatusFatal" description="Calls that return fmi2Fatal"/>
+    <Category name="logAll" description="Every FMI call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="1800" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="v" valueReference="0" description="Vehicle speed" causality="input" variability="continuous">
+      <Real unit="m/s" displayUnit="km/h" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="soc" valueReference="1" description="Battery state of charge" causality="input" variability="continuous">
+      <Real unit="1" displayUnit="%" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="depleted" valueReference="0" description="Battery end-of-discharge flag" causality="input" variability="discrete">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_ref" valueReference="2" description="Reference speed of the procedure" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s" displayUnit="km/h"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_ref" valueReference="3" description="Torque request to every motor drive (after the torque limiter)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_brake" valueReference="4" description="Friction brake torque at the wheels (&gt;= 0)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_request" valueReference="5" description="Saturated PID output before the torque limiter" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="grade" valueReference="6" description="Road grade of the trace (0 for WLTC)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <ScalarVariable name="segment" valueReference="0" description="Index of the running segment of the procedure" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
+    <ScalarVariable name="finished" valueReference="1" description="The procedure has reached its end condition" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <ScalarVariable name="break_off" valueReference="2" description="The break-off criterion has been met at least once" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <ScalarVariable name="distance" valueReference="7" description="Distance driven (integral of the speed input)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m" displayUnit="km"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_depleted" valueReference="8" description="Time the depleted flag first arrived (-1: never)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="s_depleted" valueReference="9" description="Distance when the depleted flag first arrived (-1: never)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="m" displayUnit="km"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_break_off" valueReference="10" description="Time the break-off criterion was first met (-1: never)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="s_break_off" valueReference="11" description="Distance when the break-off criterion was first met (-1: never)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="m" displayUnit="km"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_finished" valueReference="12" description="Time the procedure finished (-1: not yet)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="s_finished" valueReference="13" description="Distance when the procedure finished (-1: not yet)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="m" displayUnit="km"/>
+    </ScalarVariable>
+    <ScalarVariable name="procedure" valueReference="1" description="Test procedure" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="Procedure" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="extra_high" valueReference="3" description="Four-phase WLTC (true) or three phases without extra high (false)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="css_speed" valueReference="14" description="Constant speed of the CSS segments" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" displayUnit="km/h" min="0" start="27.77777777777778"/>
+    </ScalarVariable>
+    <ScalarVariable name="css_m_duration" valueReference="15" description="Hold time of CSS_M at css_speed (0 = automatic)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="css_energy_fraction" valueReference="16" description="Automatic CSS_M: energy fraction left at the start of CSS_E" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="cycle_file" valueReference="0" description="Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="repeat" valueReference="4" description="Custom trace: repeat until the end condition (true) or run once" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="Kp" valueReference="17" description="Speed PID proportional gain (N m per m/s)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s" min="0" start="200"/>
+    </ScalarVariable>
+    <ScalarVariable name="Ki" valueReference="18" description="Speed PID integral gain (N m per m)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N" min="0" start="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="Kd" valueReference="19" description="Speed PID derivative gain (N m per m/s^2)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s2" min="0" start="25"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_f" valueReference="20" description="Time constant of the derivative filter" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0.01"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_max" valueReference="21" description="Drive torque limit per motor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" min="0" start="400"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_gen_max" valueReference="22" description="Regeneration torque limit per motor" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" min="0" start="400"/>
+    </ScalarVariable>
+    <ScalarVariable name="soc_regen" valueReference="23" description="Regeneration allowed only below this state of charge" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0.96"/>
+    </ScalarVariable>
+    <ScalarVariable name="brake_gain" valueReference="24" description="Wheel brake torque per N m of negative request (paths x G)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="break_off.tolerance" valueReference="25" description="Speed tolerance of the break-off criterion" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" displayUnit="km/h" min="0" start="0.5555555555555556"/>
+    </ScalarVariable>
+    <ScalarVariable name="break_off.duration" valueReference="26" description="Time outside the tolerance that meets the break-off criterion" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="4"/>
+    </ScalarVariable>
+    <ScalarVariable name="stop_on" valueReference="2" description="End condition of procedures without an end of their own" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="StopOn" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="ramp.accel" valueReference="27" description="Acceleration of the ramp into a CSS" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s2" min="0" start="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="ramp.decel" valueReference="28" description="Deceleration of the ramp out of CSS_M" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s2" min="0" start="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="stop_on_finish" valueReference="5" description="Return fmi2Discard with fmi2Terminated when the procedure finishes" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="solver.max_step" valueReference="29" description="Longest internal step" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0.05"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="4" dependencies=""/>
+      <Unknown index="5" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="6" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="7" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="13" dependencies=""/>
+      <Unknown index="14" dependencies=""/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
