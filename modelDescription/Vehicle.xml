@@ -28,6 +28,10 @@
     <Unit name="N">
       <BaseUnit kg="1" m="1" s="-2"/>
     </Unit>
+    <Unit name="W">
+      <BaseUnit kg="1" m="2" s="-3"/>
+      <DisplayUnit name="kW" factor="0.001"/>
+    </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
       <DisplayUnit name="kWh" factor="2.7777777777777776e-7"/>
@@ -120,118 +124,121 @@
     <ScalarVariable name="T_wheel" valueReference="15" description="Wheel torque from the motors, sum over paths" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="E_rr" valueReference="16" description="Energy dissipated by rolling resistance" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="P_wheel" valueReference="16" description="Power at the wheels from the motors, T_wheel v / R_wheel" causality="output" variability="continuous" initial="calculated">
+      <Real unit="W"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_rr" valueReference="17" description="Energy dissipated by rolling resistance" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_aero" valueReference="17" description="Energy dissipated by aerodynamic drag" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_aero" valueReference="18" description="Energy dissipated by aerodynamic drag" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_grade" valueReference="18" description="Net work against the grade" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_grade" valueReference="19" description="Net work against the grade" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_brake" valueReference="19" description="Energy dissipated by the friction brakes" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_brake" valueReference="20" description="Energy dissipated by the friction brakes" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_drivetrain" valueReference="20" description="Drivetrain efficiency losses, all paths" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_drivetrain" valueReference="21" description="Drivetrain efficiency losses, all paths" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_shaft" valueReference="21" description="Energy delivered by the motors at their shafts" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_shaft" valueReference="22" description="Energy delivered by the motors at their shafts" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_kinetic" valueReference="22" description="Kinetic energy including rotating parts, 0.5 m_eq v^2" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_kinetic" valueReference="23" description="Kinetic energy including rotating parts, 0.5 m_eq v^2" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="m_eq" valueReference="23" description="Equivalent mass including reflected rotating inertia" causality="calculatedParameter" variability="fixed" initial="calculated">
+    <ScalarVariable name="m_eq" valueReference="24" description="Equivalent mass including reflected rotating inertia" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="kg"/>
     </ScalarVariable>
-    <ScalarVariable name="m" valueReference="24" description="Vehicle mass (including driver)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m" valueReference="25" description="Vehicle mass (including driver)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="657"/>
     </ScalarVariable>
-    <ScalarVariable name="f" valueReference="25" description="Centre of gravity to front axle" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="f" valueReference="26" description="Centre of gravity to front axle" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="1.2563"/>
     </ScalarVariable>
-    <ScalarVariable name="r" valueReference="26" description="Centre of gravity to rear axle" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="r" valueReference="27" description="Centre of gravity to rear axle" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="1.0937"/>
     </ScalarVariable>
-    <ScalarVariable name="h" valueReference="27" description="Centre of gravity height" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="h" valueReference="28" description="Centre of gravity height" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.3809"/>
     </ScalarVariable>
-    <ScalarVariable name="tyre.pressure" valueReference="28" description="Tyre pressure (used in kPa inside SAE J2452)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="tyre.pressure" valueReference="29" description="Tyre pressure (used in kPa inside SAE J2452)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Pa" displayUnit="bar" min="0" start="250000"/>
     </ScalarVariable>
-    <ScalarVariable name="rr.a" valueReference="29" description="SAE J2452 coefficient a" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rr.a" valueReference="30" description="SAE J2452 coefficient a" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="0.111"/>
     </ScalarVariable>
-    <ScalarVariable name="rr.b" valueReference="30" description="SAE J2452 coefficient b (per km/h)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rr.b" valueReference="31" description="SAE J2452 coefficient b (per km/h)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="0.000253"/>
     </ScalarVariable>
-    <ScalarVariable name="rr.c" valueReference="31" description="SAE J2452 coefficient c (per (km/h)^2)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rr.c" valueReference="32" description="SAE J2452 coefficient c (per (km/h)^2)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="8.67e-7"/>
     </ScalarVariable>
-    <ScalarVariable name="rr.alpha" valueReference="32" description="SAE J2452 pressure exponent alpha" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rr.alpha" valueReference="33" description="SAE J2452 pressure exponent alpha" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="-0.388"/>
     </ScalarVariable>
-    <ScalarVariable name="rr.beta" valueReference="33" description="SAE J2452 load exponent beta" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rr.beta" valueReference="34" description="SAE J2452 load exponent beta" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="0.94"/>
     </ScalarVariable>
-    <ScalarVariable name="rr.v_blend" valueReference="34" description="Speed band over which rolling resistance blends in from standstill" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rr.v_blend" valueReference="35" description="Speed band over which rolling resistance blends in from standstill" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" min="0" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="R_wheel" valueReference="35" description="Effective wheel radius" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="R_wheel" valueReference="36" description="Effective wheel radius" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.3172"/>
     </ScalarVariable>
-    <ScalarVariable name="rho_air" valueReference="36" description="Air density" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="rho_air" valueReference="37" description="Air density" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg/m3" min="0" start="1.25"/>
     </ScalarVariable>
-    <ScalarVariable name="C_d" valueReference="37" description="Drag coefficient" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="C_d" valueReference="38" description="Drag coefficient" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="0.33725"/>
     </ScalarVariable>
-    <ScalarVariable name="A_front" valueReference="38" description="Frontal area" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="A_front" valueReference="39" description="Frontal area" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m2" min="0" start="1.55"/>
     </ScalarVariable>
-    <ScalarVariable name="v_wind" valueReference="39" description="Head wind (positive against the car)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="v_wind" valueReference="40" description="Head wind (positive against the car)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="v_0" valueReference="40" description="Initial speed" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="v_0" valueReference="41" description="Initial speed" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" min="0" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="n_paths" valueReference="0" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" max="2" start="2"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.G_gearbox" valueReference="41" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.G_gearbox" valueReference="42" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.G_diff" valueReference="42" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.G_diff" valueReference="43" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_clutch" valueReference="43" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_clutch" valueReference="44" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_gearbox" valueReference="44" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_gearbox" valueReference="45" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_diff" valueReference="45" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_diff" valueReference="46" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_axle" valueReference="46" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_axle" valueReference="47" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.995"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_gearbox" valueReference="47" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_gearbox" valueReference="48" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_diff" valueReference="48" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_diff" valueReference="49" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_axle" valueReference="49" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_axle" valueReference="50" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0.000615"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_wheel" valueReference="50" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_wheel" valueReference="51" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="1.06"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_rotor" valueReference="51" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_rotor" valueReference="52" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0.368"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="52" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.max_step" valueReference="53" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.05"/>
     </ScalarVariable>
   </ModelVariables>
@@ -249,13 +256,14 @@
       <Unknown index="14" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
       <Unknown index="15" dependencies="1 2 3 4" dependenciesKind="dependent dependent dependent dependent"/>
       <Unknown index="16" dependencies="1 2" dependenciesKind="dependent dependent"/>
-      <Unknown index="17" dependencies=""/>
+      <Unknown index="17" dependencies="1 2" dependenciesKind="dependent dependent"/>
       <Unknown index="18" dependencies=""/>
       <Unknown index="19" dependencies=""/>
       <Unknown index="20" dependencies=""/>
       <Unknown index="21" dependencies=""/>
       <Unknown index="22" dependencies=""/>
       <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="5"/>
@@ -278,6 +286,7 @@
       <Unknown index="22"/>
       <Unknown index="23"/>
       <Unknown index="24"/>
+      <Unknown index="25"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -27,72 +27,228 @@ macro_rules! param {
 }
 
 const VARIABLES: &[V] = &[
-    V::real("T_motor_1", "N.m", "Shaft torque of drivetrain path 1", |m| m.u.t_motor_1).input(|m, v| m.u.t_motor_1 = v),
-    V::real("T_motor_2", "N.m", "Shaft torque of drivetrain path 2 (unused with n_paths = 1)", |m| m.u.t_motor_2)
-        .input(|m, v| m.u.t_motor_2 = v),
-    V::real("T_brake", "N.m", "Friction brake torque at the wheels, total (>= 0; negative counts as 0)", |m| m.u.t_brake)
-        .input(|m, v| m.u.t_brake = v),
-    V::real("grade", "rad", "Road inclination (uphill positive)", |m| m.u.grade)
-        .input(|m, v| m.u.grade = v)
-        .min(-1.5707963267948966)
-        .max(1.5707963267948966)
-        .display("deg"),
+    V::real(
+        "T_motor_1",
+        "N.m",
+        "Shaft torque of drivetrain path 1",
+        |m| m.u.t_motor_1,
+    )
+    .input(|m, v| m.u.t_motor_1 = v),
+    V::real(
+        "T_motor_2",
+        "N.m",
+        "Shaft torque of drivetrain path 2 (unused with n_paths = 1)",
+        |m| m.u.t_motor_2,
+    )
+    .input(|m, v| m.u.t_motor_2 = v),
+    V::real(
+        "T_brake",
+        "N.m",
+        "Friction brake torque at the wheels, total (>= 0; negative counts as 0)",
+        |m| m.u.t_brake,
+    )
+    .input(|m, v| m.u.t_brake = v),
+    V::real("grade", "rad", "Road inclination (uphill positive)", |m| {
+        m.u.grade
+    })
+    .input(|m, v| m.u.grade = v)
+    .min(-std::f64::consts::FRAC_PI_2)
+    .max(std::f64::consts::FRAC_PI_2)
+    .display("deg"),
     V::real("v", "m/s", "Vehicle speed (never negative)", |m| m.y.v).display("km/h"),
     V::real("s", "m", "Distance driven", |m| m.y.s).display("km"),
     V::real("a", "m/s2", "Acceleration", |m| m.y.a).depends_on(ALL_INPUTS),
-    V::real("w_motor_1", "rad/s", "Rotor speed on path 1", |m| m.y.w_motor_1).display("rpm"),
-    V::real("w_motor_2", "rad/s", "Rotor speed on path 2 (0 with n_paths = 1)", |m| m.y.w_motor_2).display("rpm"),
+    V::real("w_motor_1", "rad/s", "Rotor speed on path 1", |m| {
+        m.y.w_motor_1
+    })
+    .display("rpm"),
+    V::real(
+        "w_motor_2",
+        "rad/s",
+        "Rotor speed on path 2 (0 with n_paths = 1)",
+        |m| m.y.w_motor_2,
+    )
+    .display("rpm"),
     V::real("F_rr", "N", "Rolling resistance, both axles", |m| m.y.f_rr).depends_on(ALL_INPUTS),
     V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero),
-    V::real("F_grade", "N", "Grade force m g sin(grade)", |m| m.y.f_grade).depends_on(&["grade"]),
+    V::real("F_grade", "N", "Grade force m g sin(grade)", |m| {
+        m.y.f_grade
+    })
+    .depends_on(&["grade"]),
     V::real("F_zf", "N", "Normal load, front axle", |m| m.y.f_zf).depends_on(ALL_INPUTS),
     V::real("F_zr", "N", "Normal load, rear axle", |m| m.y.f_zr).depends_on(ALL_INPUTS),
-    V::real("F_brake", "N", "Friction brake force applied (negative while holding against rolling back)", |m| {
-        m.y.f_brake
-    })
+    V::real(
+        "F_brake",
+        "N",
+        "Friction brake force applied (negative while holding against rolling back)",
+        |m| m.y.f_brake,
+    )
     .depends_on(ALL_INPUTS),
-    V::real("T_wheel", "N.m", "Wheel torque from the motors, sum over paths", |m| m.y.t_wheel)
-        .depends_on(&["T_motor_1", "T_motor_2"]),
-    V::real("E_rr", "J", "Energy dissipated by rolling resistance", |m| m.y.e_rr).display("kWh"),
-    V::real("E_aero", "J", "Energy dissipated by aerodynamic drag", |m| m.y.e_aero).display("kWh"),
-    V::real("E_grade", "J", "Net work against the grade", |m| m.y.e_grade).display("kWh"),
-    V::real("E_brake", "J", "Energy dissipated by the friction brakes", |m| m.y.e_brake).display("kWh"),
-    V::real("E_drivetrain", "J", "Drivetrain efficiency losses, all paths", |m| m.y.e_drivetrain).display("kWh"),
-    V::real("E_shaft", "J", "Energy delivered by the motors at their shafts", |m| m.y.e_shaft).display("kWh"),
-    V::real("E_kinetic", "J", "Kinetic energy including rotating parts, 0.5 m_eq v^2", |m| m.y.e_kinetic).display("kWh"),
-    V::real("m_eq", "kg", "Equivalent mass including reflected rotating inertia", |m| m.p.m_eq()).calculated_parameter(),
+    V::real(
+        "T_wheel",
+        "N.m",
+        "Wheel torque from the motors, sum over paths",
+        |m| m.y.t_wheel,
+    )
+    .depends_on(&["T_motor_1", "T_motor_2"]),
+    V::real(
+        "P_wheel",
+        "W",
+        "Power at the wheels from the motors, T_wheel v / R_wheel",
+        |m| m.y.t_wheel * m.y.v / m.p.r_wheel,
+    )
+    .depends_on(&["T_motor_1", "T_motor_2"]),
+    V::real(
+        "E_rr",
+        "J",
+        "Energy dissipated by rolling resistance",
+        |m| m.y.e_rr,
+    )
+    .display("kWh"),
+    V::real(
+        "E_aero",
+        "J",
+        "Energy dissipated by aerodynamic drag",
+        |m| m.y.e_aero,
+    )
+    .display("kWh"),
+    V::real("E_grade", "J", "Net work against the grade", |m| {
+        m.y.e_grade
+    })
+    .display("kWh"),
+    V::real(
+        "E_brake",
+        "J",
+        "Energy dissipated by the friction brakes",
+        |m| m.y.e_brake,
+    )
+    .display("kWh"),
+    V::real(
+        "E_drivetrain",
+        "J",
+        "Drivetrain efficiency losses, all paths",
+        |m| m.y.e_drivetrain,
+    )
+    .display("kWh"),
+    V::real(
+        "E_shaft",
+        "J",
+        "Energy delivered by the motors at their shafts",
+        |m| m.y.e_shaft,
+    )
+    .display("kWh"),
+    V::real(
+        "E_kinetic",
+        "J",
+        "Kinetic energy including rotating parts, 0.5 m_eq v^2",
+        |m| m.y.e_kinetic,
+    )
+    .display("kWh"),
+    V::real(
+        "m_eq",
+        "kg",
+        "Equivalent mass including reflected rotating inertia",
+        |m| m.p.m_eq(),
+    )
+    .calculated_parameter(),
     param!("m", "kg", "Vehicle mass (including driver)", m).above(0.0),
     param!("f", "m", "Centre of gravity to front axle", f).above(0.0),
     param!("r", "m", "Centre of gravity to rear axle", r).above(0.0),
     param!("h", "m", "Centre of gravity height", h).min(0.0),
-    param!("tyre.pressure", "Pa", "Tyre pressure (used in kPa inside SAE J2452)", tyre_pressure).above(0.0).display("bar"),
+    param!(
+        "tyre.pressure",
+        "Pa",
+        "Tyre pressure (used in kPa inside SAE J2452)",
+        tyre_pressure
+    )
+    .above(0.0)
+    .display("bar"),
     param!("rr.a", "1", "SAE J2452 coefficient a", rr_a).min(0.0),
     param!("rr.b", "1", "SAE J2452 coefficient b (per km/h)", rr_b).min(0.0),
     param!("rr.c", "1", "SAE J2452 coefficient c (per (km/h)^2)", rr_c).min(0.0),
-    param!("rr.alpha", "1", "SAE J2452 pressure exponent alpha", rr_alpha),
+    param!(
+        "rr.alpha",
+        "1",
+        "SAE J2452 pressure exponent alpha",
+        rr_alpha
+    ),
     param!("rr.beta", "1", "SAE J2452 load exponent beta", rr_beta).above(0.0),
-    param!("rr.v_blend", "m/s", "Speed band over which rolling resistance blends in from standstill", rr_v_blend).above(0.0),
+    param!(
+        "rr.v_blend",
+        "m/s",
+        "Speed band over which rolling resistance blends in from standstill",
+        rr_v_blend
+    )
+    .above(0.0),
     param!("R_wheel", "m", "Effective wheel radius", r_wheel).above(0.0),
     param!("rho_air", "kg/m3", "Air density", rho_air).min(0.0),
     param!("C_d", "1", "Drag coefficient", c_d).min(0.0),
     param!("A_front", "m2", "Frontal area", a_front).min(0.0),
-    param!("v_wind", "m/s", "Head wind (positive against the car)", v_wind).display("km/h"),
-    param!("v_0", "m/s", "Initial speed", v_0).min(0.0).display("km/h"),
-    V::integer("n_paths", "Number of drivetrain paths (1 or 2)", |m| m.p.n_paths)
-        .parameter_integer(|m, v| m.p.n_paths = v)
-        .range(1, Some(2)),
+    param!(
+        "v_wind",
+        "m/s",
+        "Head wind (positive against the car)",
+        v_wind
+    )
+    .display("km/h"),
+    param!("v_0", "m/s", "Initial speed", v_0)
+        .min(0.0)
+        .display("km/h"),
+    V::integer("n_paths", "Number of drivetrain paths (1 or 2)", |m| {
+        m.p.n_paths
+    })
+    .parameter_integer(|m, v| m.p.n_paths = v)
+    .range(1, Some(2)),
     param!("dt.G_gearbox", "1", "Gearbox ratio", g_gearbox).above(0.0),
     param!("dt.G_diff", "1", "Differential ratio", g_diff).above(0.0),
-    param!("dt.eta_clutch", "1", "Clutch efficiency", eta_clutch).above(0.0).max(1.0),
-    param!("dt.eta_gearbox", "1", "Gearbox efficiency", eta_gearbox).above(0.0).max(1.0),
-    param!("dt.eta_diff", "1", "Differential efficiency", eta_diff).above(0.0).max(1.0),
-    param!("dt.eta_axle", "1", "Axle shaft efficiency", eta_axle).above(0.0).max(1.0),
-    param!("dt.J_gearbox", "kg.m2", "Gearbox inertia (input side, turns at motor speed)", j_gearbox).min(0.0),
-    param!("dt.J_diff", "kg.m2", "Differential inertia (input side, turns G_diff times the wheel)", j_diff).min(0.0),
+    param!("dt.eta_clutch", "1", "Clutch efficiency", eta_clutch)
+        .above(0.0)
+        .max(1.0),
+    param!("dt.eta_gearbox", "1", "Gearbox efficiency", eta_gearbox)
+        .above(0.0)
+        .max(1.0),
+    param!("dt.eta_diff", "1", "Differential efficiency", eta_diff)
+        .above(0.0)
+        .max(1.0),
+    param!("dt.eta_axle", "1", "Axle shaft efficiency", eta_axle)
+        .above(0.0)
+        .max(1.0),
+    param!(
+        "dt.J_gearbox",
+        "kg.m2",
+        "Gearbox inertia (input side, turns at motor speed)",
+        j_gearbox
+    )
+    .min(0.0),
+    param!(
+        "dt.J_diff",
+        "kg.m2",
+        "Differential inertia (input side, turns G_diff times the wheel)",
+        j_diff
+    )
+    .min(0.0),
     param!("dt.J_axle", "kg.m2", "Axle shaft inertia", j_axle).min(0.0),
-    param!("dt.J_wheel", "kg.m2", "Inertia of the wheels this path drives", j_wheel).min(0.0),
-    param!("dt.J_rotor", "kg.m2", "Rotor inertia of the motor on this path (turns G times the wheel)", j_rotor).min(0.0),
-    param!("solver.max_step", "s", "Longest internal RK4 step", max_step).above(0.0),
+    param!(
+        "dt.J_wheel",
+        "kg.m2",
+        "Inertia of the wheels this path drives",
+        j_wheel
+    )
+    .min(0.0),
+    param!(
+        "dt.J_rotor",
+        "kg.m2",
+        "Rotor inertia of the motor on this path (turns G times the wheel)",
+        j_rotor
+    )
+    .min(0.0),
+    param!(
+        "solver.max_step",
+        "s",
+        "Longest internal RK4 step",
+        max_step
+    )
+    .above(0.0),
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
@@ -194,6 +350,10 @@ fmi_export::export_fmu!(Vehicle);
 mod tests {
     #[test]
     fn committed_model_description_is_current() {
-        fmi_export::check_committed_model_description::<super::Vehicle>(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
+        fmi_export::check_committed_model_description::<super::Vehicle>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/.."
+        ))
+        .unwrap();
     }
 }

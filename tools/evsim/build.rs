@@ -2,5 +2,7 @@
 // of C format the message and hand the text to Rust.
 fn main() {
     println!("cargo:rerun-if-changed=csrc/logger.c");
-    cc::Build::new().file("csrc/logger.c").compile("evsim_logger");
+    cc::Build::new()
+        .file("csrc/logger.c")
+        .compile("evsim_logger");
 }

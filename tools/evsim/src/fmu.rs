@@ -102,7 +102,11 @@ impl Library {
             .map_err(|e| format!("cannot load {}: {e}", path.display()))?;
         // SAFETY: the symbols are FMI 2.0 functions with the standard's signatures.
         let api = unsafe { Api::resolve(&lib) }.map_err(|e| format!("{}: {e}", path.display()))?;
-        Ok(Arc::new(Library { api, path: path.to_path_buf(), _lib: lib }))
+        Ok(Arc::new(Library {
+            api,
+            path: path.to_path_buf(),
+            _lib: lib,
+        }))
     }
 
     /// Calls a packaging helper (`evsim_model_description` / `evsim_documentation`).
@@ -110,7 +114,8 @@ impl Library {
         type Writer = unsafe extern "C" fn(*mut c_char, usize) -> usize;
         // SAFETY: as in `load`; the helper writes at most `capacity` bytes into our buffer.
         unsafe {
-            let lib = libloading::Library::new(path).map_err(|e| format!("cannot load {}: {e}", path.display()))?;
+            let lib = libloading::Library::new(path)
+                .map_err(|e| format!("cannot load {}: {e}", path.display()))?;
             let write: libloading::Symbol<Writer> = lib
                 .get(format!("{symbol}\0").as_bytes())
                 .map_err(|e| format!("{}: no {symbol}: {e}", path.display()))?;
@@ -143,12 +148,25 @@ pub struct LogCapture {
 }
 
 extern "C" {
-    fn evsim_fmi2_logger(env: *mut c_void, instance: *const c_char, status: fmi2Status, category: *const c_char, format: *const c_char, ...);
+    fn evsim_fmi2_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: fmi2Status,
+        category: *const c_char,
+        format: *const c_char,
+        ...
+    );
 }
 
 /// Called by the C logger with the formatted message.
 #[no_mangle]
-extern "C" fn evsim_log_message(env: *mut c_void, instance: *const c_char, status: c_int, category: *const c_char, message: *const c_char) {
+extern "C" fn evsim_log_message(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
     let text = |p: *const c_char| {
         if p.is_null() {
             "(NULL)".to_string()
@@ -162,9 +180,20 @@ extern "C" fn evsim_log_message(env: *mut c_void, instance: *const c_char, statu
     }
     // SAFETY: env is the LogCapture we passed as componentEnvironment; it outlives the instance.
     let capture = unsafe { &*(env as *const LogCapture) };
-    let line = LogLine { instance: text(instance), status: status as u32, category: text(category), message: text(message) };
+    let line = LogLine {
+        instance: text(instance),
+        status: status as u32,
+        category: text(category),
+        message: text(message),
+    };
     if capture.echo {
-        eprintln!("[{}] {} {}: {}", line.instance, status_name(line.status), line.category, line.message);
+        eprintln!(
+            "[{}] {} {}: {}",
+            line.instance,
+            status_name(line.status),
+            line.category,
+            line.message
+        );
     }
     if let Ok(mut lines) = capture.lines.lock() {
         lines.push(line);
@@ -209,8 +238,18 @@ fn call<T>(f: Option<T>) -> T {
 
 impl Instance {
     /// `resource_uri` is the `file:` URI of the extracted resources/ folder, if any.
-    pub fn instantiate(lib: &Arc<Library>, name: &str, guid: &str, resource_uri: Option<&str>, logging_on: bool, echo: bool) -> Result<Instance, String> {
-        let log = Box::new(LogCapture { lines: Mutex::new(Vec::new()), echo });
+    pub fn instantiate(
+        lib: &Arc<Library>,
+        name: &str,
+        guid: &str,
+        resource_uri: Option<&str>,
+        logging_on: bool,
+        echo: bool,
+    ) -> Result<Instance, String> {
+        let log = Box::new(LogCapture {
+            lines: Mutex::new(Vec::new()),
+            echo,
+        });
         let callbacks = Box::new(fmi2CallbackFunctions {
             logger: Some(evsim_fmi2_logger),
             allocateMemory: None,
@@ -220,7 +259,10 @@ impl Instance {
         });
         let c_name = CString::new(name).map_err(|_| "instance name contains NUL".to_string())?;
         let c_guid = CString::new(guid).map_err(|_| "GUID contains NUL".to_string())?;
-        let c_res = resource_uri.map(CString::new).transpose().map_err(|_| "resource URI contains NUL".to_string())?;
+        let c_res = resource_uri
+            .map(CString::new)
+            .transpose()
+            .map_err(|_| "resource URI contains NUL".to_string())?;
         // SAFETY: all pointers are valid for the call; the FMU copies them.
         let component = unsafe {
             call(lib.api.instantiate)(
@@ -234,10 +276,24 @@ impl Instance {
             )
         };
         if component.is_null() {
-            let lines = log.lines.lock().map(|l| l.iter().map(|x| x.message.clone()).collect::<Vec<_>>()).unwrap_or_default();
-            return Err(format!("fmi2Instantiate of '{name}' from {} failed: {}", lib.path.display(), lines.join("; ")));
+            let lines = log
+                .lines
+                .lock()
+                .map(|l| l.iter().map(|x| x.message.clone()).collect::<Vec<_>>())
+                .unwrap_or_default();
+            return Err(format!(
+                "fmi2Instantiate of '{name}' from {} failed: {}",
+                lib.path.display(),
+                lines.join("; ")
+            ));
         }
-        Ok(Instance { lib: lib.clone(), component, log, _callbacks: callbacks, name: name.to_string() })
+        Ok(Instance {
+            lib: lib.clone(),
+            component,
+            log,
+            _callbacks: callbacks,
+            name: name.to_string(),
+        })
     }
 
     pub fn raw(&self) -> fmi2Component {
@@ -246,20 +302,37 @@ impl Instance {
 
     /// Log lines captured so far (and clears them).
     pub fn take_log(&self) -> Vec<LogLine> {
-        self.log.lines.lock().map(|mut l| std::mem::take(&mut *l)).unwrap_or_default()
+        self.log
+            .lines
+            .lock()
+            .map(|mut l| std::mem::take(&mut *l))
+            .unwrap_or_default()
     }
 
     fn check(&self, call: &'static str, status: u32) -> Result<u32, CallError> {
         if status <= WARNING {
             Ok(status)
         } else {
-            Err(CallError { call, status, messages: self.take_log().into_iter().map(|l| l.message).collect() })
+            Err(CallError {
+                call,
+                status,
+                messages: self.take_log().into_iter().map(|l| l.message).collect(),
+            })
         }
     }
 
     pub fn setup_experiment(&self, start: f64, stop: Option<f64>) -> Result<u32, CallError> {
         // SAFETY: a live component.
-        let s = unsafe { call(self.lib.api.setup_experiment)(self.component, 0, 0.0, start, stop.is_some() as c_int, stop.unwrap_or(0.0)) };
+        let s = unsafe {
+            call(self.lib.api.setup_experiment)(
+                self.component,
+                0,
+                0.0,
+                start,
+                stop.is_some() as c_int,
+                stop.unwrap_or(0.0),
+            )
+        };
         self.check("fmi2SetupExperiment", s)
     }
 
@@ -294,32 +367,52 @@ impl Instance {
 
     pub fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), out.len());
-        let s = unsafe { call(self.lib.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        let s = unsafe {
+            call(self.lib.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr())
+        };
         self.check("fmi2GetReal", s)
     }
 
     pub fn set_real(&self, vrs: &[u32], values: &[f64]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), values.len());
-        let s = unsafe { call(self.lib.api.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        let s = unsafe {
+            call(self.lib.api.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        };
         self.check("fmi2SetReal", s)
     }
 
     pub fn get_integer(&self, vrs: &[u32], out: &mut [i32]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), out.len());
-        let s = unsafe { call(self.lib.api.get_integer)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        let s = unsafe {
+            call(self.lib.api.get_integer)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                out.as_mut_ptr(),
+            )
+        };
         self.check("fmi2GetInteger", s)
     }
 
     pub fn set_integer(&self, vrs: &[u32], values: &[i32]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), values.len());
-        let s = unsafe { call(self.lib.api.set_integer)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        let s = unsafe {
+            call(self.lib.api.set_integer)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        };
         self.check("fmi2SetInteger", s)
     }
 
     pub fn get_boolean(&self, vrs: &[u32], out: &mut [bool]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), out.len());
         let mut raw = vec![0 as c_int; vrs.len()];
-        let s = unsafe { call(self.lib.api.get_boolean)(self.component, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr()) };
+        let s = unsafe {
+            call(self.lib.api.get_boolean)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                raw.as_mut_ptr(),
+            )
+        };
         for (o, r) in out.iter_mut().zip(raw) {
             *o = r != 0;
         }
@@ -329,7 +422,9 @@ impl Instance {
     pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), values.len());
         let raw: Vec<c_int> = values.iter().map(|&b| b as c_int).collect();
-        let s = unsafe { call(self.lib.api.set_boolean)(self.component, vrs.as_ptr(), vrs.len(), raw.as_ptr()) };
+        let s = unsafe {
+            call(self.lib.api.set_boolean)(self.component, vrs.as_ptr(), vrs.len(), raw.as_ptr())
+        };
         self.check("fmi2SetBoolean", s)
     }
 
@@ -337,11 +432,19 @@ impl Instance {
         let mut p: fmi2String = std::ptr::null();
         let s = unsafe { call(self.lib.api.get_string)(self.component, &vr, 1, &mut p) };
         self.check("fmi2GetString", s)?;
-        Ok(if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() })
+        Ok(if p.is_null() {
+            String::new()
+        } else {
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        })
     }
 
     pub fn set_string(&self, vr: u32, value: &str) -> Result<u32, CallError> {
-        let c = CString::new(value).map_err(|_| CallError { call: "fmi2SetString", status: ERROR, messages: vec!["NUL in string".into()] })?;
+        let c = CString::new(value).map_err(|_| CallError {
+            call: "fmi2SetString",
+            status: ERROR,
+            messages: vec!["NUL in string".into()],
+        })?;
         let p = c.as_ptr();
         let s = unsafe { call(self.lib.api.set_string)(self.component, &vr, 1, &p) };
         self.check("fmi2SetString", s)
@@ -349,14 +452,26 @@ impl Instance {
 
     pub fn terminated(&self) -> Result<bool, CallError> {
         let mut v: c_int = 0;
-        let s = unsafe { call(self.lib.api.get_boolean_status)(self.component, fmi2StatusKind_fmi2Terminated, &mut v) };
+        let s = unsafe {
+            call(self.lib.api.get_boolean_status)(
+                self.component,
+                fmi2StatusKind_fmi2Terminated,
+                &mut v,
+            )
+        };
         self.check("fmi2GetBooleanStatus", s)?;
         Ok(v != 0)
     }
 
     pub fn last_successful_time(&self) -> Result<f64, CallError> {
         let mut v = 0.0;
-        let s = unsafe { call(self.lib.api.get_real_status)(self.component, fmi2StatusKind_fmi2LastSuccessfulTime, &mut v) };
+        let s = unsafe {
+            call(self.lib.api.get_real_status)(
+                self.component,
+                fmi2StatusKind_fmi2LastSuccessfulTime,
+                &mut v,
+            )
+        };
         self.check("fmi2GetRealStatus", s)?;
         Ok(v)
     }
@@ -380,17 +495,33 @@ impl Instance {
 
     pub fn serialize_fmu_state(&self, state: &FmuState) -> Result<Vec<u8>, CallError> {
         let mut size = 0usize;
-        let s = unsafe { call(self.lib.api.serialized_fmu_state_size)(self.component, state.0, &mut size) };
+        let s = unsafe {
+            call(self.lib.api.serialized_fmu_state_size)(self.component, state.0, &mut size)
+        };
         self.check("fmi2SerializedFMUstateSize", s)?;
         let mut bytes = vec![0u8; size];
-        let s = unsafe { call(self.lib.api.serialize_fmu_state)(self.component, state.0, bytes.as_mut_ptr() as *mut fmi2Byte, size) };
+        let s = unsafe {
+            call(self.lib.api.serialize_fmu_state)(
+                self.component,
+                state.0,
+                bytes.as_mut_ptr() as *mut fmi2Byte,
+                size,
+            )
+        };
         self.check("fmi2SerializeFMUstate", s)?;
         Ok(bytes)
     }
 
     pub fn deserialize_fmu_state(&self, bytes: &[u8]) -> Result<FmuState, CallError> {
         let mut state: fmi2FMUstate = std::ptr::null_mut();
-        let s = unsafe { call(self.lib.api.deserialize_fmu_state)(self.component, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut state) };
+        let s = unsafe {
+            call(self.lib.api.deserialize_fmu_state)(
+                self.component,
+                bytes.as_ptr() as *const fmi2Byte,
+                bytes.len(),
+                &mut state,
+            )
+        };
         self.check("fmi2DeSerializeFMUstate", s)?;
         Ok(FmuState(state))
     }
@@ -411,7 +542,9 @@ pub fn file_uri(dir: &Path) -> String {
     let mut uri = String::from("file://");
     for b in dir.to_string_lossy().bytes() {
         match b {
-            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'/' | b'-' | b'_' | b'.' | b'~' => uri.push(b as char),
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'/' | b'-' | b'_' | b'.' | b'~' => {
+                uri.push(b as char)
+            }
             _ => uri.push_str(&format!("%{b:02X}")),
         }
     }

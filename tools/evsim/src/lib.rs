@@ -3,3 +3,5 @@
 pub mod fmu;
 pub mod md;
 pub mod package;
+pub mod runner;
+pub mod ssp;

@@ -49,7 +49,10 @@ impl ModelDescription {
     }
 
     pub fn enumeration_items(&self, type_name: &str) -> Option<&[String]> {
-        self.enumerations.iter().find(|(n, _)| n == type_name).map(|(_, items)| items.as_slice())
+        self.enumerations
+            .iter()
+            .find(|(n, _)| n == type_name)
+            .map(|(_, items)| items.as_slice())
     }
 }
 
@@ -81,7 +84,9 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
     let mut current: Option<ScalarVariable> = None;
     let mut current_enum: Option<(String, Vec<String>)> = None;
     loop {
-        let event = reader.read_event().map_err(|e| format!("modelDescription.xml: {e}"))?;
+        let event = reader
+            .read_event()
+            .map_err(|e| format!("modelDescription.xml: {e}"))?;
         let (e, is_empty) = match &event {
             Event::Start(e) => (e, false),
             Event::Empty(e) => (e, true),
@@ -103,7 +108,9 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                 md.guid = get(&a, "guid").unwrap_or_default();
             }
             b"CoSimulation" => md.model_identifier = get(&a, "modelIdentifier").unwrap_or_default(),
-            b"DefaultExperiment" => md.default_step = get(&a, "stepSize").and_then(|s| s.parse().ok()),
+            b"DefaultExperiment" => {
+                md.default_step = get(&a, "stepSize").and_then(|s| s.parse().ok())
+            }
             b"SimpleType" => current_enum = Some((get(&a, "name").unwrap_or_default(), Vec::new())),
             b"Item" => {
                 if let Some((_, items)) = current_enum.as_mut() {
@@ -113,7 +120,9 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
             b"ScalarVariable" => {
                 let vr = get(&a, "valueReference")
                     .and_then(|v| v.parse().ok())
-                    .ok_or_else(|| format!("variable {:?} has no valid valueReference", get(&a, "name")))?;
+                    .ok_or_else(|| {
+                        format!("variable {:?} has no valid valueReference", get(&a, "name"))
+                    })?;
                 let sv = ScalarVariable {
                     name: get(&a, "name").unwrap_or_default(),
                     value_reference: vr,

@@ -24,24 +24,39 @@ impl FmuCrate {
 }
 
 pub const FMUS: &[FmuCrate] = &[
-    FmuCrate { package: "fmu-battery", model_identifier: "Battery" },
-    FmuCrate { package: "fmu-vehicle", model_identifier: "Vehicle" },
-    FmuCrate { package: "fmu-driver", model_identifier: "Driver" },
+    FmuCrate {
+        package: "fmu-battery",
+        model_identifier: "Battery",
+    },
+    FmuCrate {
+        package: "fmu-vehicle",
+        model_identifier: "Vehicle",
+    },
+    FmuCrate {
+        package: "fmu-driver",
+        model_identifier: "Driver",
+    },
 ];
 
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap_or_else(|_| PathBuf::from("."))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap_or_else(|_| PathBuf::from("."))
 }
 
 pub fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| workspace_root().join("target"))
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("target"))
 }
 
 /// Builds the FMU crates (release) with the cargo that built us.
 pub fn build_release() -> Result<(), String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root()).args(["build", "--release", "--quiet"]);
+    cmd.current_dir(workspace_root())
+        .args(["build", "--release", "--quiet"]);
     for f in FMUS {
         cmd.args(["-p", f.package]);
     }
@@ -49,7 +64,9 @@ pub fn build_release() -> Result<(), String> {
     if status.success() {
         Ok(())
     } else {
-        Err(format!("cargo build --release of the FMU crates failed ({status})"))
+        Err(format!(
+            "cargo build --release of the FMU crates failed ({status})"
+        ))
     }
 }
 
@@ -58,13 +75,21 @@ pub fn fmu_entries(f: &FmuCrate, library: &Path) -> Result<Vec<(String, Vec<u8>)
     let xml = Library::packaging_text(library, "evsim_model_description")?;
     let parsed = md::parse(&xml)?;
     if parsed.model_identifier != f.model_identifier {
-        return Err(format!("{}: modelIdentifier is {}, expected {}", library.display(), parsed.model_identifier, f.model_identifier));
+        return Err(format!(
+            "{}: modelIdentifier is {}, expected {}",
+            library.display(),
+            parsed.model_identifier,
+            f.model_identifier
+        ));
     }
     let html = Library::packaging_text(library, "evsim_documentation")?;
     let binary = std::fs::read(library).map_err(|e| format!("{}: {e}", library.display()))?;
     let mut entries = vec![
         ("modelDescription.xml".to_string(), xml.into_bytes()),
-        (format!("binaries/linux64/{}.so", f.model_identifier), binary),
+        (
+            format!("binaries/linux64/{}.so", f.model_identifier),
+            binary,
+        ),
         ("documentation/index.html".to_string(), html.into_bytes()),
     ];
     let resources = f.source_dir().join("resources");
@@ -87,7 +112,10 @@ fn collect_files(dir: &Path, prefix: &str, out: &mut Vec<(String, Vec<u8>)>) -> 
         if path.is_dir() {
             collect_files(&path, &name, out)?;
         } else if path.is_file() {
-            out.push((name, std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?));
+            out.push((
+                name,
+                std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?,
+            ));
         }
     }
     Ok(())
@@ -102,10 +130,13 @@ pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), Strin
         .last_modified_time(zip::DateTime::default())
         .unix_permissions(0o644);
     for (name, bytes) in entries {
-        zip.start_file(name.as_str(), options).map_err(|e| format!("{}: {e}", path.display()))?;
-        zip.write_all(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        zip.start_file(name.as_str(), options)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        zip.write_all(bytes)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    zip.finish().map_err(|e| format!("{}: {e}", path.display()))?;
+    zip.finish()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(())
 }
 
@@ -122,6 +153,14 @@ pub fn package(out: &Path, build: bool) -> Result<Vec<PathBuf>, String> {
         let entries = fmu_entries(f, &library)?;
         let path = out.join(format!("{}.fmu", f.model_identifier));
         write_zip(&path, &entries)?;
+        written.push(path);
+    }
+    if crate::ssp::INSTANCES
+        .iter()
+        .all(|(_, id)| FMUS.iter().any(|f| f.model_identifier == *id))
+    {
+        let path = out.join("Mamba.ssp");
+        write_zip(&path, &crate::ssp::ssp_entries(out)?)?;
         written.push(path);
     }
     Ok(written)

@@ -510,12 +510,9 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         if state.is_null() || (bytes.is_null() && size > 0) {
             return inst.error("fmi2DeSerializeFMUstate: NULL buffer or FMUstate pointer");
         }
-        match inst.deserialize(slice(bytes as *const u8, size)) {
+        let into = (!(*state).is_null()).then(|| *state as usize);
+        match inst.deserialize(slice(bytes as *const u8, size), into) {
             Ok(handle) => {
-                if !(*state).is_null() {
-                    // Overwrite semantics: release the state the caller passed, if it is ours.
-                    let _ = inst.free_fmu_state(*state as usize);
-                }
                 *state = handle as fmi2FMUstate;
                 Status::Ok
             }

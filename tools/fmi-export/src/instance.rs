@@ -404,9 +404,10 @@ impl<M: Model> Instance<M> {
             start_time: self.s.start_time,
             resource_dir: self.resource_dir.as_deref(),
         };
+        let on = self.category_on(Category::Events);
         let mut events = Events {
             sink: &*self.sink,
-            on: self.logging_on,
+            on,
         };
         match self.s.model.initialize(&ctx, &mut events) {
             Ok(()) => {
@@ -731,9 +732,10 @@ impl<M: Model> Instance<M> {
         }
         let n = substeps as u64;
         self.outputs_stale = true;
+        let on = self.category_on(Category::Events);
         let mut events = Events {
             sink: &*self.sink,
-            on: self.logging_on,
+            on,
         };
         let mut t_k = t;
         for k in 1..=n {
@@ -877,11 +879,16 @@ impl<M: Model> Instance<M> {
         Status::Ok
     }
 
-    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<usize, Status> {
+    /// Decodes a serialized state; with `into` naming a state of this instance, that state is
+    /// overwritten (as fmi2GetFMUstate does), otherwise a new one is created.
+    pub fn deserialize(&mut self, bytes: &[u8], into: Option<usize>) -> Result<usize, Status> {
         self.check("fmi2DeSerializeFMUstate", SET_STATE)?;
-        match blob::decode::<Snapshot<M>>(M::INFO.guid, bytes) {
-            Ok(state) => Ok(self.adopt(Box::new(state))),
-            Err(msg) => Err(self.error(&format!("fmi2DeSerializeFMUstate: {msg}"))),
+        let state = blob::decode::<Snapshot<M>>(M::INFO.guid, bytes)
+            .map_err(|msg| self.error(&format!("fmi2DeSerializeFMUstate: {msg}")))?;
+        if let Some(existing) = into.and_then(|h| self.states.get_mut(&h)) {
+            **existing = state;
+            return Ok(into.unwrap_or_default());
         }
+        Ok(self.adopt(Box::new(state)))
     }
 }

@@ -370,7 +370,10 @@ pub fn check_table<M: Model>(vars: &[Variable<M>]) -> Result<(), String> {
 /// the file is rewritten first.
 pub fn check_committed_model_description<M: Model>(workspace_root: &str) -> Result<(), String> {
     let xml = model_description::<M>()?;
-    let path = format!("{workspace_root}/modelDescription/{}.xml", M::INFO.identifier);
+    let path = format!(
+        "{workspace_root}/modelDescription/{}.xml",
+        M::INFO.identifier
+    );
     if std::env::var_os("UPDATE_MODEL_DESCRIPTIONS").is_some() {
         std::fs::write(&path, &xml).map_err(|e| format!("{path}: {e}"))?;
     }

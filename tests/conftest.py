@@ -1,0 +1,42 @@
+"""Shared fixtures for the FMPy tests of the packaged FMUs.
+
+The FMUs come from `cargo run --release -p evsim -- package --out dist`; set EVSIM_DIST to
+test another directory. A missing FMU is a failure, never a skip.
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+BUILD_HINT = (
+    "build and package the FMUs first: "
+    "cargo build --release -p fmu-battery && cargo run --release -p evsim -- package --out dist"
+)
+
+
+@pytest.fixture(scope="session")
+def dist() -> Path:
+    """The directory holding the packaged .fmu files: $EVSIM_DIST or <repo>/dist."""
+    env = os.environ.get("EVSIM_DIST")
+    path = Path(env) if env else REPO / "dist"
+    if not path.is_absolute():
+        path = REPO / path
+    if not path.is_dir():
+        pytest.fail(f"FMU directory {path} does not exist: {BUILD_HINT}", pytrace=False)
+    return path
+
+
+def fmu_file(dist: Path, model_identifier: str) -> str:
+    """dist/<model_identifier>.fmu as a string path; fails the test clearly if it is missing."""
+    path = dist / f"{model_identifier}.fmu"
+    if not path.is_file():
+        pytest.fail(f"{path} does not exist: {BUILD_HINT}", pytrace=False)
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def battery_fmu(dist: Path) -> str:
+    return fmu_file(dist, "Battery")

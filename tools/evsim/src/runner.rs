@@ -1,0 +1,814 @@
+//! The native co-simulation master: reads Mamba.ssp, loads each FMU binary through the C ABI
+//! (libloading; the FMU crates are not linked) and steps the system at a fixed
+//! communication step.
+//!
+//! Master algorithm (also in the README): Jacobi. After initialization and after every
+//! communication step, every connection of the SSD is transferred at once: all outputs are
+//! read first, then all inputs are set; then every FMU steps from t to t + h with the inputs
+//! it was given. The result does not depend on the order of the instances, and any master
+//! that implements the same exchange (the FMPy harness in tests/, Ecos's fixed-step
+//! algorithm) reproduces it. Before fmi2ExitInitializationMode the same transfer is made
+//! once in initialization mode, so every FMU starts from its neighbours' initial outputs.
+
+use crate::fmu::{self, Instance, Library};
+use crate::md::{Kind, ModelDescription};
+use crate::ssp::{self, Value};
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// A temporary directory removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(prefix: &str) -> Result<TempDir, String> {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        let dir = std::env::temp_dir().join(format!("{prefix}-{}-{n}-{nanos}", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        Ok(TempDir(dir))
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub ssp: PathBuf,
+    pub parameter_set: String,
+    pub procedure: Option<String>,
+    pub step: f64,
+    /// `instance.parameter=value` overrides, applied after the parameter set.
+    pub sets: Vec<(String, String)>,
+    pub progress: bool,
+    /// Safety net: stop after this much simulated time even if nothing ended the run.
+    pub max_time: f64,
+}
+
+impl RunOptions {
+    pub fn new(ssp: &Path, parameter_set: &str) -> RunOptions {
+        RunOptions {
+            ssp: ssp.to_path_buf(),
+            parameter_set: parameter_set.to_string(),
+            procedure: None,
+            step: DEFAULT_STEP,
+            sets: Vec::new(),
+            progress: false,
+            max_time: 1e6,
+        }
+    }
+}
+
+/// The default communication step, chosen from the convergence study in the README.
+pub const DEFAULT_STEP: f64 = 0.1;
+
+struct Component {
+    name: String,
+    md: Arc<ModelDescription>,
+    fmu: Instance,
+    /// Values read from this instance at each exchange.
+    real_out: Vec<u32>,
+    real_out_values: Vec<f64>,
+    bool_out: Vec<u32>,
+    bool_out_values: Vec<bool>,
+    /// Values set on this instance at each exchange.
+    real_in: Vec<u32>,
+    real_in_values: Vec<f64>,
+    bool_in: Vec<u32>,
+    bool_in_values: Vec<bool>,
+}
+
+/// A connection resolved to buffer slots: (from component, from slot, to component, to slot).
+#[derive(Clone, Copy)]
+struct Link {
+    from: usize,
+    from_slot: usize,
+    to: usize,
+    to_slot: usize,
+    boolean: bool,
+}
+
+/// The loaded, parameterized system, ready to step.
+pub struct System {
+    components: Vec<Component>,
+    links: Vec<Link>,
+    pub time: f64,
+    _dir: TempDir,
+}
+
+fn parse_value(kind: Kind, var: &str, text: &str) -> Result<Value, String> {
+    let text = text.trim();
+    let bad = |what: &str| format!("{var} = '{text}' is not {what}");
+    Ok(match kind {
+        Kind::Real => Value::Real(text.parse().map_err(|_| bad("a number"))?),
+        Kind::Integer => Value::Integer(text.parse().map_err(|_| bad("an integer"))?),
+        Kind::Boolean => Value::Boolean(match text {
+            "true" | "1" => true,
+            "false" | "0" => false,
+            _ => return Err(bad("true or false")),
+        }),
+        Kind::String => Value::String(text.to_string()),
+        Kind::Enumeration => Value::Enumeration(text.to_string()),
+    })
+}
+
+impl Component {
+    fn set_value(&self, var: &str, value: &Value) -> Result<(), String> {
+        let sv = self.md.variable(var).ok_or_else(|| {
+            format!(
+                "{}: no variable '{var}' in {}.fmu",
+                self.name, self.md.model_identifier
+            )
+        })?;
+        if !matches!(sv.causality.as_str(), "parameter" | "input") {
+            return Err(format!(
+                "{}.{var} is a variable of causality '{}', not a parameter",
+                self.name, sv.causality
+            ));
+        }
+        let vr = sv.value_reference;
+        let culprit = |e: fmu::CallError| format!("{}.{var}: {e}", self.name);
+        match (sv.kind, value) {
+            (Kind::Real, Value::Real(x)) => self.fmu.set_real(&[vr], &[*x]).map_err(culprit)?,
+            (Kind::Real, Value::Integer(i)) => {
+                self.fmu.set_real(&[vr], &[*i as f64]).map_err(culprit)?
+            }
+            (Kind::Integer, Value::Integer(i)) => {
+                self.fmu.set_integer(&[vr], &[*i]).map_err(culprit)?
+            }
+            (Kind::Boolean, Value::Boolean(b)) => {
+                self.fmu.set_boolean(&[vr], &[*b]).map_err(culprit)?
+            }
+            (Kind::String, Value::String(s)) => self.fmu.set_string(vr, s).map_err(culprit)?,
+            (Kind::Enumeration, Value::Enumeration(item)) => {
+                let items = sv
+                    .declared_type
+                    .as_deref()
+                    .and_then(|t| self.md.enumeration_items(t))
+                    .unwrap_or(&[]);
+                let index = match items.iter().position(|i| i == item) {
+                    Some(k) => k as i32 + 1,
+                    None => item.parse::<i32>().map_err(|_| {
+                        format!(
+                            "{}.{var} = '{item}' is not one of {}",
+                            self.name,
+                            items.join(", ")
+                        )
+                    })?,
+                };
+                self.fmu.set_integer(&[vr], &[index]).map_err(culprit)?
+            }
+            (Kind::Enumeration, Value::Integer(i)) => {
+                self.fmu.set_integer(&[vr], &[*i]).map_err(culprit)?
+            }
+            (kind, value) => {
+                return Err(format!(
+                    "{}.{var} is {kind:?}, the value {value:?} does not fit",
+                    self.name
+                ))
+            }
+        };
+        Ok(())
+    }
+
+    fn real(&self, var: &str) -> Result<f64, String> {
+        let vr = self.md.vr(var)?;
+        let mut out = [0.0];
+        self.fmu
+            .get_real(&[vr], &mut out)
+            .map_err(|e| format!("{}.{var}: {e}", self.name))?;
+        Ok(out[0])
+    }
+
+    fn boolean(&self, var: &str) -> Result<bool, String> {
+        let vr = self.md.vr(var)?;
+        let mut out = [false];
+        self.fmu
+            .get_boolean(&[vr], &mut out)
+            .map_err(|e| format!("{}.{var}: {e}", self.name))?;
+        Ok(out[0])
+    }
+}
+
+/// Splits `instance.variable` at the first dot.
+fn split_name(qualified: &str) -> Result<(&str, &str), String> {
+    qualified
+        .split_once('.')
+        .ok_or_else(|| format!("'{qualified}' is not of the form instance.variable"))
+}
+
+impl System {
+    /// Loads the SSP, instantiates, applies the parameter set and the overrides, and
+    /// initializes. Every problem is reported here, before anything is simulated.
+    pub fn load(opts: &RunOptions) -> Result<System, String> {
+        let dir = TempDir::new("evsim")?;
+        ssp::extract(&opts.ssp, &dir.0)?;
+        let ssd_path = dir.0.join("SystemStructure.ssd");
+        let ssd_text = std::fs::read_to_string(&ssd_path)
+            .map_err(|e| format!("{}: no SystemStructure.ssd: {e}", opts.ssp.display()))?;
+        let ssd = ssp::parse_ssd(&ssd_text)?;
+
+        // Parameter set by name, among the SSD's bindings.
+        let mut sets = Vec::new();
+        for source in &ssd.parameter_bindings {
+            let path = dir.0.join(source);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("parameter binding {source}: {e}"))?;
+            sets.push(ssp::parse_ssv(&text, source)?);
+        }
+        let set = sets
+            .iter()
+            .find(|s| s.name == opts.parameter_set)
+            .ok_or_else(|| {
+                let names: Vec<&str> = sets.iter().map(|s| s.name.as_str()).collect();
+                format!(
+                    "no parameter set '{}' in {}; it has: {}",
+                    opts.parameter_set,
+                    opts.ssp.display(),
+                    names.join(", ")
+                )
+            })?;
+
+        // One library per FMU file, shared by its instances.
+        let mut libraries: BTreeMap<String, (Arc<Library>, Arc<ModelDescription>, String)> =
+            BTreeMap::new();
+        let mut components = Vec::new();
+        for (index, (name, source)) in ssd.components.iter().enumerate() {
+            if !libraries.contains_key(source) {
+                let fmu_path = dir.0.join(source);
+                if !fmu_path.is_file() {
+                    return Err(format!(
+                        "component {name}: FMU {source} is missing from {}",
+                        opts.ssp.display()
+                    ));
+                }
+                let unpacked = dir.0.join(format!("fmu-{index}"));
+                ssp::extract(&fmu_path, &unpacked).map_err(|e| format!("component {name}: {e}"))?;
+                let xml = std::fs::read_to_string(unpacked.join("modelDescription.xml")).map_err(
+                    |e| format!("component {name}: {source} has no modelDescription.xml: {e}"),
+                )?;
+                let md = crate::md::parse(&xml).map_err(|e| format!("component {name}: {e}"))?;
+                let binary = unpacked
+                    .join("binaries/linux64")
+                    .join(format!("{}.so", md.model_identifier));
+                let lib = Library::load(&binary).map_err(|e| format!("component {name}: {e}"))?;
+                let resources = fmu::file_uri(&unpacked.join("resources"));
+                libraries.insert(source.clone(), (lib, Arc::new(md), resources));
+            }
+            let (lib, md, resources) = &libraries[source];
+            let instance =
+                Instance::instantiate(lib, name, &md.guid, Some(resources), false, false)
+                    .map_err(|e| format!("component {name}: {e}"))?;
+            components.push(Component {
+                name: name.clone(),
+                md: md.clone(),
+                fmu: instance,
+                real_out: Vec::new(),
+                real_out_values: Vec::new(),
+                bool_out: Vec::new(),
+                bool_out_values: Vec::new(),
+                real_in: Vec::new(),
+                real_in_values: Vec::new(),
+                bool_in: Vec::new(),
+                bool_in_values: Vec::new(),
+            });
+        }
+        let find =
+            |components: &[Component], name: &str| components.iter().position(|c| c.name == name);
+
+        // Connections, checked against the model descriptions.
+        let mut links = Vec::new();
+        for (from, out, to, inp) in &ssd.connections {
+            let what = format!("connection {from}.{out} -> {to}.{inp}");
+            let fi =
+                find(&components, from).ok_or_else(|| format!("{what}: no instance '{from}'"))?;
+            let ti = find(&components, to).ok_or_else(|| format!("{what}: no instance '{to}'"))?;
+            let source = components[fi].md.variable(out).cloned().ok_or_else(|| {
+                format!(
+                    "{what}: {from} ({}.fmu) has no variable '{out}'",
+                    components[fi].md.model_identifier
+                )
+            })?;
+            let target = components[ti].md.variable(inp).cloned().ok_or_else(|| {
+                format!(
+                    "{what}: {to} ({}.fmu) has no variable '{inp}'",
+                    components[ti].md.model_identifier
+                )
+            })?;
+            if source.causality != "output" {
+                return Err(format!(
+                    "{what}: {from}.{out} is not an output (causality {})",
+                    source.causality
+                ));
+            }
+            if target.causality != "input" {
+                return Err(format!(
+                    "{what}: {to}.{inp} is not an input (causality {})",
+                    target.causality
+                ));
+            }
+            if source.kind != target.kind {
+                return Err(format!(
+                    "{what}: type {:?} does not match {:?}",
+                    source.kind, target.kind
+                ));
+            }
+            let boolean = match source.kind {
+                Kind::Real => false,
+                Kind::Boolean => true,
+                k => return Err(format!("{what}: {k:?} connections are not supported")),
+            };
+            let slot = |list: &mut Vec<u32>, vr: u32| {
+                list.iter().position(|&x| x == vr).unwrap_or_else(|| {
+                    list.push(vr);
+                    list.len() - 1
+                })
+            };
+            let (from_slot, to_slot) = if boolean {
+                (
+                    slot(&mut components[fi].bool_out, source.value_reference),
+                    slot(&mut components[ti].bool_in, target.value_reference),
+                )
+            } else {
+                (
+                    slot(&mut components[fi].real_out, source.value_reference),
+                    slot(&mut components[ti].real_in, target.value_reference),
+                )
+            };
+            links.push(Link {
+                from: fi,
+                from_slot,
+                to: ti,
+                to_slot,
+                boolean,
+            });
+        }
+        for c in &mut components {
+            c.real_out_values = vec![0.0; c.real_out.len()];
+            c.bool_out_values = vec![false; c.bool_out.len()];
+            c.real_in_values = vec![0.0; c.real_in.len()];
+            c.bool_in_values = vec![false; c.bool_in.len()];
+        }
+
+        // Parameters: the set, then --procedure, then the overrides.
+        let mut assignments: Vec<(String, Value)> = set.values.clone();
+        if let Some(procedure) = &opts.procedure {
+            assignments.push((
+                "driver.procedure".into(),
+                Value::Enumeration(procedure.clone()),
+            ));
+        }
+        for (qualified, text) in &opts.sets {
+            let (inst, var) =
+                split_name(qualified).map_err(|e| format!("--set {qualified}={text}: {e}"))?;
+            let ci = find(&components, inst).ok_or_else(|| {
+                let names: Vec<&str> = components.iter().map(|c| c.name.as_str()).collect();
+                format!(
+                    "--set {qualified}={text}: no instance '{inst}' (instances: {})",
+                    names.join(", ")
+                )
+            })?;
+            let md = &components[ci].md;
+            let sv = md.variable(var).ok_or_else(|| {
+                format!(
+                    "--set {qualified}={text}: {inst} ({}.fmu) has no parameter '{var}'",
+                    md.model_identifier
+                )
+            })?;
+            if sv.causality != "parameter" {
+                return Err(format!(
+                    "--set {qualified}={text}: '{var}' is not a parameter (causality {})",
+                    sv.causality
+                ));
+            }
+            let value = parse_value(sv.kind, qualified, text).map_err(|e| format!("--set {e}"))?;
+            assignments.push((qualified.clone(), value));
+        }
+        for c in &components {
+            c.fmu
+                .setup_experiment(0.0, None)
+                .map_err(|e| format!("{}: {e}", c.name))?;
+        }
+        for (qualified, value) in &assignments {
+            let (inst, var) = split_name(qualified)?;
+            let ci = find(&components, inst).ok_or_else(|| {
+                format!(
+                    "parameter {qualified} of set '{}': no instance '{inst}'",
+                    set.name
+                )
+            })?;
+            components[ci].set_value(var, value)?;
+        }
+        for c in &components {
+            c.fmu
+                .enter_initialization_mode()
+                .map_err(|e| format!("{}: {e}", c.name))?;
+        }
+        let mut system = System {
+            components,
+            links,
+            time: 0.0,
+            _dir: dir,
+        };
+        system.exchange()?;
+        for c in &system.components {
+            c.fmu
+                .exit_initialization_mode()
+                .map_err(|e| format!("{}: {e}", c.name))?;
+        }
+        system.exchange()?;
+        Ok(system)
+    }
+
+    /// Transfers every connection: all outputs read, then all inputs set (Jacobi).
+    pub fn exchange(&mut self) -> Result<(), String> {
+        for c in &mut self.components {
+            if !c.real_out.is_empty() {
+                c.fmu
+                    .get_real(&c.real_out, &mut c.real_out_values)
+                    .map_err(|e| format!("{}: {e}", c.name))?;
+            }
+            if !c.bool_out.is_empty() {
+                c.fmu
+                    .get_boolean(&c.bool_out, &mut c.bool_out_values)
+                    .map_err(|e| format!("{}: {e}", c.name))?;
+            }
+        }
+        for link in &self.links {
+            if link.boolean {
+                let v = self.components[link.from].bool_out_values[link.from_slot];
+                self.components[link.to].bool_in_values[link.to_slot] = v;
+            } else {
+                let v = self.components[link.from].real_out_values[link.from_slot];
+                self.components[link.to].real_in_values[link.to_slot] = v;
+            }
+        }
+        for c in &mut self.components {
+            if !c.real_in.is_empty() {
+                c.fmu
+                    .set_real(&c.real_in, &c.real_in_values)
+                    .map_err(|e| format!("{}: {e}", c.name))?;
+            }
+            if !c.bool_in.is_empty() {
+                c.fmu
+                    .set_boolean(&c.bool_in, &c.bool_in_values)
+                    .map_err(|e| format!("{}: {e}", c.name))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps every FMU from `time` by `h`. Returns the stop time if an FMU ended early.
+    pub fn step(&mut self, h: f64) -> Result<Option<f64>, String> {
+        let mut stop: Option<f64> = None;
+        for c in &self.components {
+            let status = c
+                .fmu
+                .do_step(self.time, h)
+                .map_err(|e| format!("{} at t = {} s: {e}", c.name, self.time))?;
+            if status == fmu::DISCARD && c.fmu.terminated().unwrap_or(false) {
+                let t = c.fmu.last_successful_time().unwrap_or(self.time + h);
+                stop = Some(stop.map_or(t, |s: f64| s.min(t)));
+            }
+        }
+        self.time += h;
+        Ok(stop)
+    }
+
+    fn component(&self, name: &str) -> Result<&Component, String> {
+        self.components
+            .iter()
+            .find(|c| c.name == name)
+            .ok_or_else(|| format!("the system has no instance '{name}'"))
+    }
+
+    /// Reads `instance.variable` (Real).
+    pub fn real(&self, qualified: &str) -> Result<f64, String> {
+        let (inst, var) = split_name(qualified)?;
+        self.component(inst)?.real(var)
+    }
+
+    /// Reads `instance.variable` if it exists, else 0 (for optional diagnostics of vendor FMUs).
+    pub fn real_or_zero(&self, qualified: &str) -> f64 {
+        self.real(qualified).unwrap_or(0.0)
+    }
+
+    pub fn boolean(&self, qualified: &str) -> Result<bool, String> {
+        let (inst, var) = split_name(qualified)?;
+        self.component(inst)?.boolean(var)
+    }
+
+    pub fn instance_names(&self) -> Vec<String> {
+        self.components.iter().map(|c| c.name.clone()).collect()
+    }
+}
+
+/// Columns of trace.csv (1 Hz).
+pub const TRACE_COLUMNS: &[(&str, &str)] = &[
+    ("time", ""),
+    ("v", "vehicle.v"),
+    ("v_ref", "driver.v_ref"),
+    ("s", "vehicle.s"),
+    ("soc", "battery.soc"),
+    ("v_bus", "battery.v_bus"),
+    ("v_terminal", "battery.v_terminal"),
+    ("i_batt", "battery.i_batt"),
+    ("T_ref", "driver.T_ref"),
+    ("T_brake", "driver.T_brake"),
+    ("T_shaft_1", "motor_1.T_shaft"),
+    ("T_shaft_2", "motor_2.T_shaft"),
+    ("P_wheel", "vehicle.P_wheel"),
+];
+
+/// Energy groups of model.md section 5, in J.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Energies {
+    pub rolling_resistance: f64,
+    pub aerodynamic_drag: f64,
+    pub motor: f64,
+    pub drivetrain: f64,
+    pub braking: f64,
+    pub inverter: f64,
+    pub hv_cable: f64,
+    pub auxiliary: f64,
+    pub battery: f64,
+    pub unused: f64,
+    pub kinetic_final: f64,
+    pub grade: f64,
+}
+
+impl Energies {
+    pub fn groups(&self) -> [(&'static str, f64); 12] {
+        [
+            ("rolling_resistance", self.rolling_resistance),
+            ("aerodynamic_drag", self.aerodynamic_drag),
+            ("motor", self.motor),
+            ("drivetrain", self.drivetrain),
+            ("braking", self.braking),
+            ("inverter", self.inverter),
+            ("hv_cable", self.hv_cable),
+            ("auxiliary", self.auxiliary),
+            ("battery", self.battery),
+            ("unused", self.unused),
+            ("kinetic_final", self.kinetic_final),
+            ("grade", self.grade),
+        ]
+    }
+}
+
+/// The result of one run.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    pub procedure: String,
+    pub parameter_set: String,
+    pub stop_reason: String,
+    pub range_km: f64,
+    pub driving_time_s: f64,
+    pub macro_step_s: f64,
+    pub wall_time_s: f64,
+    pub nominal_energy_j: f64,
+    pub ocv_energy_j: f64,
+    pub energy_balance_residual: f64,
+    pub break_off: Option<(f64, f64)>,
+    pub depleted: Option<(f64, f64)>,
+    pub energies: Energies,
+    pub simulated_time_s: f64,
+}
+
+fn mark(t: f64, s: f64) -> Option<(f64, f64)> {
+    (t >= 0.0).then_some((t, s / 1000.0))
+}
+
+fn json_number(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        "null".into()
+    }
+}
+
+impl Summary {
+    pub fn to_json(&self) -> String {
+        let kwh = |j: f64| j / 3.6e6;
+        let m = |x: Option<(f64, f64)>| match x {
+            Some((t, s)) => format!(
+                "{{\"time_s\": {}, \"distance_km\": {}}}",
+                json_number(t),
+                json_number(s)
+            ),
+            None => "null".into(),
+        };
+        let energies: Vec<String> = self
+            .energies
+            .groups()
+            .iter()
+            .map(|(k, v)| format!("    \"{k}\": {}", json_number(kwh(*v))))
+            .collect();
+        let average = if self.driving_time_s > 0.0 {
+            self.range_km / (self.driving_time_s / 3600.0)
+        } else {
+            0.0
+        };
+        let consumption = if self.range_km > 0.0 {
+            kwh(self.ocv_energy_j) * 1000.0 / self.range_km
+        } else {
+            0.0
+        };
+        format!(
+            "{{\n  \"procedure\": \"{}\",\n  \"parameter_set\": \"{}\",\n  \"stop_reason\": \"{}\",\n  \"range_km\": {},\n  \"driving_time_s\": {},\n  \"average_speed_kmh\": {},\n  \"consumption_wh_per_km\": {},\n  \"macro_step_s\": {},\n  \"wall_time_s\": {},\n  \"simulated_time_s\": {},\n  \"nominal_energy_kwh\": {},\n  \"ocv_energy_kwh\": {},\n  \"energy_balance_residual\": {},\n  \"break_off\": {},\n  \"depleted\": {},\n  \"energy_kwh\": {{\n{}\n  }}\n}}\n",
+            self.procedure,
+            self.parameter_set,
+            self.stop_reason,
+            json_number(self.range_km),
+            json_number(self.driving_time_s),
+            json_number(average),
+            json_number(consumption),
+            json_number(self.macro_step_s),
+            json_number(self.wall_time_s),
+            json_number(self.simulated_time_s),
+            json_number(kwh(self.nominal_energy_j)),
+            json_number(kwh(self.ocv_energy_j)),
+            json_number(self.energy_balance_residual),
+            m(self.break_off),
+            m(self.depleted),
+            energies.join(",\n"),
+        )
+    }
+}
+
+/// Energy groups and the balance residual from the instances' cumulative outputs.
+pub fn energies(system: &System) -> Result<(Energies, f64, f64, f64), String> {
+    let r = |q: &str| system.real(q);
+    let o = |q: &str| system.real_or_zero(q);
+    let motors = ["motor_1", "motor_2"];
+    let sum = |var: &str| motors.iter().map(|m| o(&format!("{m}.{var}"))).sum::<f64>();
+    let e_nom = r("battery.E_nom")?;
+    let e_ocv = r("battery.E_ocv")?;
+    let e = Energies {
+        rolling_resistance: r("vehicle.E_rr")?,
+        aerodynamic_drag: r("vehicle.E_aero")?,
+        motor: sum("E_loss_copper") + sum("E_loss_friction"),
+        drivetrain: r("vehicle.E_drivetrain")?,
+        braking: r("vehicle.E_brake")?,
+        inverter: sum("E_loss_conduction") + sum("E_loss_switching"),
+        hv_cable: r("battery.E_loss_cable")? + sum("E_loss_cable"),
+        auxiliary: r("battery.E_aux")?,
+        battery: r("battery.E_loss_internal")?,
+        unused: e_nom - e_ocv,
+        kinetic_final: r("vehicle.E_kinetic")?,
+        grade: r("vehicle.E_grade")?,
+    };
+    // Small stored terms: RC capacitors and the motors' inductors.
+    let stored = o("battery.E_rc_stored") + sum("E_magnetic");
+    let accounted = e.rolling_resistance
+        + e.aerodynamic_drag
+        + e.motor
+        + e.drivetrain
+        + e.braking
+        + e.inverter
+        + e.hv_cable
+        + e.auxiliary
+        + e.battery
+        + e.kinetic_final
+        + e.grade
+        + stored;
+    let residual = if e_ocv != 0.0 {
+        (e_ocv - accounted) / e_ocv
+    } else {
+        0.0
+    };
+    Ok((e, e_nom, e_ocv, residual))
+}
+
+/// Runs until the driver finishes (or an FMU terminates); returns the summary and the
+/// 1 Hz trace rows.
+pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
+    if !(opts.step > 0.0 && opts.step.is_finite()) {
+        return Err(format!(
+            "--step {} must be a positive number of seconds",
+            opts.step
+        ));
+    }
+    let started = Instant::now();
+    let mut system = System::load(opts)?;
+    let h = opts.step;
+    let mut rows = Vec::new();
+    let mut next_sample = 0.0;
+    let mut last_progress = Instant::now();
+    let terminal = opts.progress && std::io::stderr().is_terminal();
+    let mut fmu_stop = None;
+    let mut k: u64 = 0;
+    loop {
+        if system.time + 0.5 * h >= next_sample {
+            let mut row = vec![next_sample];
+            for (_, q) in &TRACE_COLUMNS[1..] {
+                row.push(system.real_or_zero(q));
+            }
+            rows.push(row);
+            next_sample += 1.0;
+        }
+        if system.boolean("driver.finished")? || system.time >= opts.max_time {
+            break;
+        }
+        if let Some(t) = system.step(h)? {
+            fmu_stop = Some(t);
+            break;
+        }
+        k += 1;
+        system.time = k as f64 * h;
+        system.exchange()?;
+        if terminal && last_progress.elapsed().as_millis() > 200 {
+            last_progress = Instant::now();
+            eprint!(
+                "\r  t = {:>8.0} s  s = {:>7.2} km  soc = {:>5.3}",
+                system.time,
+                system.real_or_zero("vehicle.s") / 1000.0,
+                system.real_or_zero("battery.soc")
+            );
+            let _ = std::io::stderr().flush();
+        }
+    }
+    if terminal {
+        eprintln!();
+    }
+    let (energies, e_nom, e_ocv, residual) = energies(&system)?;
+    let depleted = mark(
+        system.real("driver.t_depleted")?,
+        system.real("driver.s_depleted")?,
+    );
+    let break_off = mark(
+        system.real("driver.t_break_off")?,
+        system.real("driver.s_break_off")?,
+    );
+    let finished = mark(
+        system.real("driver.t_finished")?,
+        system.real("driver.s_finished")?,
+    );
+    let (stop_reason, end) = if let Some(t) = fmu_stop {
+        ("depleted", Some((t, system.real("vehicle.s")? / 1000.0)))
+    } else {
+        match (finished, depleted, break_off) {
+            (Some(f), Some(d), _) if (f.0 - d.0).abs() < 1e-9 => ("depleted", Some(d)),
+            (Some(f), _, Some(b)) if (f.0 - b.0).abs() < 1e-9 => ("break_off", Some(b)),
+            (Some(f), _, _) => ("end_of_procedure", Some(f)),
+            (None, _, _) => (
+                "end_of_procedure",
+                Some((system.time, system.real("vehicle.s")? / 1000.0)),
+            ),
+        }
+    };
+    let (driving_time_s, range_km) = end.unwrap_or((system.time, 0.0));
+    let summary = Summary {
+        procedure: opts.procedure.clone().unwrap_or_else(|| "city".into()),
+        parameter_set: opts.parameter_set.clone(),
+        stop_reason: stop_reason.into(),
+        range_km,
+        driving_time_s,
+        macro_step_s: h,
+        wall_time_s: started.elapsed().as_secs_f64(),
+        nominal_energy_j: e_nom,
+        ocv_energy_j: e_ocv,
+        energy_balance_residual: residual,
+        break_off,
+        depleted,
+        energies,
+        simulated_time_s: system.time,
+    };
+    Ok((summary, rows))
+}
+
+/// Writes OUT/summary.json and OUT/trace.csv.
+pub fn write_outputs(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("summary.json"), summary.to_json())
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut csv = TRACE_COLUMNS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(",");
+    csv.push('\n');
+    for row in rows {
+        csv.push_str(
+            &row.iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(","),
+        );
+        csv.push('\n');
+    }
+    std::fs::write(out.join("trace.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(())
+}

@@ -1,0 +1,443 @@
+//! Helpers shared by the C-ABI tests of the packaged FMUs: find dist/<Model>.fmu (env
+//! EVSIM_DIST or <workspace>/dist), extract it, load binaries/linux64/<Model>.so, instantiate
+//! with a capturing logger, look variables up by name in the extracted modelDescription.xml,
+//! and check what the FMU logged.
+#![allow(dead_code)]
+
+use evsim::fmu::{self, Instance, Library, LogCapture, LogLine};
+use evsim::md::{self, Kind, ModelDescription, ScalarVariable};
+use fmi_sys::fmi2::*;
+use std::ffi::{c_char, c_void, CStr};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+
+pub const BUILD_HINT: &str =
+    "build and package first: cargo build --release -p fmu-battery && cargo run --release -p evsim -- package --out dist";
+
+pub fn workspace_root() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    root.canonicalize().unwrap_or(root)
+}
+
+/// Where the packaged FMUs are: $EVSIM_DIST (relative paths from the workspace root) or
+/// <workspace>/dist.
+pub fn dist_dir() -> PathBuf {
+    match std::env::var_os("EVSIM_DIST") {
+        Some(d) if !d.is_empty() => {
+            let d = PathBuf::from(d);
+            if d.is_absolute() {
+                d
+            } else {
+                workspace_root().join(d)
+            }
+        }
+        _ => workspace_root().join("dist"),
+    }
+}
+
+/// dist/<id>.fmu; panics with the build command when it is missing.
+pub fn fmu_path(id: &str) -> PathBuf {
+    let path = dist_dir().join(format!("{id}.fmu"));
+    assert!(
+        path.is_file(),
+        "{} does not exist: {BUILD_HINT}",
+        path.display()
+    );
+    path
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for &b in bytes {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
+
+/// Extracts the .fmu archive into `dest` (created).
+pub fn extract(fmu: &Path, dest: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let mut archive = zip::ZipArchive::new(file)
+        .map_err(|e| format!("{}: not a zip archive: {e}", fmu.display()))?;
+    std::fs::create_dir_all(dest).map_err(|e| format!("{}: {e}", dest.display()))?;
+    archive
+        .extract(dest)
+        .map_err(|e| format!("extracting {} into {}: {e}", fmu.display(), dest.display()))
+}
+
+/// Extracts into a directory under the test target's temp dir named by the archive's content
+/// hash, so that concurrent test binaries share one copy and a rebuilt FMU gets a new one.
+fn extracted_dir(id: &str, fmu: &Path) -> PathBuf {
+    let bytes = std::fs::read(fmu).unwrap_or_else(|e| panic!("{}: {e}", fmu.display()));
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("extracted-fmus");
+    let dir = base.join(format!("{id}-{:016x}", fnv1a(&bytes)));
+    if dir.join(".complete").is_file() {
+        return dir;
+    }
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let tmp = base.join(format!(".{id}-{}-{nanos}", std::process::id()));
+    extract(fmu, &tmp).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(tmp.join(".complete"), b"").unwrap();
+    if std::fs::rename(&tmp, &dir).is_err() {
+        // Another process got there first: use its copy.
+        let _ = std::fs::remove_dir_all(&tmp);
+        assert!(
+            dir.join(".complete").is_file(),
+            "cannot extract {} into {}",
+            fmu.display(),
+            dir.display()
+        );
+    }
+    dir
+}
+
+/// A packaged FMU, extracted and loaded once per test process.
+pub struct Fmu {
+    pub id: String,
+    /// The .fmu archive.
+    pub path: PathBuf,
+    /// Where it was extracted.
+    pub dir: PathBuf,
+    pub so: PathBuf,
+    pub lib: Arc<Library>,
+    pub md: ModelDescription,
+    /// The modelDescription.xml text of the archive.
+    pub xml: String,
+    /// file: URI of resources/ (passed even if the FMU has none).
+    pub resource_uri: String,
+}
+
+/// The FMU `id` from dist/, extracted and loaded (cached for the process).
+pub fn fmu(id: &str) -> &'static Fmu {
+    static CACHE: OnceLock<Mutex<Vec<&'static Fmu>>> = OnceLock::new();
+    let mut cache = CACHE
+        .get_or_init(|| Mutex::new(Vec::new()))
+        .lock()
+        .unwrap_or_else(|p| p.into_inner());
+    if let Some(f) = cache.iter().find(|f| f.id == id) {
+        return f;
+    }
+    let path = fmu_path(id);
+    let dir = extracted_dir(id, &path);
+    let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap_or_else(|e| {
+        panic!(
+            "{}: no modelDescription.xml at the archive root: {e}",
+            path.display()
+        )
+    });
+    let md = md::parse(&xml).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(
+        md.model_identifier,
+        id,
+        "{}: modelIdentifier",
+        path.display()
+    );
+    let so = dir.join("binaries/linux64").join(format!("{id}.so"));
+    assert!(
+        so.is_file(),
+        "{}: no binaries/linux64/{id}.so",
+        path.display()
+    );
+    let lib = Library::load(&so).unwrap_or_else(|e| panic!("{e}"));
+    let resource_uri = fmu::file_uri(&dir.join("resources"));
+    let f: &'static Fmu = Box::leak(Box::new(Fmu {
+        id: id.to_string(),
+        path,
+        dir,
+        so,
+        lib,
+        md,
+        xml,
+        resource_uri,
+    }));
+    cache.push(f);
+    f
+}
+
+/// A value of any base type, for setting variables by name.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+}
+
+impl Fmu {
+    pub fn var(&self, name: &str) -> &ScalarVariable {
+        self.md
+            .variable(name)
+            .unwrap_or_else(|| panic!("{} has no variable '{name}'", self.id))
+    }
+
+    pub fn vr(&self, name: &str) -> u32 {
+        self.var(name).value_reference
+    }
+
+    pub fn vrs(&self, names: &[&str]) -> Vec<u32> {
+        names.iter().map(|n| self.vr(n)).collect()
+    }
+
+    /// Names of the variables of a causality (and optionally a base type), in XML order.
+    pub fn names(&self, causality: &str, kind: Option<Kind>) -> Vec<&str> {
+        self.md
+            .variables
+            .iter()
+            .filter(|v| v.causality == causality && (kind.is_none() || kind == Some(v.kind)))
+            .map(|v| v.name.as_str())
+            .collect()
+    }
+
+    /// The start value of a Real, Integer or Boolean variable from the modelDescription.
+    pub fn start(&self, name: &str) -> Value {
+        let v = self.var(name);
+        let s = v
+            .start
+            .as_deref()
+            .unwrap_or_else(|| panic!("{name} has no start value"));
+        match v.kind {
+            Kind::Real => Value::Real(
+                s.parse()
+                    .unwrap_or_else(|e| panic!("{name} start '{s}': {e}")),
+            ),
+            Kind::Integer | Kind::Enumeration => Value::Integer(
+                s.parse()
+                    .unwrap_or_else(|e| panic!("{name} start '{s}': {e}")),
+            ),
+            Kind::Boolean => Value::Boolean(matches!(s, "true" | "1")),
+            Kind::String => panic!("{name}: String start values are not a Value"),
+        }
+    }
+
+    pub fn start_real(&self, name: &str) -> f64 {
+        match self.start(name) {
+            Value::Real(v) => v,
+            Value::Integer(v) => f64::from(v),
+            Value::Boolean(b) => f64::from(u8::from(b)),
+        }
+    }
+
+    /// Instantiates with the capturing logger (loggingOn false, no echo).
+    pub fn instantiate(&self, name: &str) -> Instance {
+        self.instantiate_with(name, false)
+    }
+
+    pub fn instantiate_with(&self, name: &str, logging_on: bool) -> Instance {
+        Instance::instantiate(
+            &self.lib,
+            name,
+            &self.md.guid,
+            Some(&self.resource_uri),
+            logging_on,
+            false,
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Instantiate, SetupExperiment(start, stop), set `values`, Enter/ExitInitializationMode.
+    pub fn start_instance(
+        &self,
+        name: &str,
+        stop: Option<f64>,
+        values: &[(&str, Value)],
+    ) -> Instance {
+        let inst = self.instantiate(name);
+        inst.setup_experiment(0.0, stop)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for (n, v) in values {
+            self.set(&inst, n, *v);
+        }
+        inst.enter_initialization_mode()
+            .unwrap_or_else(|e| panic!("{e}"));
+        inst.exit_initialization_mode()
+            .unwrap_or_else(|e| panic!("{e}"));
+        inst
+    }
+
+    /// Sets one variable, panicking with the FMU's messages on a refusal.
+    pub fn set(&self, inst: &Instance, name: &str, value: Value) {
+        let vr = [self.vr(name)];
+        let r = match value {
+            Value::Real(v) => inst.set_real(&vr, &[v]),
+            Value::Integer(v) => inst.set_integer(&vr, &[v]),
+            Value::Boolean(v) => inst.set_boolean(&vr, &[v]),
+        };
+        r.unwrap_or_else(|e| panic!("setting {name} = {value:?}: {e}"));
+    }
+
+    pub fn set_real(&self, inst: &Instance, name: &str, value: f64) {
+        self.set(inst, name, Value::Real(value));
+    }
+
+    pub fn real(&self, inst: &Instance, name: &str) -> f64 {
+        let mut out = [0.0];
+        inst.get_real(&[self.vr(name)], &mut out)
+            .unwrap_or_else(|e| panic!("reading {name}: {e}"));
+        out[0]
+    }
+
+    pub fn reals(&self, inst: &Instance, vrs: &[u32]) -> Vec<f64> {
+        let mut out = vec![0.0; vrs.len()];
+        inst.get_real(vrs, &mut out)
+            .unwrap_or_else(|e| panic!("reading {vrs:?}: {e}"));
+        out
+    }
+
+    pub fn integer(&self, inst: &Instance, name: &str) -> i32 {
+        let mut out = [0];
+        inst.get_integer(&[self.vr(name)], &mut out)
+            .unwrap_or_else(|e| panic!("reading {name}: {e}"));
+        out[0]
+    }
+
+    pub fn boolean(&self, inst: &Instance, name: &str) -> bool {
+        let mut out = [false];
+        inst.get_boolean(&[self.vr(name)], &mut out)
+            .unwrap_or_else(|e| panic!("reading {name}: {e}"));
+        out[0]
+    }
+
+    /// Every Real, Integer and Boolean variable as (name, bits), for bitwise comparisons.
+    pub fn all_values(&self, inst: &Instance) -> Vec<(String, u64)> {
+        self.md
+            .variables
+            .iter()
+            .filter_map(|v| {
+                let bits = match v.kind {
+                    Kind::Real => self.real(inst, &v.name).to_bits(),
+                    Kind::Integer | Kind::Enumeration => self.integer(inst, &v.name) as u32 as u64,
+                    Kind::Boolean => u64::from(self.boolean(inst, &v.name)),
+                    Kind::String => return None,
+                };
+                Some((v.name.clone(), bits))
+            })
+            .collect()
+    }
+}
+
+/// Status check with the call named in the failure.
+#[track_caller]
+pub fn assert_status(got: u32, want: u32, what: &str) {
+    assert!(
+        got == want,
+        "{what}: returned {} ({got}), expected {} ({want})",
+        fmu::status_name(got),
+        fmu::status_name(want)
+    );
+}
+
+/// Takes the instance's log and returns the first line of `status` that contains every one of
+/// `needles`; panics listing what was logged otherwise.
+#[track_caller]
+pub fn expect_log(inst: &Instance, status: u32, needles: &[&str]) -> LogLine {
+    find_log(&inst.take_log(), status, needles)
+}
+
+#[track_caller]
+pub fn find_log(lines: &[LogLine], status: u32, needles: &[&str]) -> LogLine {
+    let found = lines
+        .iter()
+        .find(|l| l.status == status && needles.iter().all(|n| l.message.contains(n)));
+    match found {
+        Some(l) => {
+            if status == fmu::ERROR {
+                assert_eq!(
+                    l.category, "logStatusError",
+                    "error logged under the wrong category: {l:?}"
+                );
+            }
+            l.clone()
+        }
+        None => panic!(
+            "no {} log line containing {needles:?}; logged: {:#?}",
+            fmu::status_name(status),
+            lines
+                .iter()
+                .map(|l| format!(
+                    "{} {} {}",
+                    fmu::status_name(l.status),
+                    l.category,
+                    l.message
+                ))
+                .collect::<Vec<_>>()
+        ),
+    }
+}
+
+extern "C" {
+    // The importer's C logger (tools/evsim/csrc/logger.c): formats with vsnprintf and hands the
+    // text to the LogCapture passed as componentEnvironment.
+    fn evsim_fmi2_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: fmi2Status,
+        category: *const c_char,
+        format: *const c_char,
+        ...
+    );
+}
+
+/// fmi2Instantiate with arbitrary (possibly NULL) arguments. Returns whether a component came
+/// back (it is freed at once) and what was logged.
+pub fn raw_instantiate(
+    lib: &Library,
+    name: Option<&CStr>,
+    fmu_type: fmi2Type,
+    guid: Option<&CStr>,
+    resources: Option<&CStr>,
+) -> (bool, Vec<LogLine>) {
+    let log = Box::new(LogCapture::default());
+    let callbacks = fmi2CallbackFunctions {
+        logger: Some(evsim_fmi2_logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: &*log as *const LogCapture as *mut c_void,
+    };
+    let ptr = |s: Option<&CStr>| s.map_or(std::ptr::null(), |s| s.as_ptr());
+    // SAFETY: every pointer is NULL or valid for the call; the FMU copies what it keeps.
+    let c = unsafe {
+        lib.api.instantiate.unwrap()(
+            ptr(name),
+            fmu_type,
+            ptr(guid),
+            ptr(resources),
+            &callbacks,
+            0,
+            0,
+        )
+    };
+    let created = !c.is_null();
+    if created {
+        // SAFETY: a component just returned by this library.
+        unsafe { lib.api.free_instance.unwrap()(c) };
+    }
+    let lines = log.lines.lock().map(|l| l.clone()).unwrap_or_default();
+    (created, lines)
+}
+
+/// Relative closeness with a small absolute floor (for quantities that start at zero).
+pub fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()) + abs
+}
+
+/// Expects an fmi2Error whose log names every one of `needles`; returns that message.
+#[track_caller]
+pub fn expect_error<T>(result: Result<T, fmu::CallError>, needles: &[&str]) -> String {
+    match result {
+        Ok(_) => {
+            panic!("expected fmi2Error with a message containing {needles:?}, the call succeeded")
+        }
+        Err(e) => {
+            assert_eq!(e.status, fmu::ERROR, "{e}");
+            e.messages
+                .iter()
+                .find(|m| needles.iter().all(|n| m.contains(n)))
+                .cloned()
+                .unwrap_or_else(|| panic!("fmi2Error, but no message contains {needles:?}: {e}"))
+        }
+    }
+}
