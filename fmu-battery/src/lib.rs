@@ -23,105 +23,265 @@ type V = Variable<Battery>;
 
 const VARIABLES: &[V] = &[
     // Inputs
-    V::real("i_load_1", "A", "Current drawn at the DC bus by load 1 (>= 0 driving, < 0 regenerating)", |m| m.u.i_load_1)
-        .input(|m, v| m.u.i_load_1 = v),
-    V::real("i_load_2", "A", "Current drawn at the DC bus by load 2 (>= 0 driving, < 0 regenerating)", |m| m.u.i_load_2)
-        .input(|m, v| m.u.i_load_2 = v),
+    V::real(
+        "i_load_1",
+        "A",
+        "Current drawn at the DC bus by load 1 (>= 0 driving, < 0 regenerating)",
+        |m| m.u.i_load_1,
+    )
+    .input(|m, v| m.u.i_load_1 = v),
+    V::real(
+        "i_load_2",
+        "A",
+        "Current drawn at the DC bus by load 2 (>= 0 driving, < 0 regenerating)",
+        |m| m.u.i_load_2,
+    )
+    .input(|m, v| m.u.i_load_2 = v),
     // Outputs
-    V::real("v_bus", "V", "DC bus voltage at the loads (after the battery cable)", |m| m.y.v_bus).depends_on(LOADS),
-    V::real("v_terminal", "V", "Pack terminal voltage", |m| m.y.v_terminal).depends_on(LOADS),
+    V::real(
+        "v_bus",
+        "V",
+        "DC bus voltage at the loads (after the battery cable)",
+        |m| m.y.v_bus,
+    )
+    .depends_on(LOADS),
+    V::real("v_terminal", "V", "Pack terminal voltage", |m| {
+        m.y.v_terminal
+    })
+    .depends_on(LOADS),
     V::real("v_ocv", "V", "Pack open-circuit voltage", |m| m.y.v_ocv),
     V::real("soc", "1", "State of charge", |m| m.y.soc).display("%"),
-    V::real("i_batt", "A", "Pack current (loads + auxiliaries), positive discharging", |m| m.y.i_batt).depends_on(LOADS),
-    V::real("i_aux", "A", "Auxiliary current drawn at the bus", |m| m.y.i_aux).depends_on(LOADS),
-    V::boolean("depleted", "Terminal voltage has reached the end-of-discharge voltage (latched)", |m| m.y.depleted),
-    V::real("t_depleted", "s", "Time the end-of-discharge voltage was first reached (-1 while not reached)", |m| {
-        m.s.t_depleted.unwrap_or(-1.0)
+    V::real(
+        "i_batt",
+        "A",
+        "Pack current (loads + auxiliaries), positive discharging",
+        |m| m.y.i_batt,
+    )
+    .depends_on(LOADS),
+    V::real("i_aux", "A", "Auxiliary current drawn at the bus", |m| {
+        m.y.i_aux
     })
+    .depends_on(LOADS),
+    V::boolean(
+        "depleted",
+        "Terminal voltage has reached the end-of-discharge voltage (latched)",
+        |m| m.y.depleted,
+    ),
+    V::real(
+        "t_depleted",
+        "s",
+        "Time the end-of-discharge voltage was first reached (-1 while not reached)",
+        |m| m.s.t_depleted.unwrap_or(-1.0),
+    )
     .discrete(),
-    V::real("E_ocv", "J", "Energy delivered by the OCV source", |m| m.y.e_ocv).display("kWh"),
-    V::real("E_loss_internal", "J", "Ohmic and RC losses in the pack", |m| m.y.e_loss_internal).display("kWh"),
-    V::real("E_loss_cable", "J", "Battery cable loss", |m| m.y.e_loss_cable).display("kWh"),
-    V::real("E_aux", "J", "Energy drawn by the auxiliaries (DC/DC loss included)", |m| m.y.e_aux).display("kWh"),
-    V::real("E_load", "J", "Energy delivered to the loads at the bus", |m| m.y.e_load).display("kWh"),
-    V::real("E_rc_stored", "J", "Energy stored in the two RC capacitors", |m| m.y.e_rc_stored).display("kWh"),
-    // Calculated parameters
-    V::real("E_nom", "J", "Nominal pack energy N_s N_p C_N V_nom", |m| m.p.e_nom())
-        .calculated_parameter()
-        .display("kWh"),
-    V::real("cable.resistance", "Ohm", "Battery cable resistance rho L / A", |m| m.p.r_cable())
-        .calculated_parameter()
-        .display("mOhm"),
-    // Parameters
-    V::integer("N_s", "Cells in series", |m| m.p.n_s).parameter_integer(|m, v| m.p.n_s = v).range(1, None),
-    V::integer("N_p", "Cells in parallel", |m| m.p.n_p).parameter_integer(|m, v| m.p.n_p = v).range(1, None),
-    V::real("soc_0", "1", "Initial state of charge", |m| m.p.soc_0).parameter(|m, v| m.p.soc_0 = v).min(0.0).max(1.0),
-    V::real("cell.R_series", "Ohm", "Series resistance of one cell", |m| m.p.cell.r_series)
-        .parameter(|m, v| m.p.cell.r_series = v)
-        .min(0.0)
-        .display("mOhm"),
-    V::real("cell.R_ts", "Ohm", "Short-time RC pair resistance of one cell", |m| m.p.cell.r_ts)
-        .parameter(|m, v| m.p.cell.r_ts = v)
-        .above(0.0)
-        .display("mOhm"),
-    V::real("cell.C_ts", "F", "Short-time RC pair capacitance of one cell", |m| m.p.cell.c_ts)
-        .parameter(|m, v| m.p.cell.c_ts = v)
-        .above(0.0),
-    V::real("cell.R_tl", "Ohm", "Long-time RC pair resistance of one cell", |m| m.p.cell.r_tl)
-        .parameter(|m, v| m.p.cell.r_tl = v)
-        .above(0.0)
-        .display("mOhm"),
-    V::real("cell.C_tl", "F", "Long-time RC pair capacitance of one cell", |m| m.p.cell.c_tl)
-        .parameter(|m, v| m.p.cell.c_tl = v)
-        .above(0.0),
-    V::real("cell.capacity", "C", "Nominal capacity of one cell", |m| m.p.cell.capacity * 3600.0)
-        .parameter(|m, v| m.p.cell.capacity = v / 3600.0)
-        .above(0.0)
-        .display("A.h"),
-    V::real("cell.V_nom", "V", "Nominal cell voltage (for the nominal pack energy only)", |m| m.p.cell.v_nom)
-        .parameter(|m, v| m.p.cell.v_nom = v)
-        .above(0.0),
-    V::real("cell.V_min", "V", "End-of-discharge cell voltage", |m| m.p.cell.v_min)
-        .parameter(|m, v| m.p.cell.v_min = v)
-        .min(0.0),
-    V::real("ocv.a0", "V", "OCV fit: a0 exp(a1 x) + a2 exp(a3 x), x = (SOC - x_mean) / x_scale", |m| m.p.ocv.a0)
-        .parameter(|m, v| m.p.ocv.a0 = v),
-    V::real("ocv.a1", "1", "OCV fit exponent a1", |m| m.p.ocv.a1).parameter(|m, v| m.p.ocv.a1 = v),
-    V::real("ocv.a2", "V", "OCV fit coefficient a2", |m| m.p.ocv.a2).parameter(|m, v| m.p.ocv.a2 = v),
-    V::real("ocv.a3", "1", "OCV fit exponent a3", |m| m.p.ocv.a3).parameter(|m, v| m.p.ocv.a3 = v),
-    V::real("ocv.x_mean", "1", "OCV fit centring of SOC", |m| m.p.ocv.x_mean).parameter(|m, v| m.p.ocv.x_mean = v),
-    V::real("ocv.x_scale", "1", "OCV fit scaling of SOC (non-zero)", |m| m.p.ocv.x_scale)
-        .parameter(|m, v| m.p.ocv.x_scale = v),
-    V::real("aux.P_LV", "W", "Low-voltage loads, fed through the DC/DC converter", |m| m.p.aux.p_lv)
-        .parameter(|m, v| m.p.aux.p_lv = v)
-        .min(0.0),
-    V::real("aux.P_HV", "W", "High-voltage loads, fed from the bus directly", |m| m.p.aux.p_hv)
-        .parameter(|m, v| m.p.aux.p_hv = v)
-        .min(0.0),
-    V::real("aux.eta_dcdc", "1", "DC/DC converter efficiency", |m| m.p.aux.eta_dcdc)
-        .parameter(|m, v| m.p.aux.eta_dcdc = v)
-        .above(0.0)
-        .max(1.0),
-    V::real("aux.t_on", "s", "Time the auxiliaries start drawing (the original delayed them by 1 s)", |m| m.p.aux.t_on)
-        .parameter(|m, v| m.p.aux.t_on = v)
-        .min(0.0),
-    V::real("cable.length", "m", "Battery cable, total length", |m| m.p.cable.length)
-        .parameter(|m, v| m.p.cable.length = v)
-        .min(0.0),
-    V::real("cable.area", "m2", "Battery cable cross-section", |m| m.p.cable.area)
-        .parameter(|m, v| m.p.cable.area = v)
-        .above(0.0)
-        .display("mm2"),
-    V::real("cable.resistivity", "Ohm.m", "Battery cable resistivity (copper 1.68e-8)", |m| m.p.cable.resistivity)
-        .parameter(|m, v| m.p.cable.resistivity = v)
-        .min(0.0),
-    V::boolean("stop_on_depletion", "Stop (fmi2Discard + fmi2Terminated) at the end-of-discharge crossing", |m| {
-        m.p.stop_on_depletion
+    V::real("E_ocv", "J", "Energy delivered by the OCV source", |m| {
+        m.y.e_ocv
     })
+    .display("kWh"),
+    V::real(
+        "E_loss_internal",
+        "J",
+        "Ohmic and RC losses in the pack",
+        |m| m.y.e_loss_internal,
+    )
+    .display("kWh"),
+    V::real("E_loss_cable", "J", "Battery cable loss", |m| {
+        m.y.e_loss_cable
+    })
+    .display("kWh"),
+    V::real(
+        "E_aux",
+        "J",
+        "Energy drawn by the auxiliaries (DC/DC loss included)",
+        |m| m.y.e_aux,
+    )
+    .display("kWh"),
+    V::real(
+        "E_load",
+        "J",
+        "Energy delivered to the loads at the bus",
+        |m| m.y.e_load,
+    )
+    .display("kWh"),
+    V::real(
+        "E_rc_stored",
+        "J",
+        "Energy stored in the two RC capacitors",
+        |m| m.y.e_rc_stored,
+    )
+    .display("kWh"),
+    // Calculated parameters
+    V::real("E_nom", "J", "Nominal pack energy N_s N_p C_N V_nom", |m| {
+        m.p.e_nom()
+    })
+    .calculated_parameter()
+    .display("kWh"),
+    V::real(
+        "cable.resistance",
+        "Ohm",
+        "Battery cable resistance rho L / A",
+        |m| m.p.r_cable(),
+    )
+    .calculated_parameter()
+    .display("mOhm"),
+    // Parameters
+    V::integer("N_s", "Cells in series", |m| m.p.n_s)
+        .parameter_integer(|m, v| m.p.n_s = v)
+        .range(1, None),
+    V::integer("N_p", "Cells in parallel", |m| m.p.n_p)
+        .parameter_integer(|m, v| m.p.n_p = v)
+        .range(1, None),
+    V::real("soc_0", "1", "Initial state of charge", |m| m.p.soc_0)
+        .parameter(|m, v| m.p.soc_0 = v)
+        .min(0.0)
+        .max(1.0),
+    V::real(
+        "cell.R_series",
+        "Ohm",
+        "Series resistance of one cell",
+        |m| m.p.cell.r_series,
+    )
+    .parameter(|m, v| m.p.cell.r_series = v)
+    .min(0.0)
+    .display("mOhm"),
+    V::real(
+        "cell.R_ts",
+        "Ohm",
+        "Short-time RC pair resistance of one cell",
+        |m| m.p.cell.r_ts,
+    )
+    .parameter(|m, v| m.p.cell.r_ts = v)
+    .above(0.0)
+    .display("mOhm"),
+    V::real(
+        "cell.C_ts",
+        "F",
+        "Short-time RC pair capacitance of one cell",
+        |m| m.p.cell.c_ts,
+    )
+    .parameter(|m, v| m.p.cell.c_ts = v)
+    .above(0.0),
+    V::real(
+        "cell.R_tl",
+        "Ohm",
+        "Long-time RC pair resistance of one cell",
+        |m| m.p.cell.r_tl,
+    )
+    .parameter(|m, v| m.p.cell.r_tl = v)
+    .above(0.0)
+    .display("mOhm"),
+    V::real(
+        "cell.C_tl",
+        "F",
+        "Long-time RC pair capacitance of one cell",
+        |m| m.p.cell.c_tl,
+    )
+    .parameter(|m, v| m.p.cell.c_tl = v)
+    .above(0.0),
+    V::real("cell.capacity", "C", "Nominal capacity of one cell", |m| {
+        m.p.cell.capacity * 3600.0
+    })
+    .parameter(|m, v| m.p.cell.capacity = v / 3600.0)
+    .above(0.0)
+    .display("A.h"),
+    V::real(
+        "cell.V_nom",
+        "V",
+        "Nominal cell voltage (for the nominal pack energy only)",
+        |m| m.p.cell.v_nom,
+    )
+    .parameter(|m, v| m.p.cell.v_nom = v)
+    .above(0.0),
+    V::real("cell.V_min", "V", "End-of-discharge cell voltage", |m| {
+        m.p.cell.v_min
+    })
+    .parameter(|m, v| m.p.cell.v_min = v)
+    .min(0.0),
+    V::real(
+        "ocv.a0",
+        "V",
+        "OCV fit: a0 exp(a1 x) + a2 exp(a3 x), x = (SOC - x_mean) / x_scale",
+        |m| m.p.ocv.a0,
+    )
+    .parameter(|m, v| m.p.ocv.a0 = v),
+    V::real("ocv.a1", "1", "OCV fit exponent a1", |m| m.p.ocv.a1).parameter(|m, v| m.p.ocv.a1 = v),
+    V::real("ocv.a2", "V", "OCV fit coefficient a2", |m| m.p.ocv.a2)
+        .parameter(|m, v| m.p.ocv.a2 = v),
+    V::real("ocv.a3", "1", "OCV fit exponent a3", |m| m.p.ocv.a3).parameter(|m, v| m.p.ocv.a3 = v),
+    V::real("ocv.x_mean", "1", "OCV fit centring of SOC", |m| {
+        m.p.ocv.x_mean
+    })
+    .parameter(|m, v| m.p.ocv.x_mean = v),
+    V::real(
+        "ocv.x_scale",
+        "1",
+        "OCV fit scaling of SOC (non-zero)",
+        |m| m.p.ocv.x_scale,
+    )
+    .parameter(|m, v| m.p.ocv.x_scale = v),
+    V::real(
+        "aux.P_LV",
+        "W",
+        "Low-voltage loads, fed through the DC/DC converter",
+        |m| m.p.aux.p_lv,
+    )
+    .parameter(|m, v| m.p.aux.p_lv = v)
+    .min(0.0),
+    V::real(
+        "aux.P_HV",
+        "W",
+        "High-voltage loads, fed from the bus directly",
+        |m| m.p.aux.p_hv,
+    )
+    .parameter(|m, v| m.p.aux.p_hv = v)
+    .min(0.0),
+    V::real("aux.eta_dcdc", "1", "DC/DC converter efficiency", |m| {
+        m.p.aux.eta_dcdc
+    })
+    .parameter(|m, v| m.p.aux.eta_dcdc = v)
+    .above(0.0)
+    .max(1.0),
+    V::real(
+        "aux.t_on",
+        "s",
+        "Time the auxiliaries start drawing (the original delayed them by 1 s)",
+        |m| m.p.aux.t_on,
+    )
+    .parameter(|m, v| m.p.aux.t_on = v)
+    .min(0.0),
+    V::real("cable.length", "m", "Battery cable, total length", |m| {
+        m.p.cable.length
+    })
+    .parameter(|m, v| m.p.cable.length = v)
+    .min(0.0),
+    V::real("cable.area", "m2", "Battery cable cross-section", |m| {
+        m.p.cable.area
+    })
+    .parameter(|m, v| m.p.cable.area = v)
+    .above(0.0)
+    .display("mm2"),
+    V::real(
+        "cable.resistivity",
+        "Ohm.m",
+        "Battery cable resistivity (copper 1.68e-8)",
+        |m| m.p.cable.resistivity,
+    )
+    .parameter(|m, v| m.p.cable.resistivity = v)
+    .min(0.0),
+    V::boolean(
+        "stop_on_depletion",
+        "Stop (fmi2Discard + fmi2Terminated) at the end-of-discharge crossing",
+        |m| m.p.stop_on_depletion,
+    )
     .parameter_boolean(|m, v| m.p.stop_on_depletion = v),
-    V::real("solver.max_step", "s", "Longest internal step (the update is exact for the held current)", |m| m.p.max_step)
-        .parameter(|m, v| m.p.max_step = v)
-        .above(0.0),
+    V::real(
+        "solver.max_step",
+        "s",
+        "Longest internal step (the update is exact for the held current)",
+        |m| m.p.max_step,
+    )
+    .parameter(|m, v| m.p.max_step = v)
+    .above(0.0),
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
@@ -188,13 +348,19 @@ impl Model for Battery {
         let outcome = physics::step(&self.p, &mut self.s, &self.u, dt);
         if self.s.depleted && !was_depleted {
             let t = self.s.t_depleted.unwrap_or(self.s.time);
-            log.event(&format!("end of discharge: terminal voltage reached {} V at t = {t} s", self.p.v_min_pack()));
+            log.event(&format!(
+                "end of discharge: terminal voltage reached {} V at t = {t} s",
+                self.p.v_min_pack()
+            ));
         }
         match outcome {
             physics::StepOutcome::Continue => StepOutcome::Continue,
             physics::StepOutcome::Depleted { time } => StepOutcome::Stop {
                 time,
-                reason: format!("end of discharge (v_terminal <= {} V) and stop_on_depletion is set", self.p.v_min_pack()),
+                reason: format!(
+                    "end of discharge (v_terminal <= {} V) and stop_on_depletion is set",
+                    self.p.v_min_pack()
+                ),
             },
             physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
         }
@@ -230,6 +396,10 @@ fmi_export::export_fmu!(Battery);
 mod tests {
     #[test]
     fn committed_model_description_is_current() {
-        fmi_export::check_committed_model_description::<super::Battery>(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
+        fmi_export::check_committed_model_description::<super::Battery>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/.."
+        ))
+        .unwrap();
     }
 }

@@ -20,14 +20,31 @@ pub struct DriverFmu {
 }
 
 const PROCEDURES: &[(&str, &str)] = &[
-    ("wltc", "One WLTC (three or four phases, see extra_high), then finished"),
-    ("city", "The city cycle (low + medium phases) repeated until the end condition"),
-    ("consecutive", "WLTC followed by a city cycle, repeated until the end condition"),
-    ("stp", "Shortened test procedure: DS1, CSS_M, DS2, CSS_E (each DS = WLTC + city)"),
+    (
+        "wltc",
+        "One WLTC (three or four phases, see extra_high), then finished",
+    ),
+    (
+        "city",
+        "The city cycle (low + medium phases) repeated until the end condition",
+    ),
+    (
+        "consecutive",
+        "WLTC followed by a city cycle, repeated until the end condition",
+    ),
+    (
+        "stp",
+        "Shortened test procedure: DS1, CSS_M, DS2, CSS_E (each DS = WLTC + city)",
+    ),
     ("custom", "The speed trace of cycle_file, once or repeated"),
 ];
-const PROCEDURE_VALUES: [Procedure; 5] =
-    [Procedure::Wltc, Procedure::City, Procedure::Consecutive, Procedure::Stp, Procedure::Custom];
+const PROCEDURE_VALUES: [Procedure; 5] = [
+    Procedure::Wltc,
+    Procedure::City,
+    Procedure::Consecutive,
+    Procedure::Stp,
+    Procedure::Custom,
+];
 
 const STOP_ON: &[(&str, &str)] = &[
     ("depletion", "The battery's end-of-discharge flag"),
@@ -37,7 +54,10 @@ const STOP_ON: &[(&str, &str)] = &[
 const STOP_ON_VALUES: [StopOn; 3] = [StopOn::Depletion, StopOn::BreakOff, StopOn::Either];
 
 fn index_of<T: PartialEq>(values: &[T], v: &T) -> i32 {
-    values.iter().position(|x| x == v).map_or(1, |i| i as i32 + 1)
+    values
+        .iter()
+        .position(|x| x == v)
+        .map_or(1, |i| i as i32 + 1)
 }
 
 /// Enumeration values are 1-based and range-checked by the runtime before the setter runs.
@@ -56,70 +76,239 @@ macro_rules! param {
 }
 
 const VARIABLES: &[V] = &[
-    V::real("v", "m/s", "Vehicle speed", |m| m.u.v).input(|m, v| m.u.v = v).display("km/h"),
-    V::real("soc", "1", "Battery state of charge", |m| m.u.soc).input(|m, v| m.u.soc = v).display("%"),
-    V::boolean("depleted", "Battery end-of-discharge flag", |m| m.u.depleted).input_boolean(|m, v| m.u.depleted = v),
-    V::real("v_ref", "m/s", "Reference speed of the procedure", |m| m.y.v_ref).display("km/h"),
-    V::real("T_ref", "N.m", "Torque request to every motor drive (after the torque limiter)", |m| m.y.t_ref)
-        .depends_on(FEEDTHROUGH),
-    V::real("T_brake", "N.m", "Friction brake torque at the wheels (>= 0)", |m| m.y.t_brake).depends_on(FEEDTHROUGH),
-    V::real("T_request", "N.m", "Saturated PID output before the torque limiter", |m| m.y.t_request)
-        .depends_on(&["v"]),
-    V::real("grade", "rad", "Road grade of the trace (0 for WLTC)", |m| m.y.grade).display("deg"),
-    V::integer("segment", "Index of the running segment of the procedure", |m| m.y.segment),
-    V::boolean("finished", "The procedure has reached its end condition", |m| m.y.finished),
-    V::boolean("break_off", "The break-off criterion has been met at least once", |m| m.y.break_off),
-    V::real("distance", "m", "Distance driven (integral of the speed input)", |m| m.y.distance).display("km"),
-    V::real("t_depleted", "s", "Time the depleted flag first arrived (-1: never)", |m| m.y.t_depleted).discrete(),
-    V::real("s_depleted", "m", "Distance when the depleted flag first arrived (-1: never)", |m| m.y.s_depleted)
-        .discrete()
-        .display("km"),
-    V::real("t_break_off", "s", "Time the break-off criterion was first met (-1: never)", |m| m.y.t_break_off)
-        .discrete(),
-    V::real("s_break_off", "m", "Distance when the break-off criterion was first met (-1: never)", |m| {
-        m.y.s_break_off
+    V::real("v", "m/s", "Vehicle speed", |m| m.u.v)
+        .input(|m, v| m.u.v = v)
+        .display("km/h"),
+    V::real("soc", "1", "Battery state of charge", |m| m.u.soc)
+        .input(|m, v| m.u.soc = v)
+        .display("%"),
+    V::boolean("depleted", "Battery end-of-discharge flag", |m| {
+        m.u.depleted
     })
+    .input_boolean(|m, v| m.u.depleted = v),
+    V::real("v_ref", "m/s", "Reference speed of the procedure", |m| {
+        m.y.v_ref
+    })
+    .display("km/h"),
+    V::real(
+        "T_ref",
+        "N.m",
+        "Torque request to every motor drive (after the torque limiter)",
+        |m| m.y.t_ref,
+    )
+    .depends_on(FEEDTHROUGH),
+    V::real(
+        "T_brake",
+        "N.m",
+        "Friction brake torque at the wheels (>= 0)",
+        |m| m.y.t_brake,
+    )
+    .depends_on(FEEDTHROUGH),
+    V::real(
+        "T_request",
+        "N.m",
+        "Saturated PID output before the torque limiter",
+        |m| m.y.t_request,
+    )
+    .depends_on(&["v"]),
+    V::real(
+        "grade",
+        "rad",
+        "Road grade of the trace (0 for WLTC)",
+        |m| m.y.grade,
+    )
+    .display("deg"),
+    V::integer(
+        "segment",
+        "Index of the running segment of the procedure",
+        |m| m.y.segment,
+    ),
+    V::boolean(
+        "finished",
+        "The procedure has reached its end condition",
+        |m| m.y.finished,
+    ),
+    V::boolean(
+        "break_off",
+        "The break-off criterion has been met at least once",
+        |m| m.y.break_off,
+    ),
+    V::real(
+        "distance",
+        "m",
+        "Distance driven (integral of the speed input)",
+        |m| m.y.distance,
+    )
+    .display("km"),
+    V::real(
+        "t_depleted",
+        "s",
+        "Time the depleted flag first arrived (-1: never)",
+        |m| m.y.t_depleted,
+    )
+    .discrete(),
+    V::real(
+        "s_depleted",
+        "m",
+        "Distance when the depleted flag first arrived (-1: never)",
+        |m| m.y.s_depleted,
+    )
     .discrete()
     .display("km"),
-    V::real("t_finished", "s", "Time the procedure finished (-1: not yet)", |m| m.y.t_finished).discrete(),
-    V::real("s_finished", "m", "Distance when the procedure finished (-1: not yet)", |m| m.y.s_finished)
-        .discrete()
-        .display("km"),
-    V::enumeration("procedure", "Procedure", PROCEDURES, "Test procedure", |m| index_of(&PROCEDURE_VALUES, &m.p.procedure))
-        .parameter_integer(|m, k| m.p.procedure = item(&PROCEDURE_VALUES, k)),
-    V::boolean("extra_high", "Four-phase WLTC (true) or three phases without extra high (false)", |m| m.p.extra_high)
-        .parameter_boolean(|m, v| m.p.extra_high = v),
-    param!("css_speed", "m/s", "Constant speed of the CSS segments", css_speed).above(0.0).display("km/h"),
-    param!("css_m_duration", "s", "Hold time of CSS_M at css_speed (0 = automatic)", css_m_duration).min(0.0),
-    param!("css_energy_fraction", "1", "Automatic CSS_M: energy fraction left at the start of CSS_E", css_energy_fraction)
-        .min(0.0)
-        .below(1.0),
-    V::string("cycle_file", "Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)", |m| &m.p.cycle_file)
-        .parameter_string(|m, v| m.p.cycle_file = v.to_string()),
-    V::boolean("repeat", "Custom trace: repeat until the end condition (true) or run once", |m| m.p.repeat)
-        .parameter_boolean(|m, v| m.p.repeat = v),
+    V::real(
+        "t_break_off",
+        "s",
+        "Time the break-off criterion was first met (-1: never)",
+        |m| m.y.t_break_off,
+    )
+    .discrete(),
+    V::real(
+        "s_break_off",
+        "m",
+        "Distance when the break-off criterion was first met (-1: never)",
+        |m| m.y.s_break_off,
+    )
+    .discrete()
+    .display("km"),
+    V::real(
+        "t_finished",
+        "s",
+        "Time the procedure finished (-1: not yet)",
+        |m| m.y.t_finished,
+    )
+    .discrete(),
+    V::real(
+        "s_finished",
+        "m",
+        "Distance when the procedure finished (-1: not yet)",
+        |m| m.y.s_finished,
+    )
+    .discrete()
+    .display("km"),
+    V::enumeration(
+        "procedure",
+        "Procedure",
+        PROCEDURES,
+        "Test procedure",
+        |m| index_of(&PROCEDURE_VALUES, &m.p.procedure),
+    )
+    .parameter_integer(|m, k| m.p.procedure = item(&PROCEDURE_VALUES, k)),
+    V::boolean(
+        "extra_high",
+        "Four-phase WLTC (true) or three phases without extra high (false)",
+        |m| m.p.extra_high,
+    )
+    .parameter_boolean(|m, v| m.p.extra_high = v),
+    param!(
+        "css_speed",
+        "m/s",
+        "Constant speed of the CSS segments",
+        css_speed
+    )
+    .above(0.0)
+    .display("km/h"),
+    param!(
+        "css_m_duration",
+        "s",
+        "Hold time of CSS_M at css_speed (0 = automatic)",
+        css_m_duration
+    )
+    .min(0.0),
+    param!(
+        "css_energy_fraction",
+        "1",
+        "Automatic CSS_M: energy fraction left at the start of CSS_E",
+        css_energy_fraction
+    )
+    .min(0.0)
+    .below(1.0),
+    V::string(
+        "cycle_file",
+        "Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)",
+        |m| &m.p.cycle_file,
+    )
+    .parameter_string(|m, v| m.p.cycle_file = v.to_string()),
+    V::boolean(
+        "repeat",
+        "Custom trace: repeat until the end condition (true) or run once",
+        |m| m.p.repeat,
+    )
+    .parameter_boolean(|m, v| m.p.repeat = v),
     param!("Kp", "N.s", "Speed PID proportional gain (N m per m/s)", kp).min(0.0),
     param!("Ki", "N", "Speed PID integral gain (N m per m)", ki).min(0.0),
-    param!("Kd", "N.s2", "Speed PID derivative gain (N m per m/s^2)", kd).min(0.0),
+    param!(
+        "Kd",
+        "N.s2",
+        "Speed PID derivative gain (N m per m/s^2)",
+        kd
+    )
+    .min(0.0),
     param!("T_f", "s", "Time constant of the derivative filter", t_f).above(0.0),
     param!("T_max", "N.m", "Drive torque limit per motor", t_max).above(0.0),
-    param!("T_gen_max", "N.m", "Regeneration torque limit per motor", t_gen_max).min(0.0),
-    param!("soc_regen", "1", "Regeneration allowed only below this state of charge", soc_regen).min(0.0).max(1.0),
-    param!("brake_gain", "1", "Wheel brake torque per N m of negative request (paths x G)", brake_gain).min(0.0),
-    param!("break_off.tolerance", "m/s", "Speed tolerance of the break-off criterion", break_off_tolerance)
-        .above(0.0)
-        .display("km/h"),
-    param!("break_off.duration", "s", "Time outside the tolerance that meets the break-off criterion", break_off_duration)
-        .min(0.0),
-    V::enumeration("stop_on", "StopOn", STOP_ON, "End condition of procedures without an end of their own", |m| {
-        index_of(&STOP_ON_VALUES, &m.p.stop_on)
-    })
+    param!(
+        "T_gen_max",
+        "N.m",
+        "Regeneration torque limit per motor",
+        t_gen_max
+    )
+    .min(0.0),
+    param!(
+        "soc_regen",
+        "1",
+        "Regeneration allowed only below this state of charge",
+        soc_regen
+    )
+    .min(0.0)
+    .max(1.0),
+    param!(
+        "brake_gain",
+        "1",
+        "Wheel brake torque per N m of negative request (paths x G)",
+        brake_gain
+    )
+    .min(0.0),
+    param!(
+        "break_off.tolerance",
+        "m/s",
+        "Speed tolerance of the break-off criterion",
+        break_off_tolerance
+    )
+    .above(0.0)
+    .display("km/h"),
+    param!(
+        "break_off.duration",
+        "s",
+        "Time outside the tolerance that meets the break-off criterion",
+        break_off_duration
+    )
+    .min(0.0),
+    V::enumeration(
+        "stop_on",
+        "StopOn",
+        STOP_ON,
+        "End condition of procedures without an end of their own",
+        |m| index_of(&STOP_ON_VALUES, &m.p.stop_on),
+    )
     .parameter_integer(|m, k| m.p.stop_on = item(&STOP_ON_VALUES, k)),
-    param!("ramp.accel", "m/s2", "Acceleration of the ramp into a CSS", ramp_accel).above(0.0),
-    param!("ramp.decel", "m/s2", "Deceleration of the ramp out of CSS_M", ramp_decel).above(0.0),
-    V::boolean("stop_on_finish", "Return fmi2Discard with fmi2Terminated when the procedure finishes", |m| {
-        m.p.stop_on_finish
-    })
+    param!(
+        "ramp.accel",
+        "m/s2",
+        "Acceleration of the ramp into a CSS",
+        ramp_accel
+    )
+    .above(0.0),
+    param!(
+        "ramp.decel",
+        "m/s2",
+        "Deceleration of the ramp out of CSS_M",
+        ramp_decel
+    )
+    .above(0.0),
+    V::boolean(
+        "stop_on_finish",
+        "Return fmi2Discard with fmi2Terminated when the procedure finishes",
+        |m| m.p.stop_on_finish,
+    )
     .parameter_boolean(|m, v| m.p.stop_on_finish = v),
     param!("solver.max_step", "s", "Longest internal step", max_step).above(0.0),
 ];
@@ -154,15 +343,20 @@ driver brings the car to a stop and holds it.</p>
 impl DriverFmu {
     fn read_traces(&self, ctx: &InitContext) -> Result<Driver, String> {
         let dir = ctx.resource_dir.ok_or_else(|| {
-            format!("no resource location was given: the WLTC trace resources/{} cannot be read", trace::WLTC_CLASS3B_FILE)
+            format!(
+                "no resource location was given: the WLTC trace resources/{} cannot be read",
+                trace::WLTC_CLASS3B_FILE
+            )
         })?;
         let wltc_path = dir.join(trace::WLTC_CLASS3B_FILE);
-        let wltc_text =
-            std::fs::read_to_string(&wltc_path).map_err(|e| format!("cannot read {}: {e}", wltc_path.display()))?;
-        let wltc = trace::parse_trace(&wltc_text, &wltc_path.display().to_string()).map_err(|e| e.to_string())?;
+        let wltc_text = std::fs::read_to_string(&wltc_path)
+            .map_err(|e| format!("cannot read {}: {e}", wltc_path.display()))?;
+        let wltc = trace::parse_trace(&wltc_text, &wltc_path.display().to_string())
+            .map_err(|e| e.to_string())?;
         let custom = if self.p.procedure == Procedure::Custom {
             let file = &self.p.cycle_file;
-            let text = std::fs::read_to_string(file).map_err(|e| format!("cycle_file {file}: cannot read it: {e}"))?;
+            let text = std::fs::read_to_string(file)
+                .map_err(|e| format!("cycle_file {file}: cannot read it: {e}"))?;
             Some(trace::parse_trace(&text, file).map_err(|e| e.to_string())?)
         } else {
             None
@@ -176,7 +370,8 @@ impl Model for DriverFmu {
         identifier: "Driver",
         name: "Driver",
         guid: "{2b1dae74-0e9b-4600-a96a-7bfaa66e6c9c}",
-        description: "Driver: WLTC trace and test procedures, speed PID, torque limiter, end conditions",
+        description:
+            "Driver: WLTC trace and test procedures, speed PID, torque limiter, end conditions",
         version: env!("CARGO_PKG_VERSION"),
         default_step: 0.1,
         default_stop: 1800.0,
@@ -190,7 +385,11 @@ impl Model for DriverFmu {
     fn new() -> Self {
         DriverFmu {
             p: Params::default(),
-            u: Inputs { v: 0.0, soc: 1.0, depleted: false },
+            u: Inputs {
+                v: 0.0,
+                soc: 1.0,
+                depleted: false,
+            },
             driver: None,
             s: State::default(),
             y: Outputs::default(),
@@ -216,24 +415,34 @@ impl Model for DriverFmu {
         let finished = self.s.finished.is_some();
         let outcome = driver.step(&mut self.s, &self.u, dt);
         if self.s.segment != segment {
-            log.event(&format!("segment {} starts at t = {} s", self.s.segment, self.s.segment_start));
+            log.event(&format!(
+                "segment {} starts at t = {} s",
+                self.s.segment, self.s.segment_start
+            ));
         }
         if !finished {
             if let Some(mark) = self.s.finished {
-                log.event(&format!("procedure finished at t = {} s after {} m", mark.time, mark.distance));
+                log.event(&format!(
+                    "procedure finished at t = {} s after {} m",
+                    mark.time, mark.distance
+                ));
             }
         }
         match outcome {
             physics::StepOutcome::Continue => StepOutcome::Continue,
-            physics::StepOutcome::Stop { time } => {
-                StepOutcome::Stop { time, reason: "the procedure finished and stop_on_finish is set".into() }
-            }
+            physics::StepOutcome::Stop { time } => StepOutcome::Stop {
+                time,
+                reason: "the procedure finished and stop_on_finish is set".into(),
+            },
             physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
         }
     }
 
     fn update_outputs(&mut self) -> Result<(), String> {
-        let driver = self.driver.as_ref().ok_or("the driver was not initialized")?;
+        let driver = self
+            .driver
+            .as_ref()
+            .ok_or("the driver was not initialized")?;
         self.y = driver.outputs(&self.s, &self.u);
         Ok(())
     }
@@ -245,7 +454,10 @@ fmi_export::export_fmu!(DriverFmu);
 mod tests {
     #[test]
     fn committed_model_description_is_current() {
-        fmi_export::check_committed_model_description::<super::DriverFmu>(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-            .unwrap();
+        fmi_export::check_committed_model_description::<super::DriverFmu>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/.."
+        ))
+        .unwrap();
     }
 }
