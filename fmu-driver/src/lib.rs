@@ -407,6 +407,12 @@ impl Model for DriverFmu {
         self.p.max_step
     }
 
+    fn begin_communication_step(&mut self, _t: f64, _h: f64) {
+        if let Some(driver) = &self.driver {
+            driver.begin_communication_step(&mut self.s, &self.u);
+        }
+    }
+
     fn step(&mut self, _t: f64, dt: f64, log: &mut dyn EventLog) -> StepOutcome {
         let Some(driver) = &self.driver else {
             return StepOutcome::Fail("the driver was not initialized".into());

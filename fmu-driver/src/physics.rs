@@ -313,6 +313,9 @@ pub struct State {
     pub integral: f64,
     /// PID: low-passed speed error (derivative filter state), m/s.
     pub filter: f64,
+    /// The speed input and the time of the previous communication point (see
+    /// [`Driver::begin_communication_step`]); `None` before the first.
+    pub v_sample: Option<(f64, f64)>,
     /// Integral of the input v, m (output `distance`).
     pub distance: f64,
     /// How long |v - v_ref| has exceeded the tolerance without interruption, s.
@@ -475,6 +478,7 @@ impl Driver {
             ds1_soc_end: None,
             integral: 0.0,
             filter: 0.0,
+            v_sample: None,
             distance: 0.0,
             deviation_time: 0.0,
             finished: None,
@@ -491,7 +495,7 @@ impl Driver {
         let p = &self.params;
         let r = self.reference(state);
         let error = r.speed - inputs.v;
-        let derivative = (error - state.filter) / p.t_f;
+        let derivative = (error - self.sampled_filter(state, inputs.v)) / p.t_f;
         let unsaturated = p.kp * error + p.ki * state.integral + p.kd * derivative;
         let request = bounded(unsaturated, -p.t_gen_max, p.t_max);
         let (t_ref, t_brake) = if state.finished.is_some() {
@@ -519,6 +523,35 @@ impl Driver {
             t_finished: time(state.finished),
             s_finished: dist(state.finished),
         }
+    }
+
+    /// The derivative filter's state with the speed input treated as a ramp between the
+    /// previous communication point and now, instead of a jump at now.
+    ///
+    /// Why: the master holds v over each communication step h, and T_ref is held too. Fed a
+    /// jump, the filter answers with a spike of height Kd dv / T_f (T_f = 0.01 s) that the
+    /// master then holds for all of h = 0.1 s: an effective gain Kd / T_f = 2500 N m per m/s
+    /// that makes the speed loop unstable for h above ~0.08 s. A ramp over h, which is what
+    /// a sampled speed means, gives the derivative its proper size, Kd dv / h, and the result
+    /// tends to the continuous filter as h -> 0. For the input ramp c tau / h, tau in [0, h],
+    /// the filter from rest reaches c (1 - (T_f / h)(1 - exp(-h / T_f))).
+    pub fn sampled_filter(&self, state: &State, v: f64) -> f64 {
+        match state.v_sample {
+            Some((v_prev, t_prev)) if state.time > t_prev && v != v_prev => {
+                let h = state.time - t_prev;
+                let t_f = self.params.t_f;
+                let reached = 1.0 - (t_f / h) * (-(-h / t_f).exp_m1());
+                state.filter - (v - v_prev) * reached
+            }
+            _ => state.filter,
+        }
+    }
+
+    /// Called once at the start of every communication step (before its internal steps):
+    /// commits the ramp correction of [`Self::sampled_filter`] and remembers the sample.
+    pub fn begin_communication_step(&self, state: &mut State, inputs: &Inputs) {
+        state.filter = self.sampled_filter(state, inputs.v);
+        state.v_sample = Some((inputs.v, state.time));
     }
 
     /// Advances `state` by `dt` with the inputs held.
@@ -1049,6 +1082,72 @@ mod tests {
         assert!(v_max - 25.0 < 0.5, "overshoot {}", v_max - 25.0);
         // Settles: at rest error 0 and I -> 0 (no drag to hold); 1e-3 m/s after 60 s.
         assert!((v - 25.0).abs() < 1e-3);
+    }
+
+    /// Follows the first 600 s of the WLTC with a point-mass Mamba (686 kg, 2 paths,
+    /// R = 0.3172 m) closed through a master that holds v and T_ref over each step. At
+    /// h = 0.1 s the sampled derivative tracks as well as the near-continuous loop at
+    /// h = 0.01 s (worst error 0.71 m/s there, within 10 %); fed raw jumps, the filtered
+    /// derivative acts as a 2500 N m per m/s gain held for h and the loop oscillates (4.6 m/s).
+    #[test]
+    fn sampled_derivative_keeps_the_held_speed_loop_stable() {
+        let d = Driver::new(
+            Params {
+                procedure: Procedure::Wltc,
+                ..Params::default()
+            },
+            wltc(),
+            None,
+        )
+        .unwrap();
+        let (mass, radius) = (686.0, 0.3172);
+        let run = |h: f64, sampled: bool| {
+            let mut state = d.initial_state(0.0);
+            let mut v = 0.0_f64;
+            let mut worst = 0.0_f64;
+            for _ in 0..(600.0 / h).round() as usize {
+                let inp = inputs(v, 0.5);
+                let out = d.outputs(&state, &inp);
+                worst = worst.max((out.v_ref - v).abs());
+                if sampled {
+                    d.begin_communication_step(&mut state, &inp);
+                }
+                for _ in 0..2 {
+                    assert_eq!(d.step(&mut state, &inp, h / 2.0), StepOutcome::Continue);
+                }
+                v = (v + h * (2.0 * out.t_ref - out.t_brake) / radius / mass).max(0.0);
+            }
+            worst
+        };
+        let reference = run(0.01, true);
+        let sampled = run(0.1, true);
+        let raw = run(0.1, false);
+        assert!(
+            sampled < 1.1 * reference,
+            "sampled derivative at 0.1 s: {sampled} m/s vs {reference} m/s at 0.01 s"
+        );
+        assert!(
+            raw > 3.0 * reference,
+            "raw derivative should not hold the trace at 0.1 s: {raw} m/s"
+        );
+    }
+
+    /// The ramp correction is the exact response of the filter to a ramp over h.
+    #[test]
+    fn sampled_filter_is_the_ramp_response() {
+        let d = Driver::new(Params::default(), wltc(), None).unwrap();
+        let mut state = d.initial_state(0.0);
+        state.filter = 0.3;
+        state.v_sample = Some((2.0, 10.0));
+        state.time = 10.2;
+        let (h, t_f, c) = (0.2_f64, 0.01_f64, 1.5_f64);
+        let reached = c * (1.0 - t_f / h * (1.0 - (-h / t_f).exp()));
+        // error input falls by c along the ramp, so the filter falls by `reached`
+        assert!((d.sampled_filter(&state, 2.0 + c) - (0.3 - reached)).abs() < 1e-15);
+        assert_eq!(d.sampled_filter(&state, 2.0), 0.3);
+        d.begin_communication_step(&mut state, &inputs(3.5, 0.5));
+        assert!((state.filter - (0.3 - reached)).abs() < 1e-15);
+        assert_eq!(state.v_sample, Some((3.5, 10.2)));
     }
 
     #[test]

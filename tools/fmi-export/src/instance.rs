@@ -732,6 +732,7 @@ impl<M: Model> Instance<M> {
         }
         let n = substeps as u64;
         self.outputs_stale = true;
+        self.s.model.begin_communication_step(t, h);
         let on = self.category_on(Category::Events);
         let mut events = Events {
             sink: &*self.sink,

@@ -63,6 +63,10 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// Upper bound of one internal step, seconds (a parameter of the model).
     fn max_step(&self) -> f64;
 
+    /// Called once at the start of each fmi2DoStep, before its internal steps, with the
+    /// communication point and step size (for models that treat their inputs as samples).
+    fn begin_communication_step(&mut self, _t: f64, _h: f64) {}
+
     /// Advances the state from time `t` by `dt` (<= max_step) with the inputs held.
     fn step(&mut self, t: f64, dt: f64, log: &mut dyn EventLog) -> StepOutcome;
 
