@@ -40,3 +40,27 @@ def fmu_file(dist: Path, model_identifier: str) -> str:
 @pytest.fixture(scope="session")
 def battery_fmu(dist: Path) -> str:
     return fmu_file(dist, "Battery")
+
+
+@pytest.fixture(scope="session")
+def ssp(dist: Path) -> Path:
+    """dist/Mamba.ssp (written by `evsim package` once all four FMUs exist)."""
+    path = dist / "Mamba.ssp"
+    if not path.is_file():
+        pytest.fail(f"{path} does not exist: {BUILD_HINT}", pytrace=False)
+    return path
+
+
+@pytest.fixture(scope="session")
+def evsim_command() -> list:
+    """The native runner: $EVSIM_BIN, else <repo>/target/release/evsim, else cargo run."""
+    env = os.environ.get("EVSIM_BIN")
+    if env:
+        path = Path(env)
+        if not path.is_file():
+            pytest.fail(f"EVSIM_BIN={env} does not exist", pytrace=False)
+        return [str(path)]
+    path = REPO / "target" / "release" / "evsim"
+    if path.is_file():
+        return [str(path)]
+    return ["cargo", "run", "--release", "-q", "-p", "evsim", "--"]

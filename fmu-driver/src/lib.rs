@@ -342,6 +342,8 @@ driver brings the car to a stop and holds it.</p>
 
 impl DriverFmu {
     fn read_traces(&self, ctx: &InitContext) -> Result<Driver, String> {
+        // Parameter messages first: they say what is wrong better than a failed file read.
+        self.p.validate()?;
         let dir = ctx.resource_dir.ok_or_else(|| {
             format!(
                 "no resource location was given: the WLTC trace resources/{} cannot be read",
@@ -413,7 +415,10 @@ impl Model for DriverFmu {
         }
     }
 
-    fn step(&mut self, _t: f64, dt: f64, log: &mut dyn EventLog) -> StepOutcome {
+    fn step(&mut self, t: f64, dt: f64, log: &mut dyn EventLog) -> StepOutcome {
+        // The runtime's internal points are computed from the master's time, so starting each
+        // step there keeps the trace clock from drifting by summed rounding.
+        self.s.time = t;
         let Some(driver) = &self.driver else {
             return StepOutcome::Fail("the driver was not initialized".into());
         };

@@ -1,1 +1,185 @@
+//! MotorDrive.fmu: MTPA current control, the average-value inverter, the motor cables and
+//! the non-salient PMSM of model.md section 2, behind the MotorDrive interface of
+//! interface.md. The physics is in [`physics`]; this file is the variable table and the
+//! mapping onto the FMI runtime.
+
 pub mod physics;
+
+mod drive;
+mod expm;
+mod radau;
+#[cfg(test)]
+mod tests;
+
+use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
+use physics::{Inputs, Outputs, Params, State, StepCache, VoltageLimit};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MotorDrive {
+    p: Params,
+    u: Inputs,
+    s: State,
+    /// Propagators for the current (params, inputs, step); a pure function of those, not state.
+    cache: StepCache,
+    y: Outputs,
+}
+
+const VOLTAGE_LIMITS: &[(&str, &str)] = &[
+    ("seed", "Only v_q is clamped, |v_q| <= v_dc (the original model)"),
+    ("svpwm", "The dq voltage vector is limited to v_dc / sqrt(3) (space-vector limit)"),
+];
+
+const DRIVE_INPUTS: &[&str] = &["T_ref", "v_dc"];
+
+type V = Variable<MotorDrive>;
+
+macro_rules! param {
+    ($name:literal, $unit:literal, $desc:literal, $field:ident) => {
+        V::real($name, $unit, $desc, |m| m.p.$field).parameter(|m, v| m.p.$field = v)
+    };
+}
+
+const VARIABLES: &[V] = &[
+    V::real("T_ref", "N.m", "Torque request", |m| m.u.t_ref).input(|m, v| m.u.t_ref = v),
+    V::real("w_rotor", "rad/s", "Rotor speed", |m| m.u.w_rotor).input(|m, v| m.u.w_rotor = v).display("rpm"),
+    V::real("v_dc", "V", "DC bus voltage (> 0 while stepping)", |m| m.u.v_dc).input(|m, v| m.u.v_dc = v),
+    V::real("T_shaft", "N.m", "Shaft torque to the drivetrain (electromagnetic minus viscous friction)", |m| m.y.t_shaft)
+        .depends_on(&["w_rotor"]),
+    V::real("T_em", "N.m", "Electromagnetic torque 1.5 N psi_f i_q", |m| m.y.t_em),
+    V::real("i_dc", "A", "DC current drawn from the bus (negative when regenerating)", |m| m.y.i_dc)
+        .depends_on(DRIVE_INPUTS),
+    V::real("P_dc", "W", "DC power drawn: P_ac + P_cond + P_sw", |m| m.y.p_dc).depends_on(DRIVE_INPUTS).display("kW"),
+    V::real("P_ac", "W", "Power into cables and motor 1.5 (v_d i_d + v_q i_q)", |m| m.y.p_ac)
+        .depends_on(DRIVE_INPUTS)
+        .display("kW"),
+    V::real("P_loss_switching", "W", "Switching loss power", |m| m.y.p_sw).depends_on(DRIVE_INPUTS),
+    V::real("i_d", "A", "d-axis current (amplitude-invariant)", |m| m.y.i_d),
+    V::real("i_q", "A", "q-axis current (amplitude-invariant)", |m| m.y.i_q),
+    V::real("v_d", "V", "Applied d-axis voltage", |m| m.y.v_d).depends_on(DRIVE_INPUTS),
+    V::real("v_q", "V", "Applied q-axis voltage", |m| m.y.v_q).depends_on(DRIVE_INPUTS),
+    V::real("E_dc", "J", "DC energy in", |m| m.y.e_dc).display("kWh"),
+    V::real("E_shaft", "J", "Shaft energy out", |m| m.y.e_shaft).display("kWh"),
+    V::real("E_loss_copper", "J", "Stator copper loss 1.5 R_s |i|^2", |m| m.y.e_loss_copper).display("kWh"),
+    V::real("E_loss_friction", "J", "Viscous friction loss B_m w^2", |m| m.y.e_loss_friction).display("kWh"),
+    V::real("E_loss_conduction", "J", "Inverter conduction loss 1.5 R_on |i|^2", |m| m.y.e_loss_conduction)
+        .display("kWh"),
+    V::real("E_loss_switching", "J", "Inverter switching loss", |m| m.y.e_loss_switching).display("kWh"),
+    V::real("E_loss_cable", "J", "Motor cable loss 1.5 R_cable |i|^2", |m| m.y.e_loss_cable).display("kWh"),
+    V::real("E_magnetic", "J", "Energy stored in the stator inductances 0.75 L |i|^2", |m| m.y.e_magnetic)
+        .display("kWh"),
+    V::real("cable.resistance", "Ohm", "Motor cable resistance per phase rho L / A", |m| m.p.cable_resistance_phase())
+        .calculated_parameter()
+        .display("mOhm"),
+    V::integer("pole_pairs", "Pole pairs N", |m| m.p.pole_pairs)
+        .parameter_integer(|m, v| m.p.pole_pairs = v)
+        .range(1, None),
+    param!("psi_f", "Wb", "Magnet flux linkage (1 / (N K_v))", psi_f).above(0.0),
+    param!("L", "H", "d- and q-axis inductance (non-salient)", inductance).above(0.0).display("uH"),
+    param!("R_s", "Ohm", "Stator phase resistance", r_s).above(0.0).display("mOhm"),
+    param!("B_m", "N.m.s/rad", "Viscous friction coefficient", b_m).min(0.0),
+    param!("kp", "Ohm", "Current PI proportional gain (V/A)", kp).min(0.0),
+    param!("ki", "Ohm/s", "Current PI integral gain (V/(A s))", ki).min(0.0),
+    param!("R_on", "Ohm", "On-state resistance of a conducting switch", r_on).min(0.0).display("mOhm"),
+    param!("P_sw", "W", "Switching loss while the inverter modulates", p_sw).min(0.0),
+    param!("sw.V_rated", "V", "Switching loss scaling voltage (0: constant P_sw)", sw_v_rated).min(0.0),
+    param!("sw.I_rated", "A", "Switching loss scaling current (0: constant P_sw)", sw_i_rated).min(0.0),
+    param!("sw.I_threshold", "A", "Current amplitude above which an idle inverter counts as modulating", sw_i_threshold)
+        .min(0.0),
+    param!("cable.length", "m", "Motor cable length per phase", cable_length).min(0.0),
+    param!("cable.area", "m2", "Motor cable cross-section", cable_area).above(0.0).display("mm2"),
+    param!("cable.resistivity", "Ohm.m", "Motor cable resistivity", cable_resistivity).min(0.0),
+    param!("T_max", "N.m", "Torque limit", t_max).above(0.0),
+    V::enumeration("voltage_limit", "VoltageLimit", VOLTAGE_LIMITS, "Voltage limit of the current controller", |m| {
+        match m.p.voltage_limit {
+            VoltageLimit::Seed => 1,
+            VoltageLimit::Svpwm => 2,
+        }
+    })
+    .parameter_integer(|m, k| m.p.voltage_limit = if k == 2 { VoltageLimit::Svpwm } else { VoltageLimit::Seed }),
+    V::boolean("anti_windup", "Stop integrating the PI while its voltage is limited", |m| m.p.anti_windup)
+        .parameter_boolean(|m, v| m.p.anti_windup = v),
+    param!("solver.max_step", "s", "Longest internal step (integration is exact; bounds the clamp search)", max_step)
+        .above(0.0),
+];
+
+const DOCUMENTATION: &str = r#"<h2>Model</h2>
+<pre>
+i_d* = 0,   i_q* = clamp(T_ref, -T_max, T_max) / (1.5 N psi_f)              (MTPA, non-salient)
+v*   = kp (i* - i) + ki z,   dz/dt = i* - i                                  (PI per axis)
+L di_d/dt = v_d - R i_d + w_e L i_q
+L di_q/dt = v_q - R i_q - w_e (L i_d + psi_f),   R = R_s + R_cable,  w_e = N w_rotor
+T_shaft = 1.5 N psi_f i_q - B_m w_rotor
+P_dc = 1.5 (v_d i_d + v_q i_q) + 1.5 R_on |i|^2 + P_sw,   i_dc = P_dc / v_dc
+</pre>
+<p>Voltage limit <code>seed</code>: |v_q| &lt;= v_dc, v_d free (the original); <code>svpwm</code>: |v| &lt;= v_dc/sqrt(3).
+With anti-windup the integrators stop while limited. The switching loss is always a loss (the original
+subtracted it while regenerating); with sw.V_rated, sw.I_rated &gt; 0 it scales as
+P_sw (v_dc/V_rated)(|i|/I_rated).</p>
+<p>Integration: the closed current loop is ~1 us fast against 10-100 ms steps. Every linear mode
+(unlimited, seed-clamped, sliding on the clamp) is integrated exactly with the matrix exponential
+of the augmented system, energies included; the mode switches are located inside the step (Brent).
+The saturated svpwm mode is nonlinear and uses Radau IIA with error control.</p>
+<p>The rotor inertia belongs to the vehicle's drivetrain path (dt.J_rotor), so that the drive needs
+no derivative of its speed input.</p>
+"#;
+
+impl Model for MotorDrive {
+    const INFO: ModelInfo = ModelInfo {
+        identifier: "MotorDrive",
+        name: "MotorDrive",
+        guid: "{c50da562-bb9c-40e1-8435-68d05ed7f1aa}",
+        description: "PMSM motor drive: MTPA current control, average-value inverter, motor cables",
+        version: env!("CARGO_PKG_VERSION"),
+        default_step: 0.1,
+        default_stop: 10.0,
+        documentation: DOCUMENTATION,
+    };
+
+    fn variables() -> &'static [Variable<Self>] {
+        VARIABLES
+    }
+
+    fn new() -> Self {
+        let p = Params::default();
+        // A bus voltage to start from, so that the drive steps on its own (42 cells x 3.6 V).
+        let u = Inputs { t_ref: 0.0, w_rotor: 0.0, v_dc: 151.2 };
+        let s = State::default();
+        let y = p.outputs(&s, &u);
+        MotorDrive { p, u, s, cache: StepCache::new(), y }
+    }
+
+    fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {
+        self.p.validate()?;
+        self.s = State { time: ctx.start_time, ..State::default() };
+        self.cache = StepCache::new();
+        Ok(())
+    }
+
+    fn max_step(&self) -> f64 {
+        self.p.max_step
+    }
+
+    fn step(&mut self, _t: f64, dt: f64, _log: &mut dyn EventLog) -> StepOutcome {
+        match self.p.step_cached(&mut self.cache, &mut self.s, &self.u, dt) {
+            physics::StepOutcome::Continue => StepOutcome::Continue,
+            physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
+        }
+    }
+
+    fn update_outputs(&mut self) -> Result<(), String> {
+        self.y = self.p.outputs(&self.s, &self.u);
+        Ok(())
+    }
+}
+
+fmi_export::export_fmu!(MotorDrive);
+
+#[cfg(test)]
+mod model_description_test {
+    #[test]
+    fn committed_model_description_is_current() {
+        fmi_export::check_committed_model_description::<super::MotorDrive>(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+            .unwrap();
+    }
+}

@@ -1,1 +1,934 @@
-//! Physics of the motor-drive FMU (safe Rust, no FFI).
+//! Physics of the motor-drive FMU (safe Rust, no FFI): model.md section 2.
+//!
+//! MTPA current references (i_d* = 0, i_q* = T*/(1.5 N psi_f), T* = T_ref clamped to
+//! +-T_max), a PI per dq axis, the voltage limit (Seed or Svpwm) with optional
+//! conditional-integration anti-windup, an average-value inverter (conduction and
+//! switching losses), motor cables, and the non-salient PMSM in the amplitude-invariant
+//! dq frame. Inputs are held over a step.
+//!
+//! Numerics: the closed current loop is ~1 us fast, the steps are milliseconds, so
+//! nothing is integrated explicitly. Every mode that is linear (Inside, and all Seed
+//! modes) is integrated exactly with the matrix exponential of the augmented 5x5 system,
+//! energies exactly with the same doubling (see `expm`; int |i| for the scaled switching
+//! loss by Boole's rule on the graded grid, ~1e-9 relative). Mode switches (clamp engages
+//! or releases, anti-windup freeze changes, sliding on the limit, the idle inverter stops
+//! modulating) are found on a graded sample grid of the exact solution (quarter points of
+//! every octave from ~1e-9 s to the step) and located with Brent's method; an excursion
+//! that begins and ends between two samples is not seen (its effect is bounded by its
+//! duration, sub-microsecond in practice). The saturated Svpwm modes (nonlinear) use
+//! Radau IIA (order 5, L-stable) with step-doubling error control: local error <= 1e-8
+//! relative on the states and the power integrals. See `drive` for the modes.
+
+use serde::{Deserialize, Serialize};
+
+use crate::drive::{Drive, Mode, N_LINEAR_MODES};
+use crate::expm::{expm, Segment, M5, V5};
+use crate::radau::{self, N_POWERS, V4};
+
+/// `voltage_limit`: how the PI voltage demand is limited by the DC bus.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum VoltageLimit {
+    /// `seed`: only v_q is clamped to |v_q| <= v_dc; v_d is unlimited (the original).
+    #[default]
+    Seed,
+    /// `svpwm`: the dq vector is scaled to |v| <= v_dc / sqrt(3).
+    Svpwm,
+}
+
+/// All parameters (SI units). Interface names in backticks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// `pole_pairs`: N (1).
+    pub pole_pairs: i32,
+    /// `psi_f`: magnet flux linkage (Wb).
+    pub psi_f: f64,
+    /// `L`: d- and q-axis inductance (H).
+    pub inductance: f64,
+    /// `R_s`: stator phase resistance (ohm).
+    pub r_s: f64,
+    /// `B_m`: viscous friction (N m s/rad).
+    pub b_m: f64,
+    /// `kp`: current PI proportional gain (V/A).
+    pub kp: f64,
+    /// `ki`: current PI integral gain (V/(A s)).
+    pub ki: f64,
+    /// `R_on`: on-state resistance of a conducting switch (ohm).
+    pub r_on: f64,
+    /// `P_sw`: switching loss while the inverter modulates (W).
+    pub p_sw: f64,
+    /// `sw.V_rated`: datasheet voltage of P_sw (V); 0 together with `sw.I_rated` = constant loss.
+    pub sw_v_rated: f64,
+    /// `sw.I_rated`: datasheet current amplitude of P_sw (A).
+    pub sw_i_rated: f64,
+    /// `sw.I_threshold`: with T_ref = 0 the inverter modulates only while the current
+    /// amplitude exceeds this (A).
+    pub sw_i_threshold: f64,
+    /// `cable.length`: motor cable length per phase (m).
+    pub cable_length: f64,
+    /// `cable.area`: motor cable cross-section (m^2).
+    pub cable_area: f64,
+    /// `cable.resistivity`: cable conductor resistivity (ohm m).
+    pub cable_resistivity: f64,
+    /// `T_max`: torque limit applied to T_ref (N m).
+    pub t_max: f64,
+    /// `voltage_limit`: `seed` or `svpwm`.
+    pub voltage_limit: VoltageLimit,
+    /// `anti_windup`: conditional integration of the PI while limited.
+    pub anti_windup: bool,
+    /// `solver.max_step`: longest internal step the runtime may request (s).
+    pub max_step: f64,
+}
+
+impl Default for Params {
+    /// The Mamba drive of model.md.
+    fn default() -> Self {
+        Params {
+            pole_pairs: 12,
+            psi_f: 0.11367,
+            inductance: 87.5e-6,
+            r_s: 0.0544,
+            b_m: 0.005,
+            kp: 80.0,
+            ki: 1000.0,
+            r_on: 9.7e-3,
+            p_sw: 40.0,
+            sw_v_rated: 0.0,
+            sw_i_rated: 0.0,
+            sw_i_threshold: 0.1,
+            cable_length: 0.8,
+            cable_area: 16e-6,
+            cable_resistivity: 1.68e-8,
+            t_max: 400.0,
+            voltage_limit: VoltageLimit::Seed,
+            anti_windup: true,
+            // Accuracy does not depend on the step (exact integration). 10 ms keeps the
+            // guard samples of the last octave 1.25 ms apart, below the clamped current's
+            // L/R = 1.6 ms and far below the slow loop's (kp+R)/ki = 80 ms, so clamp
+            // crossings cannot hide between samples; ~3 us per step in release.
+            max_step: 0.01,
+        }
+    }
+}
+
+/// Inputs, held constant over a step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    /// `T_ref`: torque request (N m).
+    pub t_ref: f64,
+    /// `w_rotor`: rotor speed (rad/s).
+    pub w_rotor: f64,
+    /// `v_dc`: DC bus voltage (V), must be > 0 to step.
+    pub v_dc: f64,
+}
+
+/// Everything that evolves. Energies are cumulative (J).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub time: f64,
+    /// `i_d`, `i_q`: dq currents (A, amplitude-invariant).
+    pub i_d: f64,
+    pub i_q: f64,
+    /// PI integrator states, integral of (i* - i) (A s).
+    pub z_d: f64,
+    pub z_q: f64,
+    /// `E_dc`: DC energy drawn from the bus.
+    pub e_dc: f64,
+    /// `E_shaft`: mechanical energy delivered at the shaft.
+    pub e_shaft: f64,
+    /// `E_loss_copper`: 1.5 R_s |i|^2.
+    pub e_loss_copper: f64,
+    /// `E_loss_friction`: B_m w^2.
+    pub e_loss_friction: f64,
+    /// `E_loss_conduction`: 1.5 R_on |i|^2.
+    pub e_loss_conduction: f64,
+    /// `E_loss_switching`.
+    pub e_loss_switching: f64,
+    /// `E_loss_cable`: 1.5 R_cable_phase |i|^2.
+    pub e_loss_cable: f64,
+}
+
+impl State {
+    /// Energy stored in the stator inductances, 0.75 L |i|^2 (J).
+    pub fn magnetic_energy(&self, params: &Params) -> f64 {
+        0.75 * params.inductance * (self.i_d * self.i_d + self.i_q * self.i_q)
+    }
+}
+
+/// Output values at a state (instantaneous quantities use the applied, limited voltage).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    /// `T_shaft` = T_em - B_m w (N m).
+    pub t_shaft: f64,
+    pub t_em: f64,
+    /// `i_dc` = P_dc / v_dc (A); 0 when v_dc <= 0.
+    pub i_dc: f64,
+    /// `P_dc` = P_ac + P_cond + P_sw (W).
+    pub p_dc: f64,
+    pub p_ac: f64,
+    pub p_cond: f64,
+    pub p_sw: f64,
+    pub i_d: f64,
+    pub i_q: f64,
+    pub v_d: f64,
+    pub v_q: f64,
+    pub e_dc: f64,
+    pub e_shaft: f64,
+    pub e_loss_copper: f64,
+    pub e_loss_friction: f64,
+    pub e_loss_conduction: f64,
+    pub e_loss_switching: f64,
+    pub e_loss_cable: f64,
+    pub e_magnetic: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum StepOutcome {
+    Continue,
+    /// Numerical failure; the state is left unchanged.
+    Err(String),
+}
+
+/// Precomputed propagators for one (params, inputs, dt); a pure function of those, so it
+/// is never part of State and serialises as empty (rebuilt on demand).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepCache {
+    #[serde(skip)]
+    key: Option<(Params, Inputs, u64)>,
+    #[serde(skip)]
+    valid: [bool; N_LINEAR_MODES],
+    #[serde(skip)]
+    linear: [Option<Box<Segment>>; N_LINEAR_MODES],
+    #[serde(skip)]
+    scratch: Option<Box<Segment>>,
+}
+
+/// Mode switches allowed in one step before it is declared a numerical failure (a
+/// realistic step has at most a handful; this only stops a pathological chatter).
+const MAX_EVENTS_PER_STEP: usize = 200;
+const MAX_RADAU_STEPS: usize = 200_000;
+const RADAU_RTOL: f64 = 1e-8;
+
+fn check(name: &str, value: f64, ok: bool, rule: &str) -> Result<(), String> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(format!("{name} = {value} is out of range: must be {rule}"))
+    }
+}
+
+impl Params {
+    /// R_cable_phase = rho L / A (ohm).
+    pub fn cable_resistance_phase(&self) -> f64 {
+        self.cable_resistivity * self.cable_length / self.cable_area
+    }
+
+    /// Total phase resistance R = R_s + R_cable_phase (ohm).
+    pub fn phase_resistance(&self) -> f64 {
+        self.r_s + self.cable_resistance_phase()
+    }
+
+    /// Torque per q current, 1.5 N psi_f (N m/A).
+    pub fn torque_constant(&self) -> f64 {
+        1.5 * f64::from(self.pole_pairs) * self.psi_f
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if self.pole_pairs < 1 {
+            return Err(format!(
+                "pole_pairs = {} is out of range: must be >= 1",
+                self.pole_pairs
+            ));
+        }
+        let p = self;
+        check("psi_f", p.psi_f, p.psi_f > 0.0, "> 0 Wb")?;
+        check("L", p.inductance, p.inductance > 0.0, "> 0 H")?;
+        check("R_s", p.r_s, p.r_s > 0.0, "> 0 ohm")?;
+        check("B_m", p.b_m, p.b_m >= 0.0, ">= 0 N.m.s/rad")?;
+        check("kp", p.kp, p.kp >= 0.0, ">= 0 V/A")?;
+        check("ki", p.ki, p.ki >= 0.0, ">= 0 V/(A.s)")?;
+        check("R_on", p.r_on, p.r_on >= 0.0, ">= 0 ohm")?;
+        check("P_sw", p.p_sw, p.p_sw >= 0.0, ">= 0 W")?;
+        check("sw.V_rated", p.sw_v_rated, p.sw_v_rated >= 0.0, ">= 0 V")?;
+        check("sw.I_rated", p.sw_i_rated, p.sw_i_rated >= 0.0, ">= 0 A")?;
+        check(
+            "sw.I_threshold",
+            p.sw_i_threshold,
+            p.sw_i_threshold >= 0.0,
+            ">= 0 A",
+        )?;
+        check(
+            "cable.length",
+            p.cable_length,
+            p.cable_length >= 0.0,
+            ">= 0 m",
+        )?;
+        check("cable.area", p.cable_area, p.cable_area > 0.0, "> 0 m2")?;
+        check(
+            "cable.resistivity",
+            p.cable_resistivity,
+            p.cable_resistivity >= 0.0,
+            ">= 0 ohm.m",
+        )?;
+        check("T_max", p.t_max, p.t_max >= 0.0, ">= 0 N.m")?;
+        check("solver.max_step", p.max_step, p.max_step > 0.0, "> 0 s")?;
+        if (p.sw_v_rated > 0.0) != (p.sw_i_rated > 0.0) {
+            return Err(format!(
+                "sw.V_rated = {} and sw.I_rated = {} are inconsistent: both must be 0 \
+                 (constant switching loss) or both > 0 (scaled loss)",
+                p.sw_v_rated, p.sw_i_rated
+            ));
+        }
+        if !p.phase_resistance().is_finite() {
+            return Err(format!(
+                "cable.resistivity * cable.length / cable.area = {} is out of range: must be finite",
+                p.cable_resistance_phase()
+            ));
+        }
+        // The exact propagator needs |A| solver.max_step below ~1e17 (60 doublings).
+        let stiffness = (p.kp + p.phase_resistance() + p.ki) / p.inductance * p.max_step;
+        if !(stiffness.is_finite() && stiffness < 1e15) {
+            return Err(format!(
+                "L = {} is out of range for kp = {}, ki = {} and solver.max_step = {}: \
+                 (kp + R + ki) / L * max_step must be < 1e15",
+                p.inductance, p.kp, p.ki, p.max_step
+            ));
+        }
+        Ok(())
+    }
+
+    /// Outputs at a state for the given inputs (direct feedthrough from the inputs:
+    /// v_d, v_q, P_dc, i_dc from T_ref and v_dc; T_shaft from w_rotor).
+    pub fn outputs(&self, state: &State, inputs: &Inputs) -> Outputs {
+        let x = V4::new(state.i_d, state.i_q, state.z_d, state.z_q);
+        let d = Drive::new(self, inputs, &x);
+        let v = d.applied_voltage(&x);
+        let i2 = state.i_d * state.i_d + state.i_q * state.i_q;
+        let p_ac = 1.5 * (v[0] * state.i_d + v[1] * state.i_q);
+        let p_cond = 1.5 * self.r_on * i2;
+        let p_sw = if d.modulating(&x) {
+            match d.sw_per_amp {
+                Some(k) => k * i2.sqrt(),
+                None => self.p_sw,
+            }
+        } else {
+            0.0
+        };
+        let p_dc = p_ac + p_cond + p_sw;
+        let t_em = d.k_t * state.i_q;
+        Outputs {
+            t_shaft: t_em - self.b_m * inputs.w_rotor,
+            t_em,
+            i_dc: if inputs.v_dc > 0.0 {
+                p_dc / inputs.v_dc
+            } else {
+                0.0
+            },
+            p_dc,
+            p_ac,
+            p_cond,
+            p_sw,
+            i_d: state.i_d,
+            i_q: state.i_q,
+            v_d: v[0],
+            v_q: v[1],
+            e_dc: state.e_dc,
+            e_shaft: state.e_shaft,
+            e_loss_copper: state.e_loss_copper,
+            e_loss_friction: state.e_loss_friction,
+            e_loss_conduction: state.e_loss_conduction,
+            e_loss_switching: state.e_loss_switching,
+            e_loss_cable: state.e_loss_cable,
+            e_magnetic: state.magnetic_energy(self),
+        }
+    }
+
+    /// Advance `state` by `dt` with inputs held (no persistent cache: rebuilds the
+    /// propagators each call; prefer `step_cached` in a loop).
+    pub fn step(&self, state: &mut State, inputs: &Inputs, dt: f64) -> StepOutcome {
+        let mut cache = StepCache::default();
+        self.step_cached(&mut cache, state, inputs, dt)
+    }
+
+    /// Advance `state` by `dt` with inputs held, reusing `cache` while
+    /// (params, inputs, dt) stay the same.
+    pub fn step_cached(
+        &self,
+        cache: &mut StepCache,
+        state: &mut State,
+        inputs: &Inputs,
+        dt: f64,
+    ) -> StepOutcome {
+        match self.try_step(cache, state, inputs, dt) {
+            Ok(()) => StepOutcome::Continue,
+            Err(msg) => StepOutcome::Err(msg),
+        }
+    }
+
+    fn try_step(
+        &self,
+        cache: &mut StepCache,
+        state: &mut State,
+        inputs: &Inputs,
+        dt: f64,
+    ) -> Result<(), String> {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(format!(
+                "motor drive: step size {dt} s is not a finite value >= 0"
+            ));
+        }
+        if !(inputs.t_ref.is_finite() && inputs.w_rotor.is_finite() && inputs.v_dc.is_finite()) {
+            return Err("motor drive: non-finite input".to_string());
+        }
+        if inputs.v_dc <= 0.0 {
+            return Err(format!(
+                "motor drive: v_dc = {} V, the inverter needs a positive bus voltage",
+                inputs.v_dc
+            ));
+        }
+        if dt == 0.0 {
+            return Ok(());
+        }
+        cache.rekey(self, inputs, dt)?;
+        let mut x = V4::new(state.i_d, state.i_q, state.z_d, state.z_q);
+        let d = Drive::new(self, inputs, &x);
+        let mut acc = Energies::default();
+        let mut t = 0.0;
+        let mut events = 0;
+        let mut modulating = d.modulating(&x);
+        loop {
+            let remaining = dt - t;
+            let mode = d.classify(&mut x);
+            #[cfg(test)]
+            test_stats::record_segment(mode);
+            let guards = Guards {
+                d: &d,
+                mode,
+                modulating,
+            };
+            let (elapsed, event) = if d.is_linear(mode) {
+                let idx = Drive::linear_index(mode);
+                let (m, q_vi) = d.linear_system(mode);
+                let seg = if t == 0.0 {
+                    cache.full_step_segment(idx, &m, &q_vi, dt)?
+                } else {
+                    cache.scratch_segment(&m, &q_vi, remaining)?
+                };
+                match scan_linear(&guards, seg, &m, &x)? {
+                    None => {
+                        apply_linear(&d, modulating, seg, &mut x, &mut acc);
+                        (remaining, None)
+                    }
+                    Some((tau, offset)) => {
+                        let seg = cache.scratch_segment(&m, &q_vi, tau)?;
+                        apply_linear(&d, modulating, seg, &mut x, &mut acc);
+                        (tau, Some(guards.kind(&x, offset)))
+                    }
+                }
+            } else {
+                radau_segment(&guards, &mut x, &mut acc, remaining)?
+            };
+            let Some(event) = event else { break };
+            if event == Event::Modulation {
+                modulating = !modulating;
+            }
+            t += elapsed;
+            events += 1;
+            #[cfg(test)]
+            test_stats::record_event(mode);
+            if events > MAX_EVENTS_PER_STEP {
+                return Err(format!(
+                    "motor drive: more than {MAX_EVENTS_PER_STEP} mode switches in one step at t = {} s",
+                    state.time + t
+                ));
+            }
+            if t >= dt {
+                break;
+            }
+        }
+        if !(x.iter().all(|v| v.is_finite()) && acc.is_finite()) {
+            return Err("motor drive: state became non-finite".to_string());
+        }
+        state.i_d = x[0];
+        state.i_q = x[1];
+        state.z_d = x[2];
+        state.z_q = x[3];
+        acc.add_to(state);
+        state.time += dt;
+        Ok(())
+    }
+}
+
+impl StepCache {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn rekey(&mut self, params: &Params, inputs: &Inputs, dt: f64) -> Result<(), String> {
+        let same = matches!(&self.key, Some((p, i, b)) if p == params && i == inputs && *b == dt.to_bits());
+        if !same {
+            params.validate()?;
+            self.key = Some((params.clone(), inputs.clone(), dt.to_bits()));
+            self.valid = [false; N_LINEAR_MODES];
+        }
+        Ok(())
+    }
+
+    fn full_step_segment(
+        &mut self,
+        idx: usize,
+        m: &M5,
+        q_vi: &M5,
+        dt: f64,
+    ) -> Result<&Segment, String> {
+        let slot = self
+            .linear
+            .get_mut(idx)
+            .ok_or_else(|| "motor drive: mode index out of range".to_string())?;
+        let seg = slot.get_or_insert_with(|| Box::new(Segment::empty()));
+        let valid = self.valid.get_mut(idx).map(|v| std::mem::replace(v, true));
+        if valid != Some(true) {
+            if let Err(e) = seg.build(m, &q_i2(), q_vi, dt) {
+                if let Some(v) = self.valid.get_mut(idx) {
+                    *v = false;
+                }
+                return Err(e);
+            }
+        }
+        Ok(seg)
+    }
+
+    fn scratch_segment(&mut self, m: &M5, q_vi: &M5, duration: f64) -> Result<&Segment, String> {
+        let seg = self
+            .scratch
+            .get_or_insert_with(|| Box::new(Segment::empty()));
+        seg.build(m, &q_i2(), q_vi, duration)?;
+        Ok(seg)
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_stats {
+    use crate::drive::Mode;
+    use std::cell::RefCell;
+    thread_local! {
+        /// Modes that ended in an event, in order (test diagnostics only).
+        pub static EVENTS: RefCell<Vec<Mode>> = const { RefCell::new(Vec::new()) };
+        /// Mode of every segment integrated, in order.
+        pub static SEGMENTS: RefCell<Vec<Mode>> = const { RefCell::new(Vec::new()) };
+    }
+    pub fn record_event(mode: Mode) {
+        EVENTS.with(|e| e.borrow_mut().push(mode));
+    }
+    pub fn record_segment(mode: Mode) {
+        SEGMENTS.with(|e| e.borrow_mut().push(mode));
+    }
+    /// (modes that ended in an event, modes of all segments) since the last call.
+    pub fn take() -> (Vec<Mode>, Vec<Mode>) {
+        (
+            EVENTS.with(|e| std::mem::take(&mut *e.borrow_mut())),
+            SEGMENTS.with(|e| std::mem::take(&mut *e.borrow_mut())),
+        )
+    }
+}
+
+fn q_i2() -> M5 {
+    let mut q = M5::zeros();
+    q[(0, 0)] = 1.0;
+    q[(1, 1)] = 1.0;
+    q
+}
+
+/// Energy increments of one step, added to the state only if the step succeeds.
+#[derive(Clone, Debug, Default)]
+struct Energies {
+    dc: f64,
+    shaft: f64,
+    copper: f64,
+    friction: f64,
+    conduction: f64,
+    switching: f64,
+    cable: f64,
+}
+
+impl Energies {
+    /// Add one segment of length tau given int |i|^2, int v.i, int i_q, int |i|.
+    fn add(&mut self, d: &Drive, modulating: bool, tau: f64, q: [f64; N_POWERS]) {
+        let [i2, vi, iq, iabs] = q;
+        let conduction = 1.5 * d.r_on * i2;
+        let switching = if modulating {
+            match d.sw_per_amp {
+                Some(k) => k * iabs,
+                None => d.p_sw * tau,
+            }
+        } else {
+            0.0
+        };
+        self.copper += 1.5 * d.r_s * i2;
+        self.cable += 1.5 * d.r_cable * i2;
+        self.conduction += conduction;
+        self.switching += switching;
+        self.friction += d.b_m * d.w_m * d.w_m * tau;
+        self.shaft += d.w_m * (d.k_t * iq - d.b_m * d.w_m * tau);
+        self.dc += 1.5 * vi + conduction + switching;
+    }
+
+    fn is_finite(&self) -> bool {
+        [
+            self.dc,
+            self.shaft,
+            self.copper,
+            self.friction,
+            self.conduction,
+            self.switching,
+            self.cable,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+
+    fn add_to(&self, s: &mut State) {
+        s.e_dc += self.dc;
+        s.e_shaft += self.shaft;
+        s.e_loss_copper += self.copper;
+        s.e_loss_friction += self.friction;
+        s.e_loss_conduction += self.conduction;
+        s.e_loss_switching += self.switching;
+        s.e_loss_cable += self.cable;
+    }
+}
+
+fn augmented(x: &V4) -> V5 {
+    V5::new(x[0], x[1], x[2], x[3], 1.0)
+}
+
+fn state_of(y: &V5) -> V4 {
+    V4::new(y[0], y[1], y[2], y[3])
+}
+
+fn apply_linear(d: &Drive, modulating: bool, seg: &Segment, x: &mut V4, acc: &mut Energies) {
+    let y0 = augmented(x);
+    let (i2, vi, iq) = seg.integrals(&y0);
+    let iabs = if modulating && d.sw_per_amp.is_some() {
+        seg.current_amplitude_integral(&y0)
+    } else {
+        0.0
+    };
+    acc.add(d, modulating, seg.duration, [i2, vi, iq, iabs]);
+    *x = state_of(&(seg.phi * y0));
+}
+
+/// What ended a segment early.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Event {
+    /// A guard of the voltage-limit mode failed: classify again.
+    ModeSwitch,
+    /// The idle inverter's current crossed the threshold: toggle `modulating`.
+    Modulation,
+}
+
+/// The guards of one segment (mode guards with tolerance, the modulation guard exact).
+struct Guards<'a> {
+    d: &'a Drive,
+    mode: Mode,
+    modulating: bool,
+}
+
+impl Guards<'_> {
+    fn violated(&self, x: &V4) -> bool {
+        self.d.mode_margin(self.mode, x) < 0.0
+            || self
+                .d
+                .threshold_guard(self.modulating, x)
+                .is_some_and(|g| g < -self.d.eps_i)
+    }
+
+    /// Offset of the modulation guard in `locator`: zero (exact crossing, P_sw jumps
+    /// there) when the bracket starts clear of the threshold; the tolerance when it
+    /// starts within it (just after a toggle), so that a grazing current cannot toggle
+    /// again without moving.
+    fn offset(&self, x_a: &V4) -> f64 {
+        match self.d.threshold_guard(self.modulating, x_a) {
+            Some(g) if g <= self.d.eps_i => self.d.eps_i,
+            _ => 0.0,
+        }
+    }
+
+    /// >= 0 at the bracket start, < 0 where `violated`: the function whose root is located.
+    fn locator(&self, x: &V4, offset: f64) -> f64 {
+        let m = self.d.mode_margin(self.mode, x);
+        match self.d.threshold_guard(self.modulating, x) {
+            Some(g) => m.min(g + offset),
+            None => m,
+        }
+    }
+
+    fn kind(&self, x: &V4, offset: f64) -> Event {
+        match self.d.threshold_guard(self.modulating, x) {
+            Some(g) if g + offset <= self.d.mode_margin(self.mode, x) => Event::Modulation,
+            _ => Event::ModeSwitch,
+        }
+    }
+}
+
+/// First instant in (0, duration] where a guard fails, if any: sampled on the segment's
+/// geometric grid, then located by Brent's method on the exact solution.
+fn scan_linear(
+    guards: &Guards,
+    seg: &Segment,
+    m: &M5,
+    x: &V4,
+) -> Result<Option<(f64, f64)>, String> {
+    let y0 = augmented(x);
+    let mut t_a = 0.0;
+    let mut y_a = y0;
+    for j in 0..seg.n_samples {
+        let y = seg.sample_phi[j] * y0;
+        let t_b = seg.sample_t[j];
+        if guards.violated(&state_of(&y)) {
+            let offset = guards.offset(&state_of(&y_a));
+            let f_a = guards.locator(&state_of(&y_a), offset);
+            let f_b = guards.locator(&state_of(&y), offset);
+            let locator = |tau: f64| -> Result<f64, String> {
+                let yt = expm(m, tau - t_a)? * y_a;
+                Ok(guards.locator(&state_of(&yt), offset))
+            };
+            let tau = brent(locator, t_a, t_b, f_a.max(0.0), f_b)?;
+            return Ok(Some((tau, offset)));
+        }
+        t_a = t_b;
+        y_a = y;
+    }
+    Ok(None)
+}
+
+/// Root of f in [a, b] with f(a) >= 0 > f(b) (Brent's method), to a few ulps of b.
+fn brent<F>(mut f: F, a: f64, b: f64, fa: f64, fb: f64) -> Result<f64, String>
+where
+    F: FnMut(f64) -> Result<f64, String>,
+{
+    let (mut a, mut b, mut fa, mut fb) = (a, b, fa, fb);
+    if fa == 0.0 {
+        return Ok(a);
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut e = d;
+    for _ in 0..200 {
+        if (fb > 0.0) == (fc > 0.0) {
+            c = a;
+            fc = fa;
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        let tol = 2.0 * f64::EPSILON * b.abs() + 1e-300;
+        let m = 0.5 * (c - b);
+        if m.abs() <= tol || fb == 0.0 {
+            return Ok(b);
+        }
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q);
+            if a == c {
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else {
+                let qa = fa / fc;
+                let r = fb / fc;
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            if 2.0 * p < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += if d.abs() > tol { d } else { tol.copysign(m) };
+        fb = f(b)?;
+    }
+    Ok(b)
+}
+
+/// Typical magnitudes of the state for the nonlinear solver.
+fn typical(d: &Drive, duration: f64) -> V4 {
+    let z_scale = if d.ki > 0.0 {
+        d.v_lim.max(1.0) / d.ki
+    } else {
+        d.i_scale * duration
+    };
+    V4::new(d.i_scale, d.i_scale, z_scale, z_scale)
+}
+
+/// Integrate a nonlinear (saturated Svpwm) mode over at most `duration`, stopping at the
+/// first guard failure. Returns (elapsed, event).
+fn radau_segment(
+    guards: &Guards,
+    x: &mut V4,
+    acc: &mut Energies,
+    duration: f64,
+) -> Result<(f64, Option<Event>), String> {
+    let (d, mode, modulating) = (guards.d, guards.mode, guards.modulating);
+    let typ = typical(d, duration);
+    let f = |y: &V4| d.rhs(mode, y);
+    let p = |y: &V4| d.powers(mode, y);
+    // Scales of the power integrals per second: |i|^2, v.i, i_q, |i|.
+    let q_rate = [
+        d.i_scale * d.i_scale,
+        d.i_scale * d.v_lim.max(1.0),
+        d.i_scale,
+        d.i_scale,
+    ];
+    let mut t = 0.0;
+    // Initial step from the local rate of change (small in a transient, large at rest).
+    let f0 = f(x);
+    let mut rate: f64 = 0.0;
+    for k in 0..4 {
+        rate = rate.max(f0[k].abs() / typ[k]);
+    }
+    let mut h = if rate > 0.0 {
+        (0.01 / rate).min(duration)
+    } else {
+        duration
+    };
+    let h_min = duration * 1e-14;
+    for _ in 0..MAX_RADAU_STEPS {
+        let x0 = *x;
+        let last = h >= duration - t;
+        if last {
+            h = duration - t;
+        }
+        let full = radau::step(&f, &p, &x0, h, &typ);
+        let first = radau::step(&f, &p, &x0, 0.5 * h, &typ);
+        let second = first
+            .as_ref()
+            .and_then(|s| radau::step(&f, &p, &s.y, 0.5 * h, &typ));
+        let (full, first, second) = match (full, first, second) {
+            (Some(a), Some(b), Some(c)) => (a, b, c),
+            _ => {
+                h *= 0.25;
+                if h < h_min {
+                    return Err(format!(
+                        "motor drive: Newton iteration fails in the saturated mode at h = {h} s"
+                    ));
+                }
+                continue;
+            }
+        };
+        // Step-doubling estimate of the halves' error; divisor 2^3 - 1 assumes only the
+        // stage order 3 (Radau IIA's order under stiffness), i.e. it is conservative.
+        let mut err: f64 = 0.0;
+        for k in 0..4 {
+            let sc = RADAU_RTOL * (x0[k].abs().max(second.y[k].abs()) + typ[k]);
+            err = err.max((second.y[k] - full.y[k]).abs() / sc);
+        }
+        for (j, rate) in q_rate.iter().enumerate() {
+            let halves = first.quad[j] + second.quad[j];
+            let sc = RADAU_RTOL * (halves.abs() + rate * h);
+            err = err.max((halves - full.quad[j]).abs() / sc);
+        }
+        err /= 7.0;
+        if !err.is_finite() || err > 1.0 {
+            let factor = if err.is_finite() {
+                (0.9 * err.powf(-0.25)).max(0.1)
+            } else {
+                0.1
+            };
+            h *= factor;
+            if h < h_min {
+                return Err(format!(
+                    "motor drive: step size underflow in the saturated mode (h = {h} s)"
+                ));
+            }
+            continue;
+        }
+        // Guard check on the stage values and ends of both halves.
+        let mut candidates = [0.0; 6];
+        let mut n_cand = 0;
+        for (half, start) in [(&first, 0.0), (&second, 0.5 * h)] {
+            for (j, stage) in half.stages.iter().enumerate() {
+                if guards.violated(stage) {
+                    if let Some(c) = candidates.get_mut(n_cand) {
+                        *c = start + radau::C[j] * 0.5 * h;
+                        n_cand += 1;
+                    }
+                }
+            }
+        }
+        if n_cand > 0 {
+            let single = |tau: f64| -> Result<radau::RadauStep, String> {
+                radau::step(&f, &p, &x0, tau, &typ).ok_or_else(|| {
+                    "motor drive: Newton iteration fails while locating a mode switch".to_string()
+                })
+            };
+            let mut t_a = 0.0;
+            let mut y_a = x0;
+            let mut located = None;
+            for &tc in candidates.iter().take(n_cand).chain(std::iter::once(&h)) {
+                if tc <= t_a {
+                    continue;
+                }
+                let y_c = single(tc)?.y;
+                if guards.violated(&y_c) {
+                    let offset = guards.offset(&y_a);
+                    let f_a = guards.locator(&y_a, offset).max(0.0);
+                    let f_c = guards.locator(&y_c, offset);
+                    let locator = |s: f64| Ok(guards.locator(&single(s)?.y, offset));
+                    located = Some((brent(locator, t_a, tc, f_a, f_c)?, offset));
+                    break;
+                }
+                t_a = tc;
+                y_a = y_c;
+            }
+            if let Some((tau, offset)) = located {
+                let s = single(tau)?;
+                acc.add(d, modulating, tau, s.quad);
+                *x = s.y;
+                if matches!(mode, Mode::Sliding { .. }) {
+                    d.project_sliding(x);
+                }
+                return Ok((t + tau, Some(guards.kind(x, offset))));
+            }
+        }
+        let mut quad = [0.0; N_POWERS];
+        for (j, q) in quad.iter_mut().enumerate() {
+            *q = first.quad[j] + second.quad[j];
+        }
+        acc.add(d, modulating, h, quad);
+        *x = second.y;
+        if matches!(mode, Mode::Sliding { .. }) {
+            d.project_sliding(x);
+        }
+        if last {
+            return Ok((duration, None));
+        }
+        t += h;
+        h *= if err > 0.0 {
+            (0.9 * err.powf(-0.25)).clamp(0.2, 4.0)
+        } else {
+            4.0
+        };
+    }
+    Err(format!(
+        "motor drive: more than {MAX_RADAU_STEPS} internal steps in the saturated mode"
+    ))
+}

@@ -36,6 +36,10 @@ pub const FMUS: &[FmuCrate] = &[
         package: "fmu-driver",
         model_identifier: "Driver",
     },
+    FmuCrate {
+        package: "fmu-motor-drive",
+        model_identifier: "MotorDrive",
+    },
 ];
 
 pub fn workspace_root() -> PathBuf {

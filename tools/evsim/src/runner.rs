@@ -2,13 +2,19 @@
 //! (libloading; the FMU crates are not linked) and steps the system at a fixed
 //! communication step.
 //!
-//! Master algorithm (also in the README): Jacobi. After initialization and after every
-//! communication step, every connection of the SSD is transferred at once: all outputs are
-//! read first, then all inputs are set; then every FMU steps from t to t + h with the inputs
-//! it was given. The result does not depend on the order of the instances, and any master
-//! that implements the same exchange (the FMPy harness in tests/, Ecos's fixed-step
-//! algorithm) reproduces it. Before fmi2ExitInitializationMode the same transfer is made
-//! once in initialization mode, so every FMU starts from its neighbours' initial outputs.
+//! Master algorithm (also in the README): Gauss-Seidel in the order of the SSD's Elements
+//! (driver, motor_1, motor_2, vehicle, battery). For each component in turn: its inputs are
+//! set from the latest outputs of their sources (at t + h for the components already
+//! stepped, at t for the others), it steps from t to t + h, and its outputs are read. So the
+//! motors act on the driver's request of this step, the vehicle on the torque the motors
+//! produce during it, and the battery on the current they draw during it; only the
+//! battery's bus voltage and the vehicle's speed reach the others one step late. At
+//! initialization every connection is transferred once in initialization mode (all outputs
+//! read, then all inputs set), before fmi2ExitInitializationMode.
+//!
+//! Why not Jacobi: with every input one step late, the motors' shaft torque reaches the
+//! vehicle a full step after the motors produce it, and that lag alone leaves a 0.8 %
+//! hole in the energy balance of a WLTC at 0.1 s steps; in this order it is gone.
 
 use crate::fmu::{self, Instance, Library};
 use crate::md::{Kind, ModelDescription};
@@ -91,6 +97,7 @@ struct Component {
 }
 
 /// A connection resolved to buffer slots: (from component, from slot, to component, to slot).
+/// The links are sorted by their target, so each component's inputs are one run of them.
 #[derive(Clone, Copy)]
 struct Link {
     from: usize,
@@ -432,56 +439,63 @@ impl System {
         Ok(system)
     }
 
-    /// Transfers every connection: all outputs read, then all inputs set (Jacobi).
-    pub fn exchange(&mut self) -> Result<(), String> {
-        for c in &mut self.components {
-            if !c.real_out.is_empty() {
-                c.fmu
-                    .get_real(&c.real_out, &mut c.real_out_values)
-                    .map_err(|e| format!("{}: {e}", c.name))?;
-            }
-            if !c.bool_out.is_empty() {
-                c.fmu
-                    .get_boolean(&c.bool_out, &mut c.bool_out_values)
-                    .map_err(|e| format!("{}: {e}", c.name))?;
-            }
+    /// Reads the outputs of component `i` that feed connections.
+    fn read_outputs(&mut self, i: usize) -> Result<(), String> {
+        let c = &mut self.components[i];
+        if !c.real_out.is_empty() {
+            c.fmu.get_real(&c.real_out, &mut c.real_out_values).map_err(|e| format!("{}: {e}", c.name))?;
         }
-        for link in &self.links {
-            if link.boolean {
-                let v = self.components[link.from].bool_out_values[link.from_slot];
-                self.components[link.to].bool_in_values[link.to_slot] = v;
-            } else {
-                let v = self.components[link.from].real_out_values[link.from_slot];
-                self.components[link.to].real_in_values[link.to_slot] = v;
-            }
-        }
-        for c in &mut self.components {
-            if !c.real_in.is_empty() {
-                c.fmu
-                    .set_real(&c.real_in, &c.real_in_values)
-                    .map_err(|e| format!("{}: {e}", c.name))?;
-            }
-            if !c.bool_in.is_empty() {
-                c.fmu
-                    .set_boolean(&c.bool_in, &c.bool_in_values)
-                    .map_err(|e| format!("{}: {e}", c.name))?;
-            }
+        if !c.bool_out.is_empty() {
+            c.fmu.get_boolean(&c.bool_out, &mut c.bool_out_values).map_err(|e| format!("{}: {e}", c.name))?;
         }
         Ok(())
     }
 
-    /// Steps every FMU from `time` by `h`. Returns the stop time if an FMU ended early.
+    /// Sets the inputs of component `i` from the outputs last read from their sources.
+    fn write_inputs(&mut self, i: usize) -> Result<(), String> {
+        for link in self.links.iter().filter(|l| l.to == i) {
+            if link.boolean {
+                let v = self.components[link.from].bool_out_values[link.from_slot];
+                self.components[i].bool_in_values[link.to_slot] = v;
+            } else {
+                let v = self.components[link.from].real_out_values[link.from_slot];
+                self.components[i].real_in_values[link.to_slot] = v;
+            }
+        }
+        let c = &self.components[i];
+        if !c.real_in.is_empty() {
+            c.fmu.set_real(&c.real_in, &c.real_in_values).map_err(|e| format!("{}: {e}", c.name))?;
+        }
+        if !c.bool_in.is_empty() {
+            c.fmu.set_boolean(&c.bool_in, &c.bool_in_values).map_err(|e| format!("{}: {e}", c.name))?;
+        }
+        Ok(())
+    }
+
+    /// Transfers every connection at once: all outputs read, then all inputs set.
+    pub fn exchange(&mut self) -> Result<(), String> {
+        for i in 0..self.components.len() {
+            self.read_outputs(i)?;
+        }
+        for i in 0..self.components.len() {
+            self.write_inputs(i)?;
+        }
+        Ok(())
+    }
+
+    /// One Gauss-Seidel communication step from `time` by `h` (see the module notes).
+    /// Returns the stop time if an FMU ended early.
     pub fn step(&mut self, h: f64) -> Result<Option<f64>, String> {
         let mut stop: Option<f64> = None;
-        for c in &self.components {
-            let status = c
-                .fmu
-                .do_step(self.time, h)
-                .map_err(|e| format!("{} at t = {} s: {e}", c.name, self.time))?;
+        for i in 0..self.components.len() {
+            self.write_inputs(i)?;
+            let c = &self.components[i];
+            let status = c.fmu.do_step(self.time, h).map_err(|e| format!("{} at t = {} s: {e}", c.name, self.time))?;
             if status == fmu::DISCARD && c.fmu.terminated().unwrap_or(false) {
                 let t = c.fmu.last_successful_time().unwrap_or(self.time + h);
                 stop = Some(stop.map_or(t, |s: f64| s.min(t)));
             }
+            self.read_outputs(i)?;
         }
         self.time += h;
         Ok(stop)
@@ -728,7 +742,6 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
         }
         k += 1;
         system.time = k as f64 * h;
-        system.exchange()?;
         if terminal && last_progress.elapsed().as_millis() > 200 {
             last_progress = Instant::now();
             eprint!(

@@ -384,7 +384,8 @@ pub fn parse_ssv(xml: &str, file: &str) -> Result<ParameterSet, String> {
             b"Enumeration" => Some(Value::Enumeration(value()?)),
             _ => None,
         };
-        if let (Some(v), Some(name)) = (parsed, current.take()) {
+        if let Some(v) = parsed {
+            let name = current.take().ok_or_else(|| format!("{file}: a value outside a <Parameter name=...>"))?;
             set.values.push((name, v));
         }
     }

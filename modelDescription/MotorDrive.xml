@@ -1,0 +1,248 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="MotorDrive" guid="{c50da562-bb9c-40e1-8435-68d05ed7f1aa}" description="PMSM motor drive: MTPA current control, average-value inverter, motor cables" author="evsim" version="0.1.0" generationTool="evsim fmi-export 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="MotorDrive" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.54929658551372"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="W">
+      <BaseUnit kg="1" m="2" s="-3"/>
+      <DisplayUnit name="kW" factor="0.001"/>
+    </Unit>
+    <Unit name="J">
+      <BaseUnit kg="1" m="2" s="-2"/>
+      <DisplayUnit name="kWh" factor="2.7777777777777776e-7"/>
+      <DisplayUnit name="Wh" factor="0.0002777777777777778"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+      <DisplayUnit name="mOhm" factor="1000"/>
+    </Unit>
+    <Unit name="Wb">
+      <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="H">
+      <BaseUnit kg="1" m="2" s="-2" A="-2"/>
+      <DisplayUnit name="uH" factor="1000000"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+    <Unit name="Ohm/s">
+      <BaseUnit kg="1" m="2" s="-4" A="-2"/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+      <DisplayUnit name="km" factor="0.001"/>
+      <DisplayUnit name="mm" factor="1000"/>
+    </Unit>
+    <Unit name="m2">
+      <BaseUnit m="2"/>
+      <DisplayUnit name="mm2" factor="1000000"/>
+    </Unit>
+    <Unit name="Ohm.m">
+      <BaseUnit kg="1" m="3" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="h" factor="0.0002777777777777778"/>
+      <DisplayUnit name="ms" factor="1000"/>
+      <DisplayUnit name="us" factor="1000000"/>
+    </Unit>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="VoltageLimit">
+      <Enumeration>
+        <Item name="seed" value="1" description="Only v_q is clamped, |v_q| &lt;= v_dc (the original model)"/>
+        <Item name="svpwm" value="2" description="The dq voltage vector is limited to v_dc / sqrt(3) (space-vector limit)"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Model events: depletion, segment changes, stops"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Calls that return fmi2Discard"/>
+    <Category name="logStatusError" description="Calls that return fmi2Error: what was wrong"/>
+    <Category name="logStatusFatal" description="Calls that return fmi2Fatal"/>
+    <Category name="logAll" description="Every FMI call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="T_ref" valueReference="0" description="Torque request" causality="input" variability="continuous">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="w_rotor" valueReference="1" description="Rotor speed" causality="input" variability="continuous">
+      <Real unit="rad/s" displayUnit="rpm" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_dc" valueReference="2" description="DC bus voltage (&gt; 0 while stepping)" causality="input" variability="continuous">
+      <Real unit="V" start="151.2"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_shaft" valueReference="3" description="Shaft torque to the drivetrain (electromagnetic minus viscous friction)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_em" valueReference="4" description="Electromagnetic torque 1.5 N psi_f i_q" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_dc" valueReference="5" description="DC current drawn from the bus (negative when regenerating)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="P_dc" valueReference="6" description="DC power drawn: P_ac + P_cond + P_sw" causality="output" variability="continuous" initial="calculated">
+      <Real unit="W" displayUnit="kW"/>
+    </ScalarVariable>
+    <ScalarVariable name="P_ac" valueReference="7" description="Power into cables and motor 1.5 (v_d i_d + v_q i_q)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="W" displayUnit="kW"/>
+    </ScalarVariable>
+    <ScalarVariable name="P_loss_switching" valueReference="8" description="Switching loss power" causality="output" variability="continuous" initial="calculated">
+      <Real unit="W"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_d" valueReference="9" description="d-axis current (amplitude-invariant)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_q" valueReference="10" description="q-axis current (amplitude-invariant)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_d" valueReference="11" description="Applied d-axis voltage" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_q" valueReference="12" description="Applied q-axis voltage" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_dc" valueReference="13" description="DC energy in" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_shaft" valueReference="14" description="Shaft energy out" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_copper" valueReference="15" description="Stator copper loss 1.5 R_s |i|^2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_friction" valueReference="16" description="Viscous friction loss B_m w^2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_conduction" valueReference="17" description="Inverter conduction loss 1.5 R_on |i|^2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_switching" valueReference="18" description="Inverter switching loss" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_loss_cable" valueReference="19" description="Motor cable loss 1.5 R_cable |i|^2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_magnetic" valueReference="20" description="Energy stored in the stator inductances 0.75 L |i|^2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.resistance" valueReference="21" description="Motor cable resistance per phase rho L / A" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <Real unit="Ohm" displayUnit="mOhm"/>
+    </ScalarVariable>
+    <ScalarVariable name="pole_pairs" valueReference="0" description="Pole pairs N" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" start="12"/>
+    </ScalarVariable>
+    <ScalarVariable name="psi_f" valueReference="22" description="Magnet flux linkage (1 / (N K_v))" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Wb" min="0" start="0.11367"/>
+    </ScalarVariable>
+    <ScalarVariable name="L" valueReference="23" description="d- and q-axis inductance (non-salient)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="H" displayUnit="uH" min="0" start="8.75e-5"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_s" valueReference="24" description="Stator phase resistance" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.0544"/>
+    </ScalarVariable>
+    <ScalarVariable name="B_m" valueReference="25" description="Viscous friction coefficient" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" min="0" start="0.005"/>
+    </ScalarVariable>
+    <ScalarVariable name="kp" valueReference="26" description="Current PI proportional gain (V/A)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" min="0" start="80"/>
+    </ScalarVariable>
+    <ScalarVariable name="ki" valueReference="27" description="Current PI integral gain (V/(A s))" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm/s" min="0" start="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_on" valueReference="28" description="On-state resistance of a conducting switch" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.0097"/>
+    </ScalarVariable>
+    <ScalarVariable name="P_sw" valueReference="29" description="Switching loss while the inverter modulates" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W" min="0" start="40"/>
+    </ScalarVariable>
+    <ScalarVariable name="sw.V_rated" valueReference="30" description="Switching loss scaling voltage (0: constant P_sw)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="V" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="sw.I_rated" valueReference="31" description="Switching loss scaling current (0: constant P_sw)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="sw.I_threshold" valueReference="32" description="Current amplitude above which an idle inverter counts as modulating" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" min="0" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.length" valueReference="33" description="Motor cable length per phase" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.8"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.area" valueReference="34" description="Motor cable cross-section" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m2" displayUnit="mm2" min="0" start="1.6e-5"/>
+    </ScalarVariable>
+    <ScalarVariable name="cable.resistivity" valueReference="35" description="Motor cable resistivity" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Ohm.m" min="0" start="1.68e-8"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_max" valueReference="36" description="Torque limit" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" min="0" start="400"/>
+    </ScalarVariable>
+    <ScalarVariable name="voltage_limit" valueReference="1" description="Voltage limit of the current controller" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="VoltageLimit" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="anti_windup" valueReference="0" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="solver.max_step" valueReference="37" description="Longest internal step (integration is exact; bounds the clamp search)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0.01"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="4" dependencies="2" dependenciesKind="dependent"/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies="1 3" dependenciesKind="dependent dependent"/>
+      <Unknown index="7" dependencies="1 3" dependenciesKind="dependent dependent"/>
+      <Unknown index="8" dependencies="1 3" dependenciesKind="dependent dependent"/>
+      <Unknown index="9" dependencies="1 3" dependenciesKind="dependent dependent"/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies="1 3" dependenciesKind="dependent dependent"/>
+      <Unknown index="13" dependencies="1 3" dependenciesKind="dependent dependent"/>
+      <Unknown index="14" dependencies=""/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

@@ -1,0 +1,622 @@
+"""An independent FMPy master for dist/Mamba.ssp: the same master algorithm as the native
+runner (tools/evsim/src/runner.rs), so both must give the same numbers.
+
+The SSP is the only description of the system: the instances, the FMU each one comes
+from, the connections and the parameter sets are read from SystemStructure.ssd and its
+.ssv files (with fmpy.ssp.ssd.read_ssd). Each instance is an fmpy.fmi2.FMU2Slave named as
+its component (motor_1 and motor_2 share one extracted MotorDrive.fmu).
+
+Master algorithm (runner.rs): Jacobi with a fixed communication step h.
+  fmi2SetupExperiment(0) for all; parameters (the chosen .ssv, then driver.procedure, then
+  the overrides) set before fmi2EnterInitializationMode; enter initialization; one
+  exchange (all outputs of all connections read, then all inputs set); exit
+  initialization; one exchange; loop { record (1 Hz); if driver.finished: stop; step every
+  FMU from t by h (stop if one returns fmi2Discard with fmi2Terminated); t = k h; exchange }.
+
+The hot loop calls the FMI functions through FMPy's loaded ctypes function pointers with
+preallocated value-reference and value arrays, one fmi2GetReal / fmi2SetReal (and Boolean)
+per FMU and exchange.
+
+Command line:  python tests/harness.py dist/Mamba.ssp mamba-seed --procedure wltc [--step 0.1]
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+import zipfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Real, fmi2ValueReference, fmi2Integer
+
+# fmi2Status / fmi2StatusKind
+FMI2_WARNING = 1
+FMI2_DISCARD = 2
+FMI2_LAST_SUCCESSFUL_TIME = 2
+FMI2_TERMINATED = 3
+
+DEFAULT_STEP = 0.1
+
+# trace.csv of the native runner: (column, instance.variable)
+TRACE_COLUMNS = [
+    ("time", ""),
+    ("v", "vehicle.v"),
+    ("v_ref", "driver.v_ref"),
+    ("s", "vehicle.s"),
+    ("soc", "battery.soc"),
+    ("v_bus", "battery.v_bus"),
+    ("v_terminal", "battery.v_terminal"),
+    ("i_batt", "battery.i_batt"),
+    ("T_ref", "driver.T_ref"),
+    ("T_brake", "driver.T_brake"),
+    ("T_shaft_1", "motor_1.T_shaft"),
+    ("T_shaft_2", "motor_2.T_shaft"),
+    ("P_wheel", "vehicle.P_wheel"),
+]
+
+ENERGY_GROUPS = [
+    "rolling_resistance",
+    "aerodynamic_drag",
+    "motor",
+    "drivetrain",
+    "braking",
+    "inverter",
+    "hv_cable",
+    "auxiliary",
+    "battery",
+    "unused",
+    "kinetic_final",
+    "grade",
+]
+
+
+class HarnessError(Exception):
+    pass
+
+
+# ---------------------------------------------------------------------------------------
+# Reading the SSP
+
+
+@dataclass
+class SystemStructure:
+    components: list  # [(name, source)]
+    connections: list  # [(from, output, to, input)]
+    parameter_sets: dict  # name -> [(instance.parameter, type, text)]
+
+
+def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
+    from fmpy.ssp.ssd import read_ssd, Component
+
+    try:
+        ssd = read_ssd(ssp_path, validate=True)
+    except Exception:  # an SSD that the XSD refuses is still worth running
+        ssd = read_ssd(ssp_path, validate=False)
+    system = ssd.system
+    components = [(e.name, e.source) for e in system.elements if isinstance(e, Component)]
+    connections = [
+        (c.startElement, c.startConnector, c.endElement, c.endConnector)
+        for c in system.connections
+    ]
+    for c in system.connections:
+        if getattr(c, "linearTransformation", None) is not None:
+            raise HarnessError("connections with a LinearTransformation are not supported")
+    sets = {}
+    for binding in system.parameterBindings:
+        prefix = binding.prefix or ""
+        for ps in binding.parameterValues:
+            sets[ps.name] = [(prefix + p.name, p.type, p.value) for p in ps.parameters]
+    return SystemStructure(components, connections, sets)
+
+
+_NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+
+
+def _read_ssp_etree(ssp_path: str) -> SystemStructure:
+    """Fallback reader (the subset the native runner reads)."""
+    with zipfile.ZipFile(ssp_path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+        system = root.find("ssd:System", _NS)
+        components = [
+            (c.get("name"), c.get("source"))
+            for c in system.findall("ssd:Elements/ssd:Component", _NS)
+        ]
+        connections = [
+            (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+            for c in system.findall("ssd:Connections/ssd:Connection", _NS)
+        ]
+        sets = {}
+        for b in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS):
+            ps = ET.fromstring(z.read(b.get("source")))
+            values = []
+            for p in ps.findall("ssv:Parameters/ssv:Parameter", _NS):
+                for child in p:
+                    values.append((p.get("name"), child.tag.split("}")[1], child.get("value")))
+            sets[ps.get("name")] = values
+    return SystemStructure(components, connections, sets)
+
+
+def read_ssp(ssp_path: str) -> SystemStructure:
+    try:
+        return _read_ssp_fmpy(ssp_path)
+    except HarnessError:
+        raise
+    except Exception:
+        return _read_ssp_etree(ssp_path)
+
+
+# ---------------------------------------------------------------------------------------
+# The loaded system
+
+
+def _c_array(ctype, values):
+    return (ctype * max(1, len(values)))(*values)
+
+
+class Instance:
+    """One FMU instance with its exchange buffers."""
+
+    def __init__(self, name, md, unzip_dir):
+        self.name = name
+        self.md = md
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=unzip_dir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.slave.instantiate(visible=False, loggingOn=False)
+        f = self.slave._functions
+        self._get_real = f["fmi2GetReal"]
+        self._set_real = f["fmi2SetReal"]
+        self._get_boolean = f["fmi2GetBoolean"]
+        self._set_boolean = f["fmi2SetBoolean"]
+        self._get_integer = f["fmi2GetInteger"]
+        self._do_step = f["fmi2DoStep"]
+        self.c = self.slave.component
+        # exchange slots, filled by System
+        self.real_out, self.bool_out, self.real_in, self.bool_in = [], [], [], []
+        self._one_vr = (fmi2ValueReference * 1)()
+        self._one_real = (fmi2Real * 1)()
+        self._one_bool = (fmi2Boolean * 1)()
+        self._one_int = (fmi2Integer * 1)()
+
+    @staticmethod
+    def slot(vrs, vr):
+        if vr in vrs:
+            return vrs.index(vr)
+        vrs.append(vr)
+        return len(vrs) - 1
+
+    def freeze(self):
+        """Allocates the ctypes arrays once the slots are known."""
+        self.n_real_out, self.n_bool_out = len(self.real_out), len(self.bool_out)
+        self.n_real_in, self.n_bool_in = len(self.real_in), len(self.bool_in)
+        self.real_out_vr = _c_array(fmi2ValueReference, self.real_out)
+        self.bool_out_vr = _c_array(fmi2ValueReference, self.bool_out)
+        self.real_in_vr = _c_array(fmi2ValueReference, self.real_in)
+        self.bool_in_vr = _c_array(fmi2ValueReference, self.bool_in)
+        self.real_out_val = (fmi2Real * max(1, self.n_real_out))()
+        self.bool_out_val = (fmi2Boolean * max(1, self.n_bool_out))()
+        self.real_in_val = (fmi2Real * max(1, self.n_real_in))()
+        self.bool_in_val = (fmi2Boolean * max(1, self.n_bool_in))()
+
+    def check(self, call, status):
+        if status > FMI2_WARNING:
+            raise HarnessError(f"{self.name}: {call} returned status {status}")
+
+    # single values, by name
+    def variable(self, var):
+        v = self.vars.get(var)
+        if v is None:
+            raise HarnessError(f"{self.name}: no variable '{var}' in {self.md.coSimulation.modelIdentifier}.fmu")
+        return v
+
+    def real(self, var):
+        self._one_vr[0] = self.variable(var).valueReference
+        self.check("fmi2GetReal", self._get_real(self.c, self._one_vr, 1, self._one_real))
+        return self._one_real[0]
+
+    def boolean(self, var):
+        self._one_vr[0] = self.variable(var).valueReference
+        self.check("fmi2GetBoolean", self._get_boolean(self.c, self._one_vr, 1, self._one_bool))
+        return self._one_bool[0] != 0
+
+    def integer(self, var):
+        self._one_vr[0] = self.variable(var).valueReference
+        self.check("fmi2GetInteger", self._get_integer(self.c, self._one_vr, 1, self._one_int))
+        return self._one_int[0]
+
+    def value(self, var):
+        """Any scalar as a float (Real, Integer, Enumeration, Boolean)."""
+        t = self.variable(var).type
+        if t == "Real":
+            return self.real(var)
+        if t in ("Integer", "Enumeration"):
+            return float(self.integer(var))
+        if t == "Boolean":
+            return 1.0 if self.boolean(var) else 0.0
+        raise HarnessError(f"{self.name}.{var}: type {t} has no numeric value")
+
+    def set_value(self, var, typ, text):
+        """Sets a parameter from its text as in an .ssv / --set (runner.rs parse_value)."""
+        v = self.variable(var)
+        if v.causality not in ("parameter", "input"):
+            raise HarnessError(f"{self.name}.{var} is a variable of causality '{v.causality}', not a parameter")
+        text = str(text).strip()
+        vr = [v.valueReference]
+        s = self.slave
+        if v.type == "Real":
+            s.setReal(vr, [float(text)])
+        elif v.type == "Integer":
+            s.setInteger(vr, [int(text)])
+        elif v.type == "Boolean":
+            if text not in ("true", "false", "1", "0"):
+                raise HarnessError(f"{self.name}.{var} = '{text}' is not true or false")
+            s.setBoolean(vr, [text in ("true", "1")])
+        elif v.type == "String":
+            s.setString(vr, [text])
+        elif v.type == "Enumeration":
+            items = v.declaredType.items if v.declaredType is not None else []
+            index = None
+            for item in items:
+                if item.name == text:
+                    index = int(item.value)
+            if index is None:
+                try:
+                    index = int(text)
+                except ValueError:
+                    raise HarnessError(
+                        f"{self.name}.{var} = '{text}' is not one of {', '.join(i.name for i in items)}"
+                    ) from None
+            s.setInteger(vr, [index])
+        else:
+            raise HarnessError(f"{self.name}.{var}: unsupported type {v.type}")
+
+
+class System:
+    def __init__(self, ssp_path, parameter_set, procedure=None, sets=None):
+        self.dir = tempfile.mkdtemp(prefix="harness-")
+        try:
+            self._load(ssp_path, parameter_set, procedure, sets or {})
+        except BaseException:
+            self.close()
+            raise
+
+    def _load(self, ssp_path, parameter_set, procedure, sets):
+        ssd = read_ssp(ssp_path)
+        if parameter_set not in ssd.parameter_sets:
+            raise HarnessError(
+                f"no parameter set '{parameter_set}' in {ssp_path}; it has: {', '.join(ssd.parameter_sets)}"
+            )
+        with zipfile.ZipFile(ssp_path) as z:
+            z.extractall(self.dir)
+        unpacked = {}
+        self.instances = []
+        for index, (name, source) in enumerate(ssd.components):
+            if source not in unpacked:
+                target = os.path.join(self.dir, f"fmu-{index}")
+                with zipfile.ZipFile(os.path.join(self.dir, source)) as z:
+                    z.extractall(target)
+                unpacked[source] = (target, read_model_description(target, validate=False))
+            target, md = unpacked[source]
+            self.instances.append(Instance(name, md, target))
+        self.by_name = {i.name: i for i in self.instances}
+
+        # connections -> (from instance, from slot, to instance, to slot, boolean)
+        links = []
+        for (fi, fo, ti, tin) in ssd.connections:
+            a, b = self.instance(fi), self.instance(ti)
+            src, dst = a.variable(fo), b.variable(tin)
+            boolean = src.type == "Boolean"
+            if boolean != (dst.type == "Boolean"):
+                raise HarnessError(f"{fi}.{fo} -> {ti}.{tin}: Boolean connected to non-Boolean")
+            if src.type not in ("Real", "Boolean") or dst.type not in ("Real", "Boolean"):
+                raise HarnessError(f"{fi}.{fo} -> {ti}.{tin}: only Real and Boolean connections")
+            if boolean:
+                links.append((a, Instance.slot(a.bool_out, src.valueReference), b, Instance.slot(b.bool_in, dst.valueReference), True))
+            else:
+                links.append((a, Instance.slot(a.real_out, src.valueReference), b, Instance.slot(b.real_in, dst.valueReference), False))
+        for i in self.instances:
+            i.freeze()
+        self.real_links = [(a.real_out_val, fs, b.real_in_val, ts) for (a, fs, b, ts, bo) in links if not bo]
+        self.bool_links = [(a.bool_out_val, fs, b.bool_in_val, ts) for (a, fs, b, ts, bo) in links if bo]
+
+        # parameters: the set, then driver.procedure, then the overrides
+        assignments = [(q, typ, text) for (q, typ, text) in ssd.parameter_sets[parameter_set]]
+        if procedure is not None:
+            assignments.append(("driver.procedure", "Enumeration", procedure))
+        for q, text in (sets.items() if isinstance(sets, dict) else sets):
+            inst, var = q.split(".", 1)
+            v = self.instance(inst).variable(var)
+            if v.causality != "parameter":
+                raise HarnessError(f"--set {q}={text}: '{var}' is not a parameter (causality {v.causality})")
+            if isinstance(text, bool):
+                text = "true" if text else "false"
+            assignments.append((q, v.type, text))
+
+        for i in self.instances:
+            i.slave.setupExperiment(startTime=0.0)
+        for q, typ, text in assignments:
+            inst, var = q.split(".", 1)
+            self.instance(inst).set_value(var, typ, text)
+        for i in self.instances:
+            i.slave.enterInitializationMode()
+        self.exchange()
+        for i in self.instances:
+            i.slave.exitInitializationMode()
+        self.exchange()
+        self.time = 0.0
+
+    def instance(self, name):
+        i = self.by_name.get(name)
+        if i is None:
+            raise HarnessError(f"the system has no instance '{name}' (instances: {', '.join(self.by_name)})")
+        return i
+
+    def exchange(self):
+        """All outputs read, then all inputs set (Jacobi)."""
+        for i in self.instances:
+            if i.n_real_out:
+                s = i._get_real(i.c, i.real_out_vr, i.n_real_out, i.real_out_val)
+                if s > FMI2_WARNING:
+                    i.check("fmi2GetReal", s)
+            if i.n_bool_out:
+                s = i._get_boolean(i.c, i.bool_out_vr, i.n_bool_out, i.bool_out_val)
+                if s > FMI2_WARNING:
+                    i.check("fmi2GetBoolean", s)
+        for src, fs, dst, ts in self.real_links:
+            dst[ts] = src[fs]
+        for src, fs, dst, ts in self.bool_links:
+            dst[ts] = src[fs]
+        for i in self.instances:
+            if i.n_real_in:
+                s = i._set_real(i.c, i.real_in_vr, i.n_real_in, i.real_in_val)
+                if s > FMI2_WARNING:
+                    i.check("fmi2SetReal", s)
+            if i.n_bool_in:
+                s = i._set_boolean(i.c, i.bool_in_vr, i.n_bool_in, i.bool_in_val)
+                if s > FMI2_WARNING:
+                    i.check("fmi2SetBoolean", s)
+
+    def step(self, h):
+        """Steps every FMU from time by h; returns the stop time if one terminated."""
+        stop = None
+        t = self.time
+        for i in self.instances:
+            s = i._do_step(i.c, t, h, 1)
+            if s == FMI2_DISCARD:
+                if i.slave.getBooleanStatus(FMI2_TERMINATED):
+                    try:
+                        ts = i.slave.getRealStatus(FMI2_LAST_SUCCESSFUL_TIME)
+                    except Exception:
+                        ts = t + h
+                    stop = ts if stop is None else min(stop, ts)
+            elif s > FMI2_WARNING:
+                raise HarnessError(f"{i.name} at t = {t} s: fmi2DoStep returned status {s}")
+        self.time = t + h
+        return stop
+
+    def real(self, qualified):
+        inst, var = qualified.split(".", 1)
+        return self.instance(inst).real(var)
+
+    def real_or_zero(self, qualified):
+        try:
+            return self.real(qualified)
+        except HarnessError:
+            return 0.0
+
+    def value_or_zero(self, qualified):
+        inst, var = qualified.split(".", 1)
+        try:
+            return self.instance(inst).value(var)
+        except HarnessError:
+            return 0.0
+
+    def boolean(self, qualified):
+        inst, var = qualified.split(".", 1)
+        return self.instance(inst).boolean(var)
+
+    def close(self):
+        for i in getattr(self, "instances", []):
+            try:
+                i.slave.terminate()
+            except Exception:
+                pass
+            try:
+                i.slave.freeInstance()
+            except Exception:
+                pass
+        # the shared libraries stay loaded (ctypes cannot unload them safely); the files go
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------------------
+# Energies and the run (runner.rs `energies`, `run`)
+
+
+def energies(system: System):
+    r = system.real
+    o = system.real_or_zero
+    motors = ["motor_1", "motor_2"]
+
+    def total(var):
+        return sum(o(f"{m}.{var}") for m in motors)
+
+    e_nom = r("battery.E_nom")
+    e_ocv = r("battery.E_ocv")
+    e = {
+        "rolling_resistance": r("vehicle.E_rr"),
+        "aerodynamic_drag": r("vehicle.E_aero"),
+        "motor": total("E_loss_copper") + total("E_loss_friction"),
+        "drivetrain": r("vehicle.E_drivetrain"),
+        "braking": r("vehicle.E_brake"),
+        "inverter": total("E_loss_conduction") + total("E_loss_switching"),
+        "hv_cable": r("battery.E_loss_cable") + total("E_loss_cable"),
+        "auxiliary": r("battery.E_aux"),
+        "battery": r("battery.E_loss_internal"),
+        "unused": e_nom - e_ocv,
+        "kinetic_final": r("vehicle.E_kinetic"),
+        "grade": r("vehicle.E_grade"),
+    }
+    stored = o("battery.E_rc_stored") + total("E_magnetic")
+    accounted = (
+        e["rolling_resistance"]
+        + e["aerodynamic_drag"]
+        + e["motor"]
+        + e["drivetrain"]
+        + e["braking"]
+        + e["inverter"]
+        + e["hv_cable"]
+        + e["auxiliary"]
+        + e["battery"]
+        + e["kinetic_final"]
+        + e["grade"]
+        + stored
+    )
+    residual = (e_ocv - accounted) / e_ocv if e_ocv != 0.0 else 0.0
+    return e, e_nom, e_ocv, residual
+
+
+def _mark(t, s):
+    return {"time_s": t, "distance_km": s / 1000.0} if t >= 0.0 else None
+
+
+def run(
+    ssp_path,
+    parameter_set,
+    procedure=None,
+    step=DEFAULT_STEP,
+    sets=None,
+    max_time=1e6,
+    trace=False,
+    trace_extra=(),
+    progress=False,
+):
+    """Runs the system like `evsim range`; returns the keys of summary.json.
+
+    sets: {"instance.param": value} (or a list of pairs), applied after the parameter set.
+    max_time: stop after this much simulated time even if nothing ended the run.
+    trace: also return "trace", the 1 Hz rows of trace.csv as a dict of column lists;
+    trace_extra: further "instance.variable" columns (any numeric type, e.g. driver.segment).
+    """
+    if not (step > 0.0 and math.isfinite(step)):
+        raise HarnessError(f"--step {step} must be a positive number of seconds")
+    started = time.perf_counter()
+    system = System(str(ssp_path), parameter_set, procedure, sets)
+    try:
+        h = float(step)
+        columns = [c for c, _ in TRACE_COLUMNS] + list(trace_extra)
+        sources = [q for _, q in TRACE_COLUMNS[1:]] + list(trace_extra)
+        rows = []
+        next_sample = 0.0
+        driver = system.instance("driver")
+        finished_vr = (fmi2ValueReference * 1)(driver.variable("finished").valueReference)
+        finished_val = (fmi2Boolean * 1)()
+        get_boolean, dc = driver._get_boolean, driver.c
+        fmu_stop = None
+        k = 0
+        last_progress = time.perf_counter()
+        while True:
+            if system.time + 0.5 * h >= next_sample:
+                if trace:
+                    rows.append([next_sample] + [system.value_or_zero(q) for q in sources])
+                next_sample += 1.0
+                if progress and time.perf_counter() - last_progress > 2.0:
+                    last_progress = time.perf_counter()
+                    print(
+                        f"\r  t = {system.time:8.0f} s  s = {system.real_or_zero('vehicle.s') / 1000:7.2f} km"
+                        f"  soc = {system.real_or_zero('battery.soc'):5.3f}",
+                        end="",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+            driver.check("fmi2GetBoolean", get_boolean(dc, finished_vr, 1, finished_val))
+            if finished_val[0] or system.time >= max_time:
+                break
+            t = system.step(h)
+            if t is not None:
+                fmu_stop = t
+                break
+            k += 1
+            system.time = k * h
+            system.exchange()
+        if progress:
+            print(file=sys.stderr)
+
+        groups, e_nom, e_ocv, residual = energies(system)
+        r = system.real
+        depleted = _mark(r("driver.t_depleted"), r("driver.s_depleted"))
+        break_off = _mark(r("driver.t_break_off"), r("driver.s_break_off"))
+        finished = _mark(r("driver.t_finished"), r("driver.s_finished"))
+        if fmu_stop is not None:
+            stop_reason, end = "depleted", (fmu_stop, r("vehicle.s") / 1000.0)
+        elif finished is not None and depleted is not None and abs(finished["time_s"] - depleted["time_s"]) < 1e-9:
+            stop_reason, end = "depleted", (depleted["time_s"], depleted["distance_km"])
+        elif finished is not None and break_off is not None and abs(finished["time_s"] - break_off["time_s"]) < 1e-9:
+            stop_reason, end = "break_off", (break_off["time_s"], break_off["distance_km"])
+        elif finished is not None:
+            stop_reason, end = "end_of_procedure", (finished["time_s"], finished["distance_km"])
+        else:
+            stop_reason, end = "end_of_procedure", (system.time, r("vehicle.s") / 1000.0)
+        driving_time_s, range_km = end
+
+        def kwh(j):
+            return j / 3.6e6
+
+        summary = {
+            "procedure": procedure if procedure is not None else "city",
+            "parameter_set": parameter_set,
+            "stop_reason": stop_reason,
+            "range_km": range_km,
+            "driving_time_s": driving_time_s,
+            "average_speed_kmh": range_km / (driving_time_s / 3600.0) if driving_time_s > 0 else 0.0,
+            "consumption_wh_per_km": kwh(e_ocv) * 1000.0 / range_km if range_km > 0 else 0.0,
+            "macro_step_s": h,
+            "wall_time_s": time.perf_counter() - started,
+            "simulated_time_s": system.time,
+            "nominal_energy_kwh": kwh(e_nom),
+            "ocv_energy_kwh": kwh(e_ocv),
+            "energy_balance_residual": residual,
+            "break_off": break_off,
+            "depleted": depleted,
+            "energy_kwh": {g: kwh(groups[g]) for g in ENERGY_GROUPS},
+        }
+        if trace:
+            summary["trace"] = {c: [row[j] for row in rows] for j, c in enumerate(columns)}
+        return summary
+    finally:
+        system.close()
+
+
+def main(argv=None):
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("ssp")
+    ap.add_argument("parameter_set")
+    ap.add_argument("--procedure")
+    ap.add_argument("--step", type=float, default=DEFAULT_STEP)
+    ap.add_argument("--max-time", type=float, default=1e6)
+    ap.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    args = ap.parse_args(argv)
+    sets = [tuple(s.split("=", 1)) for s in args.set]
+    summary = run(args.ssp, args.parameter_set, args.procedure, args.step, sets, args.max_time, progress=True)
+    print(json.dumps(summary, indent=2))
+
+
+if __name__ == "__main__":
+    main()

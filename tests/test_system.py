@@ -1,0 +1,347 @@
+"""System tests of dist/Mamba.ssp: the native runner (`evsim range`), the FMPy harness
+(tests/harness.py) and Ecos run the same SSP.
+
+Nothing is packaged here: CI runs `evsim package` first. The native runner is
+$EVSIM_BIN, else <repo>/target/release/evsim, else `cargo run --release -q -p evsim --`.
+The long native runs (to depletion) are started in the background, two at a time, as soon
+as the first test needs one, so that they overlap with the FMPy and Ecos runs.
+
+Run: python -m pytest tests/test_system.py -q -s   (-s prints the convergence table and
+the wall times).
+"""
+
+import csv
+import math
+import os
+import re
+import subprocess
+import sys
+import time
+import json
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import harness  # noqa: E402
+from conftest import REPO  # noqa: E402
+
+SEED = "mamba-seed"
+SOC_REGEN = 0.96
+PROCEDURES = ["wltc", "city", "consecutive", "stp", "custom"]
+
+
+def default_step() -> float:
+    """runner.rs DEFAULT_STEP (the lead may change it)."""
+    text = (REPO / "tools" / "evsim" / "src" / "runner.rs").read_text()
+    m = re.search(r"pub const DEFAULT_STEP: f64 = ([0-9.eE+-]+);", text)
+    return float(m.group(1)) if m else 0.1
+
+
+H = default_step()
+
+
+def load_trace(path: Path) -> dict:
+    with path.open() as f:
+        rows = list(csv.reader(f))
+    header, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
+    return {name: data[:, j] for j, name in enumerate(header)}
+
+
+class NativeRun:
+    def __init__(self, out: Path, wall: float):
+        self.out = out
+        self.wall = wall
+        self.summary = json.loads((out / "summary.json").read_text())
+        self._trace = None
+
+    @property
+    def trace(self) -> dict:
+        if self._trace is None:
+            self._trace = load_trace(self.out / "trace.csv")
+        return self._trace
+
+
+class NativeRuns:
+    """`evsim range` runs, cached by their arguments, at most two at a time."""
+
+    def __init__(self, command, ssp: Path, root: Path):
+        self.command, self.ssp, self.root = command, ssp, root
+        self.pool = ThreadPoolExecutor(max_workers=2)
+        self.futures = {}
+
+    def submit(self, procedure, step=H, sets=(), parameter_set=SEED):
+        key = (procedure, step, tuple(sets), parameter_set)
+        if key not in self.futures:
+            out = self.root / f"{procedure}-{step:g}-{len(self.futures)}"
+            args = [*self.command, "range", "--ssp", str(self.ssp), "--parameter-set", parameter_set,
+                    "--procedure", procedure, "--out", str(out), "--step", repr(step)]
+            for k, v in sets:
+                args += ["--set", f"{k}={v}"]
+            self.futures[key] = self.pool.submit(self._run, args, out)
+        return self.futures[key]
+
+    @staticmethod
+    def _run(args, out):
+        started = time.perf_counter()
+        p = subprocess.run(args, capture_output=True, text=True, cwd=REPO)
+        wall = time.perf_counter() - started
+        if p.returncode != 0:
+            raise RuntimeError(f"{' '.join(args)} failed ({p.returncode}):\n{p.stderr[-3000:]}")
+        return NativeRun(out, wall)
+
+    def get(self, procedure, step=H, sets=(), parameter_set=SEED) -> NativeRun:
+        return self.submit(procedure, step, sets, parameter_set).result()
+
+
+def custom_cycle(path: Path) -> Path:
+    """A small custom trace: start, a hill up and down at 50 km/h, a faster stretch, stop."""
+    points = [(0, 0, 0), (10, 0, 0), (30, 50, 0), (60, 50, 4), (120, 50, 4), (130, 50, -4),
+              (190, 50, -4), (200, 50, 0), (230, 90, 0), (290, 90, 0), (330, 0, 0), (340, 0, 0)]
+    path.write_text("time_s,speed_kmh,grade_percent\n"
+                    + "".join(f"{t},{v},{g}\n" for t, v, g in points))
+    return path
+
+
+@pytest.fixture(scope="session")
+def custom_sets(tmp_path_factory):
+    path = custom_cycle(tmp_path_factory.mktemp("custom") / "hill.csv")
+    return (("driver.cycle_file", str(path)),)
+
+
+@pytest.fixture(scope="session")
+def native(evsim_command, ssp, tmp_path_factory, custom_sets):
+    runs = NativeRuns(evsim_command, ssp, tmp_path_factory.mktemp("native"))
+    # longest first, so that the two workers finish together
+    runs.submit("city", H / 4)
+    runs.submit("city", H)
+    runs.submit("stp", H)
+    runs.submit("consecutive", H)
+    runs.submit("wltc", H)
+    runs.submit("custom", H, custom_sets)
+    yield runs
+    runs.pool.shutdown(wait=False, cancel_futures=True)
+
+
+def rel(a, b):
+    return abs(a - b) / max(abs(a), abs(b), 1e-300)
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def test_harness_matches_native_wltc(native, ssp):
+    """The FMPy harness implements the runner's master algorithm: same numbers."""
+    n = native.get("wltc").summary
+    started = time.perf_counter()
+    f = harness.run(ssp, SEED, "wltc", H)
+    fmpy_wall = time.perf_counter() - started
+    print(f"\none WLTC at h = {H} s: native {n['wall_time_s']:.2f} s wall, FMPy harness {fmpy_wall:.2f} s wall")
+    assert f["stop_reason"] == n["stop_reason"]
+    for key in ["range_km", "driving_time_s", "simulated_time_s", "nominal_energy_kwh", "ocv_energy_kwh"]:
+        assert rel(f[key], n[key]) <= 1e-6, (key, f[key], n[key])
+    assert abs(f["energy_balance_residual"] - n["energy_balance_residual"]) <= 1e-6
+    assert set(f["energy_kwh"]) == set(n["energy_kwh"]) == set(harness.ENERGY_GROUPS)
+    for group, value in n["energy_kwh"].items():
+        # 1e-6 relative; a floor of 1e-9 kWh (3.6 mJ) for the groups that end at zero
+        assert abs(f["energy_kwh"][group] - value) <= 1e-6 * abs(value) + 1e-9, (group, f["energy_kwh"][group], value)
+
+
+@pytest.mark.parametrize("procedure", PROCEDURES)
+def test_energy_balance(native, custom_sets, procedure):
+    """The balance closes within 0.1 % of the OCV energy for every procedure (native)."""
+    sets = custom_sets if procedure == "custom" else ()
+    run = native.get(procedure, H, sets)
+    s = run.summary
+    print(f"\n{procedure}: {s['stop_reason']} after {s['range_km']:.2f} km in {s['driving_time_s']:.0f} s, "
+          f"residual {s['energy_balance_residual']:.2e}, {run.wall:.1f} s wall")
+    expected_stop = "end_of_procedure" if procedure in ("wltc", "custom") else "depleted"
+    assert s["stop_reason"] == expected_stop
+    assert s["range_km"] > 0
+    assert abs(s["energy_balance_residual"]) < 1e-3
+    if procedure == "custom":
+        assert s["energy_kwh"]["grade"] == pytest.approx(0.0, abs=1e-4)  # up and down the same hill
+        assert s["driving_time_s"] == pytest.approx(340.0, abs=H)
+
+
+def test_convergence(native):
+    """Range at the default step within 0.2 % of the range at a quarter of it (city to depletion)."""
+    runs = [(H, native.get("city", H)), (H / 4, native.get("city", H / 4))]
+    print("\ncity to depletion, mamba-seed")
+    print(f"{'step s':>8} {'range km':>12} {'residual':>11} {'wall s':>8}")
+    for h, r in runs:
+        s = r.summary
+        print(f"{h:8.4f} {s['range_km']:12.4f} {s['energy_balance_residual']:11.2e} {s['wall_time_s']:8.1f}")
+    coarse, fine = (r.summary["range_km"] for _, r in runs)
+    print(f"difference {100 * (coarse - fine) / fine:+.4f} %")
+    assert runs[0][1].summary["stop_reason"] == runs[1][1].summary["stop_reason"] == "depleted"
+    assert abs(coarse - fine) <= 2e-3 * fine
+
+
+def test_regeneration_only_below_soc_regen(native):
+    """soc >= SOC_regen: no negative torque request, braking by T_brake; below: regeneration
+    (T_ref < 0) and never the friction brake."""
+    tr = native.get("city").trace
+    soc, t_ref, t_brake = tr["soc"], tr["T_ref"], tr["T_brake"]
+    margin = 1e-3  # the driver's decision uses the soc of the last exchange
+    high = soc >= SOC_REGEN
+    low = soc < SOC_REGEN - margin
+    assert high.sum() > 600 and low.sum() > 600, "the run must spend time on both sides of SOC_regen"
+    assert np.all(t_ref[high] >= 0.0), f"negative T_ref above SOC_regen: min {t_ref[high].min()}"
+    assert np.any(t_brake[high] > 0.0), "no friction braking above SOC_regen"
+    assert np.all(t_brake[low] == 0.0), f"friction brake below SOC_regen: max {t_brake[low].max()}"
+    assert np.any(t_ref[low] < 0.0), "no regeneration below SOC_regen"
+    # the motors follow the request (both paths)
+    assert np.any(tr["T_shaft_1"][low] < 0.0) and np.any(tr["T_shaft_2"][low] < 0.0)
+
+
+def css_e_start(trace: dict, css_speed: float) -> float:
+    """Start of CSS_E from the trace: the last time v_ref leaves 0 before the final hold."""
+    t, v_ref = trace["time"], trace["v_ref"]
+    hold = np.nonzero(np.abs(v_ref - css_speed) < 1e-6)[0]
+    assert hold.size, "no CSS hold in the trace"
+    last_hold = hold[-1]
+    stopped = np.nonzero(v_ref[:last_hold] <= 1e-9)[0]
+    return float(t[stopped[-1]])
+
+
+def test_stp_leaves_at_most_10_percent_at_css_e(native, ssp):
+    """The shortened test procedure: at the start of CSS_E (segment 5) at most 10 % of the
+    battery's energy is left, and CSS_E runs to depletion."""
+    run = native.get("stp")
+    tr = run.trace
+    e_nom = run.summary["nominal_energy_kwh"] * 3.6e6
+    if "segment" in tr:
+        k = int(np.argmax(tr["segment"] == 5))
+        assert tr["segment"][k] == 5
+    else:
+        t_start = css_e_start(tr, 80.0 / 3.6)
+        k = int(np.argmax(tr["time"] >= t_start))
+    t_start = float(tr["time"][k])
+    if "E_ocv" in tr:
+        e_ocv = float(tr["E_ocv"][k])
+    else:  # the harness, to the start of CSS_E, with the driver's segment index
+        f = harness.run(ssp, SEED, "stp", H, max_time=t_start - 0.5 * H, trace=True,
+                        trace_extra=["driver.segment", "battery.E_ocv"])
+        segment = np.array(f["trace"]["driver.segment"])
+        assert segment[-1] == 4 and segment.max() == 4, "the segment before CSS_E is index 4"
+        e_ocv = f["trace"]["battery.E_ocv"][-1]
+    left = (e_nom - e_ocv) / e_nom
+    print(f"\nstp: CSS_E starts at {t_start:.0f} s, soc {tr['soc'][k]:.4f}, {100 * left:.2f} % of E_nom left;"
+          f" depleted at {run.summary['driving_time_s']:.0f} s")
+    assert left <= 0.10
+    assert tr["soc"][k] <= 0.10 + 1e-3
+    assert left > 0.02, "CSS_E must still have something to drive on"
+    assert run.summary["driving_time_s"] > t_start + 60
+
+
+# ---------------------------------------------------------------------------------------
+# Ecos
+
+
+def ecos_parameters(ssp: Path, parameter_set: str):
+    """The set's values for Ecos: (identifier, kind, value) for what Ecos can set, and the
+    enumerations (which Ecos 0.7.2 does not expose) checked against the FMUs' start values."""
+    structure = harness.read_ssp(str(ssp))
+    sources = dict(structure.components)
+    import tempfile
+    import zipfile
+    settable, problems = [], []
+    with tempfile.TemporaryDirectory() as d, zipfile.ZipFile(ssp) as z:
+        mds = {}
+        for inst, source in structure.components:
+            if source not in mds:
+                z.extract(source, d)
+                mds[source] = read_model_description(os.path.join(d, source), validate=False)
+        for qualified, typ, text in structure.parameter_sets[parameter_set]:
+            inst, var = qualified.split(".", 1)
+            v = {x.name: x for x in mds[sources[inst]].modelVariables}[var]
+            if v.type == "Enumeration":
+                start = next((i.name for i in v.declaredType.items if str(i.value) == str(v.start)), v.start)
+                if start != text:
+                    problems.append(f"{qualified} = {text} (an Enumeration, start value {start})")
+            elif v.type == "Real":
+                settable.append((f"{inst}::{var}", "real", float(text)))
+            elif v.type == "Boolean":
+                settable.append((f"{inst}::{var}", "bool", text.strip() in ("true", "1")))
+            elif v.type == "Integer":
+                settable.append((f"{inst}::{var}", "integer", int(text)))
+            else:
+                settable.append((f"{inst}::{var}", "string", text))
+        driver = {x.name: x for x in mds[sources["driver"]].modelVariables}["procedure"]
+        default_procedure = next(i.name for i in driver.declaredType.items if str(i.value) == str(driver.start))
+    return settable, problems, default_procedure
+
+
+def test_ecos_runs_the_ssp_and_agrees(native, ssp):
+    """Ecos (ecospy 0.7.2) runs the same SSP at the same step; distance and OCV energy after
+    one three-phase WLTC's duration agree with the native runner within 0.5 %.
+
+    Ecos 0.7.2 reads parameter sets only from ssd:Component bindings and does not expose FMI
+    Enumeration variables at all (so neither driver.procedure nor the .ssv's enumerations
+    can be set): the set's Real/Boolean values are set through its API, its enumerations
+    must equal the FMUs' start values, and the driver runs its default procedure (city:
+    low + medium repeated). The native reference is the same procedure (city, to depletion),
+    read at the same time.
+    """
+    try:
+        from ecospy import EcosSimulation
+    except OSError as e:  # the wheel's libecosc.so needs Debian's libtbb12
+        pytest.fail(f"ecospy does not load ({e}): install libtbb12 (tools/setup.sh)", pytrace=False)
+    settable, problems, procedure = ecos_parameters(ssp, SEED)
+    assert not problems, "Ecos cannot set these Enumeration parameters: " + "; ".join(problems)
+    t_end = 1477.0  # one three-phase WLTC
+    n = round(t_end / H)
+    started = time.perf_counter()
+    sim = EcosSimulation(ssp_path=str(ssp), step_size=H)
+    try:
+        setter = {"real": sim.set_real, "bool": sim.set_bool, "integer": sim.set_integer, "string": sim.set_string}
+        for identifier, kind, value in settable:
+            setter[kind](identifier, value)
+        assert sim.init() is not False
+        getter = {"real": sim.get_real, "bool": sim.get_bool, "integer": sim.get_integer, "string": sim.get_string}
+        for identifier, kind, value in settable:  # applied in initialization mode
+            assert getter[kind](identifier) == value, identifier
+        sim.step(n)
+        ecos = {"s": sim.get_real("vehicle::s"), "E_ocv": sim.get_real("battery::E_ocv"),
+                "soc": sim.get_real("battery::soc"), "time": sim.get_time()}
+        assert not sim.get_bool("driver::finished")
+        sim.terminate()
+    finally:
+        sim.free()
+    ecos_wall = time.perf_counter() - started
+
+    ref = native.get(procedure)
+    tr = ref.trace
+    k = int(np.argmin(np.abs(tr["time"] - t_end)))
+    assert tr["time"][k] == pytest.approx(t_end)
+    if "E_ocv" in tr:
+        e_ocv_ref = float(tr["E_ocv"][k])
+    else:  # the harness (same master as the runner, checked above) for the OCV energy
+        f = harness.run(ssp, SEED, procedure, H, max_time=n * H - 0.5 * H)
+        assert f["simulated_time_s"] == pytest.approx(t_end)
+        e_ocv_ref = f["ocv_energy_kwh"] * 3.6e6
+    print(f"\nEcos {procedure} to {ecos['time']:.3f} s at h = {H} s ({ecos_wall:.1f} s wall): "
+          f"s = {ecos['s']:.2f} m (native {tr['s'][k]:.2f}), E_ocv = {ecos['E_ocv']:.1f} J "
+          f"(reference {e_ocv_ref:.1f}), soc {ecos['soc']:.6f} (native {tr['soc'][k]:.6f})")
+    assert ecos["time"] == pytest.approx(t_end, abs=1e-6)
+    assert rel(ecos["s"], tr["s"][k]) <= 5e-3
+    assert rel(ecos["E_ocv"], e_ocv_ref) <= 5e-3
+
+
+# ---------------------------------------------------------------------------------------
+# Opt-in (EVSIM_LONG=1): the FMPy harness to depletion against the native runner.
+
+
+@pytest.mark.skipif(not os.environ.get("EVSIM_LONG"), reason="long: set EVSIM_LONG=1")
+def test_harness_matches_native_city_to_depletion(native, ssp):
+    n = native.get("city").summary
+    f = harness.run(ssp, SEED, "city", H)
+    print(f"\ncity to depletion: native {n['wall_time_s']:.1f} s wall, FMPy harness {f['wall_time_s']:.1f} s wall")
+    assert f["stop_reason"] == n["stop_reason"]
+    assert rel(f["range_km"], n["range_km"]) <= 1e-6
+    for group, value in n["energy_kwh"].items():
+        assert abs(f["energy_kwh"][group] - value) <= 1e-6 * abs(value) + 1e-9, group

@@ -1,0 +1,528 @@
+//! MotorDrive.fmu through the C ABI of the packaged archive (dist/MotorDrive.fmu): life cycle
+//! with the MTPA steady state, independent instances (the Mamba runs two), wrong-state calls,
+//! refusals with their log lines, reset, FMU states, and the drive's energy balance.
+
+mod common;
+
+use common::*;
+use evsim::fmu::{Instance, OK};
+use evsim::md::Kind;
+
+fn drive() -> &'static Fmu {
+    fmu("MotorDrive")
+}
+
+const INPUTS: [&str; 3] = ["T_ref", "w_rotor", "v_dc"];
+
+/// (T_ref, w_rotor, v_dc) of the scripted profile at t: drive, coast, regenerate, high speed
+/// against the bus, a sagging bus.
+fn profile_at(t: f64) -> [f64; 3] {
+    let phase = t % 20.0;
+    let w = 20.0 + 15.0 * (0.3 * t).sin() + 4.0 * t.min(20.0);
+    let v_dc = 150.0 - 8.0 * (0.2 * t).sin();
+    match phase {
+        p if p < 4.0 => [150.0 + 30.0 * (2.0 * t).sin(), w, v_dc],
+        p if p < 7.0 => [0.0, w, v_dc],
+        p if p < 11.0 => [-120.0 + 20.0 * t.cos(), w, v_dc],
+        p if p < 15.0 => [400.0, w, v_dc - 20.0],
+        _ => [60.0, 0.5 * w, v_dc],
+    }
+}
+
+fn output_vrs() -> Vec<u32> {
+    let f = drive();
+    f.vrs(&f.names("output", Some(Kind::Real)))
+}
+
+fn run_profile(inst: &Instance, k0: usize, h: f64, n: usize) -> Vec<Vec<u64>> {
+    let f = drive();
+    let out = output_vrs();
+    let input_vrs = f.vrs(&INPUTS);
+    let mut trace = Vec::with_capacity(n);
+    for k in k0..k0 + n {
+        let t = k as f64 * h;
+        inst.set_real(&input_vrs, &profile_at(t))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_status(
+            inst.do_step(t, h).unwrap_or_else(|e| panic!("{e}")),
+            OK,
+            "fmi2DoStep",
+        );
+        trace.push(f.reals(inst, &out).iter().map(|v| v.to_bits()).collect());
+    }
+    trace
+}
+
+// ---- tests -------------------------------------------------------------------------------
+
+#[test]
+fn exports_and_interface() {
+    let f = drive();
+    // SAFETY: both return static NUL-terminated strings.
+    let platform = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_types_platform.unwrap()()) };
+    let version = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_version.unwrap()()) };
+    assert_eq!(platform.to_str().unwrap(), "default");
+    assert_eq!(version.to_str().unwrap(), "2.0");
+    for name in INPUTS {
+        assert_eq!(f.var(name).causality, "input", "{name}");
+    }
+    for name in [
+        "T_shaft",
+        "i_dc",
+        "P_dc",
+        "i_d",
+        "i_q",
+        "v_d",
+        "v_q",
+        "E_dc",
+        "E_shaft",
+        "E_loss_copper",
+        "E_loss_friction",
+        "E_loss_conduction",
+        "E_loss_switching",
+        "E_loss_cable",
+    ] {
+        assert_eq!(f.var(name).causality, "output", "{name}");
+    }
+    for name in [
+        "pole_pairs",
+        "psi_f",
+        "L",
+        "R_s",
+        "B_m",
+        "kp",
+        "ki",
+        "R_on",
+        "P_sw",
+        "sw.V_rated",
+        "sw.I_rated",
+        "cable.length",
+        "cable.area",
+        "cable.resistivity",
+        "T_max",
+        "voltage_limit",
+        "anti_windup",
+    ] {
+        assert_eq!(f.var(name).causality, "parameter", "{name}");
+    }
+    let vl = f.var("voltage_limit").declared_type.clone().unwrap();
+    assert_eq!(f.md.enumeration_items(&vl).unwrap(), ["seed", "svpwm"]);
+}
+
+/// Life cycle; a constant request settles to the MTPA point i_d = 0,
+/// i_q = T_ref / (1.5 N psi_f), T_shaft = T_ref - B_m w.
+#[test]
+fn life_cycle_settles_to_mtpa() {
+    let f = drive();
+    let inst = f.instantiate("motor");
+    assert_status(
+        inst.setup_experiment(0.0, Some(3.0)).unwrap(),
+        OK,
+        "fmi2SetupExperiment",
+    );
+    assert_status(
+        inst.enter_initialization_mode().unwrap(),
+        OK,
+        "fmi2EnterInitializationMode",
+    );
+    let r_cable = f.start_real("cable.resistivity") * f.start_real("cable.length")
+        / f.start_real("cable.area");
+    assert!(close(
+        f.real(&inst, "cable.resistance"),
+        r_cable,
+        1e-12,
+        0.0
+    ));
+    let (t_ref, w, v_dc) = (100.0, 50.0, 150.0);
+    for (n, v) in INPUTS.iter().zip([t_ref, w, v_dc]) {
+        f.set_real(&inst, n, v);
+    }
+    assert_status(
+        inst.exit_initialization_mode().unwrap(),
+        OK,
+        "fmi2ExitInitializationMode",
+    );
+    let mut t = 0.0;
+    for _ in 0..30 {
+        assert_status(inst.do_step(t, 0.1).unwrap(), OK, "fmi2DoStep");
+        t += 0.1;
+    }
+    let n = f.start_real("pole_pairs");
+    let psi = f.start_real("psi_f");
+    let i_q = t_ref / (1.5 * n * psi);
+    let got = f.real(&inst, "i_q");
+    assert!(close(got, i_q, 1e-6, 0.0), "i_q {got} vs MTPA {i_q}");
+    assert!(
+        f.real(&inst, "i_d").abs() < 1e-6 * i_q,
+        "i_d = {}",
+        f.real(&inst, "i_d")
+    );
+    let t_shaft = f.real(&inst, "T_shaft");
+    let want = t_ref - f.start_real("B_m") * w;
+    assert!(
+        close(t_shaft, want, 1e-6, 0.0),
+        "T_shaft {t_shaft} vs {want}"
+    );
+    let p_dc = f.real(&inst, "P_dc");
+    assert!(close(f.real(&inst, "i_dc"), p_dc / v_dc, 1e-12, 0.0));
+    assert!(
+        p_dc > t_shaft * w,
+        "P_dc {p_dc} covers the shaft power and the losses"
+    );
+    expect_error(
+        inst.do_step(t, 0.1),
+        &["fmi2DoStep", "past the stop time 3"],
+    );
+    assert_status(inst.terminate().unwrap(), OK, "fmi2Terminate");
+    assert_eq!(
+        f.real(&inst, "T_shaft"),
+        t_shaft,
+        "outputs after fmi2Terminate"
+    );
+    assert!(
+        inst.take_log().is_empty(),
+        "nothing logged on a clean run with loggingOn = false"
+    );
+}
+
+#[test]
+fn two_instances_are_independent() {
+    let f = drive();
+    let a_params = [("anti_windup", Value::Boolean(true))];
+    let b_params = [
+        ("voltage_limit", Value::Integer(2)),
+        ("R_s", Value::Real(0.08)),
+        ("pole_pairs", Value::Integer(10)),
+    ];
+    let (h, n) = (0.05, 800);
+    let a = f.start_instance("motor_1", None, &a_params);
+    let b = f.start_instance("motor_2", None, &b_params);
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    for k in 0..n / 100 {
+        ta.extend(run_profile(&a, k * 100, h, 100));
+        tb.extend(run_profile(&b, k * 100, h, 100));
+    }
+    assert_eq!(f.integer(&a, "pole_pairs"), 12);
+    assert_eq!(f.integer(&b, "pole_pairs"), 10);
+    drop((a, b));
+    let a_alone = run_profile(&f.start_instance("motor_1", None, &a_params), 0, h, n);
+    let b_alone = run_profile(&f.start_instance("motor_2", None, &b_params), 0, h, n);
+    assert!(ta == a_alone, "instance a differs when b runs beside it");
+    assert!(tb == b_alone, "instance b differs when a runs beside it");
+    assert!(ta != tb, "different parameters gave identical results");
+    let (a, b) = (
+        f.start_instance("motor_1", None, &a_params),
+        f.start_instance("motor_2", None, &b_params),
+    );
+    let ja = std::thread::spawn(move || run_profile(&a, 0, h, n));
+    let jb = std::thread::spawn(move || run_profile(&b, 0, h, n));
+    assert!(ja.join().unwrap() == a_alone, "instance a on a thread");
+    assert!(jb.join().unwrap() == b_alone, "instance b on a thread");
+}
+
+#[test]
+fn calls_in_the_wrong_state_are_refused_and_leave_the_state() {
+    let f = drive();
+    let inst = f.instantiate("sm");
+    let i_q = [f.vr("i_q")];
+    let mut out = [0.0];
+    expect_error(
+        inst.do_step(0.0, 0.1),
+        &["fmi2DoStep", "not allowed in state 'instantiated'"],
+    );
+    expect_error(
+        inst.get_real(&i_q, &mut out),
+        &["fmi2GetReal", "not allowed in state 'instantiated'"],
+    );
+    expect_error(
+        inst.exit_initialization_mode(),
+        &["fmi2ExitInitializationMode", "'instantiated'"],
+    );
+    expect_error(inst.terminate(), &["fmi2Terminate", "'instantiated'"]);
+    inst.setup_experiment(0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    expect_error(
+        inst.do_step(0.0, 0.1),
+        &["fmi2DoStep", "'initialization mode'"],
+    );
+    expect_error(
+        inst.set_real(&[f.vr("cable.resistance")], &[1.0]),
+        &["cable.resistance", "calculatedParameter", "cannot be set"],
+    );
+    inst.exit_initialization_mode().unwrap();
+    expect_error(
+        inst.set_real(&[f.vr("L")], &[1e-4]),
+        &["fmi2SetReal", "L (vr", "parameter", "'step complete'"],
+    );
+    expect_error(
+        inst.set_integer(&[f.vr("pole_pairs")], &[4]),
+        &["fmi2SetInteger", "pole_pairs", "parameter"],
+    );
+    expect_error(
+        inst.set_boolean(&[f.vr("anti_windup")], &[false]),
+        &["fmi2SetBoolean", "anti_windup", "parameter"],
+    );
+    expect_error(
+        inst.set_real(&[f.vr("T_shaft")], &[1.0]),
+        &["fmi2SetReal", "T_shaft", "causality 'output'"],
+    );
+    assert_eq!(f.real(&inst, "L"), 87.5e-6);
+    assert_eq!(f.integer(&inst, "pole_pairs"), 12);
+    f.set_real(&inst, "T_ref", 50.0);
+    f.set_real(&inst, "v_dc", 150.0);
+    assert_status(inst.do_step(0.0, 0.1).unwrap(), OK, "after refusals");
+    assert!(f.real(&inst, "i_q") > 0.0);
+    inst.terminate().unwrap();
+    expect_error(inst.do_step(0.1, 0.1), &["fmi2DoStep", "'terminated'"]);
+    expect_error(
+        inst.set_real(&[f.vr("T_ref")], &[1.0]),
+        &["fmi2SetReal", "'terminated'"],
+    );
+    assert_status(inst.reset().unwrap(), OK, "fmi2Reset from terminated");
+    expect_error(
+        inst.get_real(&i_q, &mut out),
+        &["fmi2GetReal", "'instantiated'"],
+    );
+}
+
+#[test]
+fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
+    let f = drive();
+    let inst = f.instantiate("bad");
+    let vr = |n: &str| [f.vr(n)];
+    for phase in ["instantiated", "initialization mode"] {
+        let m = expect_error(
+            inst.set_real(&vr("L"), &[0.0]),
+            &["L = 0", "out of range", "> 0"],
+        );
+        assert!(m.contains("fmi2SetReal"), "{m}");
+        expect_error(
+            inst.set_real(&vr("R_s"), &[0.0]),
+            &["R_s = 0", "out of range", "> 0"],
+        );
+        expect_error(
+            inst.set_integer(&vr("pole_pairs"), &[0]),
+            &["pole_pairs = 0", "out of range", ">= 1"],
+        );
+        expect_error(
+            inst.set_real(&vr("psi_f"), &[-1.0]),
+            &["psi_f = -1", "out of range", "> 0"],
+        );
+        expect_error(
+            inst.set_real(&vr("cable.length"), &[-1.0]),
+            &["cable.length = -1", "out of range", ">= 0"],
+        );
+        expect_error(
+            inst.set_integer(&vr("voltage_limit"), &[3]),
+            &["voltage_limit = 3", "seed", "svpwm"],
+        );
+        expect_error(
+            inst.set_real(&[f.vr("R_s"), f.vr("L")], &[0.1, 0.0]),
+            &["L = 0"],
+        );
+        if phase == "instantiated" {
+            inst.setup_experiment(0.0, None).unwrap();
+            inst.enter_initialization_mode().unwrap();
+        }
+        assert_eq!(f.real(&inst, "L"), 87.5e-6, "{phase}");
+        assert_eq!(f.real(&inst, "R_s"), 0.0544, "{phase}");
+        assert_eq!(f.integer(&inst, "pole_pairs"), 12, "{phase}");
+        assert_eq!(f.real(&inst, "psi_f"), 0.11367, "{phase}");
+        assert_eq!(f.real(&inst, "cable.length"), 0.8, "{phase}");
+    }
+    assert_status(
+        inst.exit_initialization_mode().unwrap(),
+        OK,
+        "exit after refusals",
+    );
+}
+
+#[test]
+fn nan_and_infinite_inputs_are_refused() {
+    let f = drive();
+    let inst = f.start_instance("nan", None, &[]);
+    f.set_real(&inst, "T_ref", 80.0);
+    f.set_real(&inst, "v_dc", 140.0);
+    let vr = |n: &str| [f.vr(n)];
+    expect_error(
+        inst.set_real(&vr("T_ref"), &[f64::NAN]),
+        &["fmi2SetReal", "T_ref = NaN", "not a finite number"],
+    );
+    expect_error(
+        inst.set_real(&vr("w_rotor"), &[f64::INFINITY]),
+        &["w_rotor = inf", "not a finite number"],
+    );
+    expect_error(
+        inst.set_real(&vr("v_dc"), &[f64::NEG_INFINITY]),
+        &["v_dc = -inf", "not a finite number"],
+    );
+    assert_eq!(f.real(&inst, "T_ref"), 80.0);
+    assert_eq!(f.real(&inst, "w_rotor"), 0.0);
+    assert_eq!(f.real(&inst, "v_dc"), 140.0);
+    inst.do_step(0.0, 0.1).unwrap();
+    for name in f.names("output", Some(Kind::Real)) {
+        assert!(f.real(&inst, name).is_finite(), "{name}");
+    }
+    // A bus without voltage cannot feed the inverter: the step fails with a message.
+    let state = inst.get_fmu_state().unwrap();
+    f.set_real(&inst, "v_dc", 0.0);
+    expect_error(inst.do_step(0.1, 0.1), &["fmi2DoStep", "v_dc = 0"]);
+    assert_status(inst.set_fmu_state(&state).unwrap(), OK, "rollback");
+    assert_status(inst.do_step(0.1, 0.1).unwrap(), OK, "after the rollback");
+    inst.free_fmu_state(state).unwrap();
+}
+
+#[test]
+fn reset_restores_every_start_value() {
+    let f = drive();
+    let fresh_values = {
+        let fresh = f.instantiate("fresh");
+        fresh.enter_initialization_mode().unwrap();
+        f.all_values(&fresh)
+    };
+    for v in f.md.variables.iter().filter(|v| v.start.is_some()) {
+        let (_, bits) = fresh_values.iter().find(|(n, _)| *n == v.name).unwrap();
+        let want = match f.start(&v.name) {
+            Value::Real(x) => x.to_bits(),
+            Value::Integer(i) => i as u32 as u64,
+            Value::Boolean(b) => u64::from(b),
+        };
+        assert_eq!(*bits, want, "{} does not start at {:?}", v.name, v.start);
+    }
+    let changed: Vec<(&str, Value)> = vec![
+        ("pole_pairs", Value::Integer(8)),
+        ("psi_f", Value::Real(0.12)),
+        ("L", Value::Real(1e-4)),
+        ("R_s", Value::Real(0.06)),
+        ("B_m", Value::Real(0.01)),
+        ("kp", Value::Real(60.0)),
+        ("ki", Value::Real(800.0)),
+        ("R_on", Value::Real(0.012)),
+        ("P_sw", Value::Real(50.0)),
+        ("sw.V_rated", Value::Real(300.0)),
+        ("sw.I_rated", Value::Real(200.0)),
+        ("sw.I_threshold", Value::Real(0.2)),
+        ("cable.length", Value::Real(1.0)),
+        ("cable.area", Value::Real(25e-6)),
+        ("cable.resistivity", Value::Real(1.7e-8)),
+        ("T_max", Value::Real(300.0)),
+        ("voltage_limit", Value::Integer(2)),
+        ("anti_windup", Value::Boolean(false)),
+        ("solver.max_step", Value::Real(0.02)),
+        ("T_ref", Value::Real(120.0)),
+        ("w_rotor", Value::Real(40.0)),
+        ("v_dc", Value::Real(140.0)),
+    ];
+    for p in f.names("parameter", None) {
+        assert!(
+            changed.iter().any(|(n, _)| *n == p),
+            "the test does not change parameter {p}"
+        );
+    }
+    for case in ["step complete", "terminated"] {
+        let inst = f.start_instance("reset", Some(10.0), &changed);
+        for j in 0..20 {
+            inst.do_step(j as f64 * 0.1, 0.1).unwrap();
+        }
+        if case == "terminated" {
+            inst.terminate().unwrap();
+        }
+        assert_ne!(f.all_values(&inst), fresh_values);
+        assert_status(inst.reset().unwrap(), OK, "fmi2Reset");
+        inst.enter_initialization_mode().unwrap();
+        for ((name, a), (_, b)) in f.all_values(&inst).iter().zip(&fresh_values) {
+            assert_eq!(a, b, "from {case}: {name} after fmi2Reset");
+        }
+        inst.exit_initialization_mode().unwrap();
+        let fresh = f.start_instance("fresh", None, &[]);
+        assert!(
+            run_profile(&inst, 0, 0.1, 200) == run_profile(&fresh, 0, 0.1, 200),
+            "from {case}: run after reset"
+        );
+    }
+}
+
+#[test]
+fn fmu_state_get_set_and_serialization_give_bitwise_equal_continuations() {
+    for voltage_limit in [1, 2] {
+        let f = drive();
+        let params = [("voltage_limit", Value::Integer(voltage_limit))];
+        let inst = f.start_instance("state", None, &params);
+        let h = 0.05;
+        run_profile(&inst, 0, h, 150);
+        let k1 = 150;
+        let state = inst.get_fmu_state().unwrap();
+        let bytes = inst.serialize_fmu_state(&state).unwrap();
+        let first = run_profile(&inst, k1, h, 400);
+        inst.set_fmu_state(&state).unwrap();
+        let second = run_profile(&inst, k1, h, 400);
+        assert!(
+            first == second,
+            "voltage_limit {voltage_limit}: continuation after fmi2SetFMUstate differs"
+        );
+        let back = inst.deserialize_fmu_state(&bytes).unwrap();
+        inst.set_fmu_state(&back).unwrap();
+        assert!(
+            run_profile(&inst, k1, h, 400) == first,
+            "voltage_limit {voltage_limit}: deserialized into the same instance"
+        );
+        let fresh = f.instantiate("fresh");
+        let s = fresh.deserialize_fmu_state(&bytes).unwrap();
+        fresh.set_fmu_state(&s).unwrap();
+        assert_eq!(f.integer(&fresh, "voltage_limit"), voltage_limit);
+        assert!(
+            run_profile(&fresh, k1, h, 400) == first,
+            "voltage_limit {voltage_limit}: deserialized into a fresh instance"
+        );
+        let mut corrupted = bytes.clone();
+        corrupted[bytes.len() / 2] ^= 0x44;
+        expect_error(inst.deserialize_fmu_state(&corrupted), &["checksum"]);
+        inst.free_fmu_state(state).unwrap();
+        inst.free_fmu_state(back).unwrap();
+        fresh.free_fmu_state(s).unwrap();
+    }
+}
+
+/// E_dc = E_shaft + E_magnetic + every loss, at every communication point of the profile.
+#[test]
+fn energy_balance_closes() {
+    let f = drive();
+    let names = [
+        "E_dc",
+        "E_shaft",
+        "E_magnetic",
+        "E_loss_copper",
+        "E_loss_friction",
+        "E_loss_conduction",
+        "E_loss_switching",
+        "E_loss_cable",
+    ];
+    let vrs = f.vrs(&names);
+    for voltage_limit in [1, 2] {
+        let inst = f.start_instance(
+            "balance",
+            None,
+            &[("voltage_limit", Value::Integer(voltage_limit))],
+        );
+        let input_vrs = f.vrs(&INPUTS);
+        let mut worst = 0.0f64;
+        let h = 0.05;
+        for k in 0..800 {
+            let t = k as f64 * h;
+            inst.set_real(&input_vrs, &profile_at(t)).unwrap();
+            inst.do_step(t, h).unwrap_or_else(|e| panic!("{e}"));
+            let e = f.reals(&inst, &vrs);
+            let sum: f64 = e[1..].iter().sum();
+            let scale = e.iter().map(|x| x.abs()).fold(1.0, f64::max);
+            let rel = (e[0] - sum).abs() / scale;
+            worst = worst.max(rel);
+            assert!(
+                rel <= 1e-9,
+                "voltage_limit {voltage_limit}, t = {}: E_dc {} vs sum {sum} (rel {rel:.2e}) {e:?}",
+                t + h,
+                e[0]
+            );
+        }
+        println!("voltage_limit {voltage_limit}: largest energy-balance residual {worst:.2e}");
+    }
+}
