@@ -195,10 +195,16 @@
     <ScalarVariable name="voltage_limit" valueReference="1" description="Voltage limit of the current controller" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="VoltageLimit" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="anti_windup" valueReference="0" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="w_rotor.extrapolate" valueReference="0" description="Integrate each step with the rotor speed extrapolated to its midpoint from the last two samples (else held)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="37" description="Longest internal step (integration is exact; bounds the clamp search)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="w_rotor.step" valueReference="37" description="Rotor speed used over the current communication step" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
+    <ScalarVariable name="anti_windup" valueReference="1" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="solver.max_step" valueReference="38" description="Longest internal step (integration is exact; bounds the clamp search)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.01"/>
     </ScalarVariable>
   </ModelVariables>

@@ -23,11 +23,23 @@ pub struct MotorDrive {
     /// Propagators for the current (params, inputs, step); a pure function of those, not state.
     cache: StepCache,
     y: Outputs,
+    /// `w_rotor.extrapolate`: use the speed predicted at each step's midpoint.
+    extrapolate: bool,
+    /// The rotor speed sample and time of the previous communication point.
+    w_sample: Option<(f64, f64)>,
+    /// The rotor speed the drive integrates with over the current communication step.
+    w_step: f64,
 }
 
 const VOLTAGE_LIMITS: &[(&str, &str)] = &[
-    ("seed", "Only v_q is clamped, |v_q| <= v_dc (the original model)"),
-    ("svpwm", "The dq voltage vector is limited to v_dc / sqrt(3) (space-vector limit)"),
+    (
+        "seed",
+        "Only v_q is clamped, |v_q| <= v_dc (the original model)",
+    ),
+    (
+        "svpwm",
+        "The dq voltage vector is limited to v_dc / sqrt(3) (space-vector limit)",
+    ),
 ];
 
 const DRIVE_INPUTS: &[&str] = &["T_ref", "v_dc"];
@@ -97,6 +109,15 @@ const VARIABLES: &[V] = &[
         }
     })
     .parameter_integer(|m, k| m.p.voltage_limit = if k == 2 { VoltageLimit::Svpwm } else { VoltageLimit::Seed }),
+    V::boolean(
+        "w_rotor.extrapolate",
+        "Integrate each step with the rotor speed extrapolated to its midpoint from the last two samples (else held)",
+        |m| m.extrapolate,
+    )
+    .parameter_boolean(|m, v| m.extrapolate = v),
+    V::real("w_rotor.step", "rad/s", "Rotor speed used over the current communication step", |m| m.w_step)
+        .local()
+        .display("rpm"),
     V::boolean("anti_windup", "Stop integrating the PI while its voltage is limited", |m| m.p.anti_windup)
         .parameter_boolean(|m, v| m.p.anti_windup = v),
     param!("solver.max_step", "s", "Longest internal step (integration is exact; bounds the clamp search)", max_step)
@@ -120,6 +141,11 @@ P_sw (v_dc/V_rated)(|i|/I_rated).</p>
 (unlimited, seed-clamped, sliding on the clamp) is integrated exactly with the matrix exponential
 of the augmented system, energies included; the mode switches are located inside the step (Brent).
 The saturated svpwm mode is nonlinear and uses Radau IIA with error control.</p>
+<p>Rotor speed: the input is taken as a sample of a continuously varying speed. With
+<code>w_rotor.extrapolate</code> (default) each communication step is integrated with the speed
+linearly extrapolated from the last two samples to the step's midpoint, so the shaft energy the
+drive delivers matches what the vehicle receives to second order in the step; off, the sample is
+held over the step. Outputs at a communication point use the sample itself.</p>
 <p>The rotor inertia belongs to the vehicle's drivetrain path (dt.J_rotor), so that the drive needs
 no derivative of its speed input.</p>
 "#;
@@ -143,17 +169,51 @@ impl Model for MotorDrive {
     fn new() -> Self {
         let p = Params::default();
         // A bus voltage to start from, so that the drive steps on its own (42 cells x 3.6 V).
-        let u = Inputs { t_ref: 0.0, w_rotor: 0.0, v_dc: 151.2 };
+        let u = Inputs {
+            t_ref: 0.0,
+            w_rotor: 0.0,
+            v_dc: 151.2,
+        };
         let s = State::default();
         let y = p.outputs(&s, &u);
-        MotorDrive { p, u, s, cache: StepCache::new(), y }
+        MotorDrive {
+            p,
+            u,
+            s,
+            cache: StepCache::new(),
+            y,
+            extrapolate: true,
+            w_sample: None,
+            w_step: 0.0,
+        }
     }
 
     fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {
         self.p.validate()?;
-        self.s = State { time: ctx.start_time, ..State::default() };
+        self.s = State {
+            time: ctx.start_time,
+            ..State::default()
+        };
         self.cache = StepCache::new();
+        self.w_sample = None;
+        self.w_step = self.u.w_rotor;
         Ok(())
+    }
+
+    /// The rotor speed is a sample of the vehicle's continuously changing speed. Held over the
+    /// step (zero-order hold), the drive's shaft energy T w h misses the vehicle's
+    /// integral of T w(t) by T dw h / 2 every step: 0.3 % of a WLTC's energy at 0.1 s steps.
+    /// The speed predicted at the step's midpoint from the last two samples closes that to
+    /// second order (1e-5 of the energy), with any master.
+    fn begin_communication_step(&mut self, t: f64, h: f64) {
+        let w = self.u.w_rotor;
+        self.w_step = match self.w_sample {
+            Some((w_prev, t_prev)) if self.extrapolate && t > t_prev => {
+                w + 0.5 * h * (w - w_prev) / (t - t_prev)
+            }
+            _ => w,
+        };
+        self.w_sample = Some((w, t));
     }
 
     fn max_step(&self) -> f64 {
@@ -161,7 +221,14 @@ impl Model for MotorDrive {
     }
 
     fn step(&mut self, _t: f64, dt: f64, _log: &mut dyn EventLog) -> StepOutcome {
-        match self.p.step_cached(&mut self.cache, &mut self.s, &self.u, dt) {
+        let inputs = Inputs {
+            w_rotor: self.w_step,
+            ..self.u.clone()
+        };
+        match self
+            .p
+            .step_cached(&mut self.cache, &mut self.s, &inputs, dt)
+        {
             physics::StepOutcome::Continue => StepOutcome::Continue,
             physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
         }
@@ -176,10 +243,59 @@ impl Model for MotorDrive {
 fmi_export::export_fmu!(MotorDrive);
 
 #[cfg(test)]
+mod fmu_tests {
+    use super::*;
+
+    struct NoLog;
+    impl EventLog for NoLog {
+        fn event(&mut self, _: &str) {}
+    }
+
+    /// A speed ramp sampled at irregular steps is integrated with its value at each step's
+    /// midpoint (exact for a ramp); the first step and `w_rotor.extrapolate = false` hold it.
+    #[test]
+    fn rotor_speed_is_extrapolated_to_the_step_midpoint() {
+        let ramp = |t: f64| 50.0 + 3.0 * t;
+        for extrapolate in [true, false] {
+            let mut m = MotorDrive::new();
+            m.extrapolate = extrapolate;
+            m.initialize(
+                &InitContext {
+                    start_time: 0.0,
+                    resource_dir: None,
+                },
+                &mut NoLog,
+            )
+            .unwrap();
+            let mut t = 0.0;
+            for (k, h) in [0.1, 0.05, 0.2, 0.1].into_iter().enumerate() {
+                m.u.w_rotor = ramp(t);
+                m.begin_communication_step(t, h);
+                let want = if extrapolate && k > 0 {
+                    ramp(t + h / 2.0)
+                } else {
+                    ramp(t)
+                };
+                assert!(
+                    (m.w_step - want).abs() < 1e-12,
+                    "step {k}: {} vs {want}",
+                    m.w_step
+                );
+                assert_eq!(m.step(t, h, &mut NoLog), StepOutcome::Continue);
+                t += h;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
 mod model_description_test {
     #[test]
     fn committed_model_description_is_current() {
-        fmi_export::check_committed_model_description::<super::MotorDrive>(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-            .unwrap();
+        fmi_export::check_committed_model_description::<super::MotorDrive>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/.."
+        ))
+        .unwrap();
     }
 }

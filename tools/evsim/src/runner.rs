@@ -443,10 +443,14 @@ impl System {
     fn read_outputs(&mut self, i: usize) -> Result<(), String> {
         let c = &mut self.components[i];
         if !c.real_out.is_empty() {
-            c.fmu.get_real(&c.real_out, &mut c.real_out_values).map_err(|e| format!("{}: {e}", c.name))?;
+            c.fmu
+                .get_real(&c.real_out, &mut c.real_out_values)
+                .map_err(|e| format!("{}: {e}", c.name))?;
         }
         if !c.bool_out.is_empty() {
-            c.fmu.get_boolean(&c.bool_out, &mut c.bool_out_values).map_err(|e| format!("{}: {e}", c.name))?;
+            c.fmu
+                .get_boolean(&c.bool_out, &mut c.bool_out_values)
+                .map_err(|e| format!("{}: {e}", c.name))?;
         }
         Ok(())
     }
@@ -464,10 +468,14 @@ impl System {
         }
         let c = &self.components[i];
         if !c.real_in.is_empty() {
-            c.fmu.set_real(&c.real_in, &c.real_in_values).map_err(|e| format!("{}: {e}", c.name))?;
+            c.fmu
+                .set_real(&c.real_in, &c.real_in_values)
+                .map_err(|e| format!("{}: {e}", c.name))?;
         }
         if !c.bool_in.is_empty() {
-            c.fmu.set_boolean(&c.bool_in, &c.bool_in_values).map_err(|e| format!("{}: {e}", c.name))?;
+            c.fmu
+                .set_boolean(&c.bool_in, &c.bool_in_values)
+                .map_err(|e| format!("{}: {e}", c.name))?;
         }
         Ok(())
     }
@@ -490,7 +498,10 @@ impl System {
         for i in 0..self.components.len() {
             self.write_inputs(i)?;
             let c = &self.components[i];
-            let status = c.fmu.do_step(self.time, h).map_err(|e| format!("{} at t = {} s: {e}", c.name, self.time))?;
+            let status = c
+                .fmu
+                .do_step(self.time, h)
+                .map_err(|e| format!("{} at t = {} s: {e}", c.name, self.time))?;
             if status == fmu::DISCARD && c.fmu.terminated().unwrap_or(false) {
                 let t = c.fmu.last_successful_time().unwrap_or(self.time + h);
                 stop = Some(stop.map_or(t, |s: f64| s.min(t)));

@@ -385,7 +385,9 @@ pub fn parse_ssv(xml: &str, file: &str) -> Result<ParameterSet, String> {
             _ => None,
         };
         if let Some(v) = parsed {
-            let name = current.take().ok_or_else(|| format!("{file}: a value outside a <Parameter name=...>"))?;
+            let name = current
+                .take()
+                .ok_or_else(|| format!("{file}: a value outside a <Parameter name=...>"))?;
             set.values.push((name, v));
         }
     }
