@@ -251,7 +251,7 @@ const VARIABLES: &[V] = &[
         "Regeneration torque limit per motor",
         t_gen_max
     )
-    .min(0.0),
+    .above(0.0),
     param!(
         "soc_regen",
         "1",

@@ -530,6 +530,17 @@ impl System {
         self.real(qualified).unwrap_or(0.0)
     }
 
+    /// The item name of an enumeration variable, if it is one and can be read.
+    pub fn enumeration_item(&self, qualified: &str) -> Option<String> {
+        let (inst, var) = split_name(qualified).ok()?;
+        let c = self.component(inst).ok()?;
+        let sv = c.md.variable(var)?;
+        let items = c.md.enumeration_items(sv.declared_type.as_deref()?)?;
+        let mut k = [0];
+        c.fmu.get_integer(&[sv.value_reference], &mut k).ok()?;
+        items.get(usize::try_from(k[0] - 1).ok()?).cloned()
+    }
+
     pub fn boolean(&self, qualified: &str) -> Result<bool, String> {
         let (inst, var) = split_name(qualified)?;
         self.component(inst)?.boolean(var)
@@ -768,34 +779,34 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
         eprintln!();
     }
     let (energies, e_nom, e_ocv, residual) = energies(&system)?;
-    let depleted = mark(
-        system.real("driver.t_depleted")?,
-        system.real("driver.s_depleted")?,
-    );
-    let break_off = mark(
-        system.real("driver.t_break_off")?,
-        system.real("driver.s_break_off")?,
-    );
-    let finished = mark(
-        system.real("driver.t_finished")?,
-        system.real("driver.s_finished")?,
-    );
+    // The driver's marks are extras of our Driver.fmu; a vendor driver without them still runs.
+    let optional_mark = |t: &str, s: &str| {
+        mark(
+            system.real(t).unwrap_or(-1.0),
+            system.real(s).unwrap_or(-1.0),
+        )
+    };
+    let depleted = optional_mark("driver.t_depleted", "driver.s_depleted");
+    let break_off = optional_mark("driver.t_break_off", "driver.s_break_off");
+    let finished = optional_mark("driver.t_finished", "driver.s_finished");
+    let here = (system.time, system.real("vehicle.s")? / 1000.0);
     let (stop_reason, end) = if let Some(t) = fmu_stop {
-        ("depleted", Some((t, system.real("vehicle.s")? / 1000.0)))
+        // The others stepped to the end of the step: take the distance back to the stop.
+        let s_stop = system.real("vehicle.s")? - system.real("vehicle.v")? * (system.time - t);
+        ("depleted", (t, s_stop / 1000.0))
     } else {
         match (finished, depleted, break_off) {
-            (Some(f), Some(d), _) if (f.0 - d.0).abs() < 1e-9 => ("depleted", Some(d)),
-            (Some(f), _, Some(b)) if (f.0 - b.0).abs() < 1e-9 => ("break_off", Some(b)),
-            (Some(f), _, _) => ("end_of_procedure", Some(f)),
-            (None, _, _) => (
-                "end_of_procedure",
-                Some((system.time, system.real("vehicle.s")? / 1000.0)),
-            ),
+            (Some(f), Some(d), _) if (f.0 - d.0).abs() < 1e-9 => ("depleted", d),
+            (Some(f), _, Some(b)) if (f.0 - b.0).abs() < 1e-9 => ("break_off", b),
+            (Some(f), _, _) => ("end_of_procedure", f),
+            (None, _, _) => ("end_of_procedure", here),
         }
     };
-    let (driving_time_s, range_km) = end.unwrap_or((system.time, 0.0));
+    let (driving_time_s, range_km) = end;
     let summary = Summary {
-        procedure: opts.procedure.clone().unwrap_or_else(|| "city".into()),
+        procedure: system
+            .enumeration_item("driver.procedure")
+            .unwrap_or_else(|| "unknown".into()),
         parameter_set: opts.parameter_set.clone(),
         stop_reason: stop_reason.into(),
         range_km,
