@@ -6,23 +6,29 @@ from, the connections and the parameter sets are read from SystemStructure.ssd a
 .ssv files (with fmpy.ssp.ssd.read_ssd). Each instance is an fmpy.fmi2.FMU2Slave named as
 its component (motor_1 and motor_2 share one extracted MotorDrive.fmu).
 
-Master algorithm (runner.rs): Jacobi with a fixed communication step h.
+Master algorithm (runner.rs), fixed communication step h:
   fmi2SetupExperiment(0) for all; parameters (the chosen .ssv, then driver.procedure, then
   the overrides) set before fmi2EnterInitializationMode; enter initialization; one
   exchange (all outputs of all connections read, then all inputs set); exit
-  initialization; one exchange; loop { record (1 Hz); if driver.finished: stop; step every
-  FMU from t by h (stop if one returns fmi2Discard with fmi2Terminated); t = k h; exchange }.
+  initialization; one exchange; loop { record (1 Hz); if driver.finished: stop; one
+  communication step from t by h (stop if an FMU returns fmi2Discard with
+  fmi2Terminated); t = k h }.
+  The communication step is Gauss-Seidel in the order of the SSD's Elements (driver,
+  motor_1, motor_2, vehicle, battery): for each component in turn its inputs are set from
+  the latest outputs read from their sources (at t + h for the components already stepped,
+  at t for the others), it steps, and its connected outputs are read. master="jacobi"
+  gives the earlier scheme instead (every FMU steps with the inputs of the last exchange,
+  then one exchange), for comparison.
 
 The hot loop calls the FMI functions through FMPy's loaded ctypes function pointers with
-preallocated value-reference and value arrays, one fmi2GetReal / fmi2SetReal (and Boolean)
-per FMU and exchange.
+preallocated value-reference and value arrays: one fmi2SetReal (and Boolean) before and one
+fmi2GetReal (and Boolean) after each FMU's fmi2DoStep.
 
 Command line:  python tests/harness.py dist/Mamba.ssp mamba-seed --procedure wltc [--step 0.1]
 """
 
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import os
@@ -331,8 +337,9 @@ class System:
                 links.append((a, Instance.slot(a.real_out, src.valueReference), b, Instance.slot(b.real_in, dst.valueReference), False))
         for i in self.instances:
             i.freeze()
-        self.real_links = [(a.real_out_val, fs, b.real_in_val, ts) for (a, fs, b, ts, bo) in links if not bo]
-        self.bool_links = [(a.bool_out_val, fs, b.bool_in_val, ts) for (a, fs, b, ts, bo) in links if bo]
+        for i in self.instances:  # each instance's incoming links: (source values, slot, my slot)
+            i.real_links = [(a.real_out_val, fs, ts) for (a, fs, b, ts, bo) in links if b is i and not bo]
+            i.bool_links = [(a.bool_out_val, fs, ts) for (a, fs, b, ts, bo) in links if b is i and bo]
 
         # parameters: the set, then driver.procedure, then the overrides
         assignments = [(q, typ, text) for (q, typ, text) in ssd.parameter_sets[parameter_set]]
@@ -366,46 +373,72 @@ class System:
             raise HarnessError(f"the system has no instance '{name}' (instances: {', '.join(self.by_name)})")
         return i
 
-    def exchange(self):
-        """All outputs read, then all inputs set (Jacobi)."""
-        for i in self.instances:
-            if i.n_real_out:
-                s = i._get_real(i.c, i.real_out_vr, i.n_real_out, i.real_out_val)
-                if s > FMI2_WARNING:
-                    i.check("fmi2GetReal", s)
-            if i.n_bool_out:
-                s = i._get_boolean(i.c, i.bool_out_vr, i.n_bool_out, i.bool_out_val)
-                if s > FMI2_WARNING:
-                    i.check("fmi2GetBoolean", s)
-        for src, fs, dst, ts in self.real_links:
-            dst[ts] = src[fs]
-        for src, fs, dst, ts in self.bool_links:
-            dst[ts] = src[fs]
-        for i in self.instances:
-            if i.n_real_in:
-                s = i._set_real(i.c, i.real_in_vr, i.n_real_in, i.real_in_val)
-                if s > FMI2_WARNING:
-                    i.check("fmi2SetReal", s)
-            if i.n_bool_in:
-                s = i._set_boolean(i.c, i.bool_in_vr, i.n_bool_in, i.bool_in_val)
-                if s > FMI2_WARNING:
-                    i.check("fmi2SetBoolean", s)
+    @staticmethod
+    def read_outputs(i):
+        """Reads the outputs of instance i that feed connections."""
+        if i.n_real_out:
+            st = i._get_real(i.c, i.real_out_vr, i.n_real_out, i.real_out_val)
+            if st > FMI2_WARNING:
+                i.check("fmi2GetReal", st)
+        if i.n_bool_out:
+            st = i._get_boolean(i.c, i.bool_out_vr, i.n_bool_out, i.bool_out_val)
+            if st > FMI2_WARNING:
+                i.check("fmi2GetBoolean", st)
 
-    def step(self, h):
-        """Steps every FMU from time by h; returns the stop time if one terminated."""
+    @staticmethod
+    def write_inputs(i):
+        """Sets the inputs of instance i from the outputs last read from their sources."""
+        if i.n_real_in:
+            dst = i.real_in_val
+            for src, fs, ts in i.real_links:
+                dst[ts] = src[fs]
+            st = i._set_real(i.c, i.real_in_vr, i.n_real_in, dst)
+            if st > FMI2_WARNING:
+                i.check("fmi2SetReal", st)
+        if i.n_bool_in:
+            dst = i.bool_in_val
+            for src, fs, ts in i.bool_links:
+                dst[ts] = src[fs]
+            st = i._set_boolean(i.c, i.bool_in_vr, i.n_bool_in, dst)
+            if st > FMI2_WARNING:
+                i.check("fmi2SetBoolean", st)
+
+    def exchange(self):
+        """Every connection at once: all outputs read, then all inputs set."""
+        for i in self.instances:
+            self.read_outputs(i)
+        for i in self.instances:
+            self.write_inputs(i)
+
+    def _do_step(self, i, t, h):
+        """Steps instance i; returns the stop time if it terminated, else None."""
+        st = i._do_step(i.c, t, h, 1)
+        if st == FMI2_DISCARD:
+            if i.slave.getBooleanStatus(FMI2_TERMINATED):
+                try:
+                    return i.slave.getRealStatus(FMI2_LAST_SUCCESSFUL_TIME)
+                except Exception:
+                    return t + h
+        elif st > FMI2_WARNING:
+            raise HarnessError(f"{i.name} at t = {t} s: fmi2DoStep returned status {st}")
+        return None
+
+    def step(self, h, master="gauss-seidel"):
+        """One communication step from time by h; returns the stop time if an FMU
+        terminated (the earliest), else None."""
         stop = None
         t = self.time
+        jacobi = master == "jacobi"
         for i in self.instances:
-            s = i._do_step(i.c, t, h, 1)
-            if s == FMI2_DISCARD:
-                if i.slave.getBooleanStatus(FMI2_TERMINATED):
-                    try:
-                        ts = i.slave.getRealStatus(FMI2_LAST_SUCCESSFUL_TIME)
-                    except Exception:
-                        ts = t + h
-                    stop = ts if stop is None else min(stop, ts)
-            elif s > FMI2_WARNING:
-                raise HarnessError(f"{i.name} at t = {t} s: fmi2DoStep returned status {s}")
+            if not jacobi:
+                self.write_inputs(i)
+            ts = self._do_step(i, t, h)
+            if ts is not None:
+                stop = ts if stop is None else min(stop, ts)
+            if not jacobi:
+                self.read_outputs(i)
+        if jacobi:
+            self.exchange()
         self.time = t + h
         return stop
 
@@ -429,6 +462,19 @@ class System:
     def boolean(self, qualified):
         inst, var = qualified.split(".", 1)
         return self.instance(inst).boolean(var)
+
+    def enumeration_item(self, qualified):
+        """The item name of an enumeration variable, or None."""
+        inst, var = qualified.split(".", 1)
+        try:
+            i = self.instance(inst)
+            v = i.variable(var)
+            k = i.integer(var)
+        except HarnessError:
+            return None
+        if v.type != "Enumeration" or v.declaredType is None:
+            return None
+        return next((item.name for item in v.declaredType.items if int(item.value) == k), None)
 
     def close(self):
         for i in getattr(self, "instances", []):
@@ -505,6 +551,7 @@ def run(
     trace=False,
     trace_extra=(),
     progress=False,
+    master="gauss-seidel",
 ):
     """Runs the system like `evsim range`; returns the keys of summary.json.
 
@@ -512,7 +559,10 @@ def run(
     max_time: stop after this much simulated time even if nothing ended the run.
     trace: also return "trace", the 1 Hz rows of trace.csv as a dict of column lists;
     trace_extra: further "instance.variable" columns (any numeric type, e.g. driver.segment).
+    master: "gauss-seidel" (runner.rs) or "jacobi".
     """
+    if master not in ("gauss-seidel", "jacobi"):
+        raise HarnessError(f"master '{master}' is neither gauss-seidel nor jacobi")
     if not (step > 0.0 and math.isfinite(step)):
         raise HarnessError(f"--step {step} must be a positive number of seconds")
     started = time.perf_counter()
@@ -547,23 +597,31 @@ def run(
             driver.check("fmi2GetBoolean", get_boolean(dc, finished_vr, 1, finished_val))
             if finished_val[0] or system.time >= max_time:
                 break
-            t = system.step(h)
+            t = system.step(h, master)
             if t is not None:
                 fmu_stop = t
                 break
             k += 1
             system.time = k * h
-            system.exchange()
         if progress:
             print(file=sys.stderr)
 
         groups, e_nom, e_ocv, residual = energies(system)
         r = system.real
-        depleted = _mark(r("driver.t_depleted"), r("driver.s_depleted"))
-        break_off = _mark(r("driver.t_break_off"), r("driver.s_break_off"))
-        finished = _mark(r("driver.t_finished"), r("driver.s_finished"))
+
+        def optional_mark(t, s):  # the driver's marks are extras of our Driver.fmu
+            try:
+                return _mark(r(t), r(s))
+            except HarnessError:
+                return None
+
+        depleted = optional_mark("driver.t_depleted", "driver.s_depleted")
+        break_off = optional_mark("driver.t_break_off", "driver.s_break_off")
+        finished = optional_mark("driver.t_finished", "driver.s_finished")
         if fmu_stop is not None:
-            stop_reason, end = "depleted", (fmu_stop, r("vehicle.s") / 1000.0)
+            # the others stepped to the end of the step: take the distance back to the stop
+            s_stop = r("vehicle.s") - r("vehicle.v") * (system.time - fmu_stop)
+            stop_reason, end = "depleted", (fmu_stop, s_stop / 1000.0)
         elif finished is not None and depleted is not None and abs(finished["time_s"] - depleted["time_s"]) < 1e-9:
             stop_reason, end = "depleted", (depleted["time_s"], depleted["distance_km"])
         elif finished is not None and break_off is not None and abs(finished["time_s"] - break_off["time_s"]) < 1e-9:
@@ -578,7 +636,7 @@ def run(
             return j / 3.6e6
 
         summary = {
-            "procedure": procedure if procedure is not None else "city",
+            "procedure": system.enumeration_item("driver.procedure") or "unknown",
             "parameter_set": parameter_set,
             "stop_reason": stop_reason,
             "range_km": range_km,
@@ -612,9 +670,11 @@ def main(argv=None):
     ap.add_argument("--step", type=float, default=DEFAULT_STEP)
     ap.add_argument("--max-time", type=float, default=1e6)
     ap.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    ap.add_argument("--master", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
     args = ap.parse_args(argv)
     sets = [tuple(s.split("=", 1)) for s in args.set]
-    summary = run(args.ssp, args.parameter_set, args.procedure, args.step, sets, args.max_time, progress=True)
+    summary = run(args.ssp, args.parameter_set, args.procedure, args.step, sets, args.max_time,
+                  progress=True, master=args.master)
     print(json.dumps(summary, indent=2))
 
 

@@ -8,8 +8,14 @@ usage:
   evsim package --out DIR [--no-build]
       build the FMU crates (release) and write DIR/<Model>.fmu for each FMU and DIR/Mamba.ssp
   evsim range --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] --out OUT
-              [--step S] [--set instance.parameter=value ...]
-      co-simulate the system until the driver finishes; write OUT/summary.json, OUT/trace.csv";
+              [--step S] [--max-time S] [--set instance.parameter=value ...]
+      co-simulate the system until the driver finishes (or --max-time s of simulated time);
+      write OUT/summary.json, OUT/trace.csv
+  evsim sweep --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] [--step S]
+              (--grid instance.parameter=v1,v2,... ... | --list VARIANTS.csv)
+              [--set instance.parameter=value ...] [--jobs N] --out FILE.csv
+      run every variant (the grids' cartesian product, or each row of the list) as its own
+      system on N threads (default: the available cores); one CSV row per variant";
 
 fn value_of(args: &[String], flag: &str) -> Result<Option<String>, String> {
     match args.iter().position(|a| a == flag) {
@@ -41,6 +47,7 @@ fn run(args: &[String]) -> Result<(), String> {
             Ok(())
         }
         Some("range") => range(&args[1..]),
+        Some("sweep") => evsim::sweep::command(&args[1..]),
         Some("-h" | "--help" | "help") => {
             println!("{USAGE}");
             Ok(())
@@ -72,6 +79,12 @@ fn range(rest: &[String]) -> Result<(), String> {
                 opts.step = v
                     .parse()
                     .map_err(|_| format!("range: --step {v} is not a number"))?;
+            }
+            "--max-time" => {
+                let v = value?;
+                opts.max_time = v
+                    .parse()
+                    .map_err(|_| format!("range: --max-time {v} is not a number"))?;
             }
             "--set" => {
                 let v = value?;
