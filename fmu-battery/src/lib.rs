@@ -15,6 +15,9 @@ pub struct Battery {
     u: Inputs,
     s: State,
     y: Outputs,
+    /// `cell.capacity` as set, in C: the physics keeps A h, and converting back would not
+    /// return the value bit for bit.
+    capacity_coulomb: f64,
 }
 
 const LOADS: &[&str] = &["i_load_1", "i_load_2"];
@@ -181,7 +184,10 @@ const VARIABLES: &[V] = &[
     V::real("cell.capacity", "C", "Nominal capacity of one cell", |m| {
         m.p.cell.capacity * 3600.0
     })
-    .parameter(|m, v| m.p.cell.capacity = v / 3600.0)
+    .parameter(|m, v| {
+        m.capacity_coulomb = v;
+        m.p.cell.capacity = v / 3600.0;
+    })
     .above(0.0)
     .display("A.h"),
     V::real(
@@ -330,7 +336,14 @@ impl Model for Battery {
         let s = State::initial(&p, 0.0);
         let u = Inputs::default();
         let y = physics::outputs(&p, &s, &u).unwrap_or_else(|_| zero_outputs());
-        Battery { p, u, s, y }
+        let capacity_coulomb = p.cell.capacity * 3600.0;
+        Battery {
+            p,
+            u,
+            s,
+            y,
+            capacity_coulomb,
+        }
     }
 
     fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {

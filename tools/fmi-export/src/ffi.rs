@@ -7,7 +7,7 @@
 //! lengths, and a component is one this runtime returned from fmi2Instantiate.
 #![allow(clippy::missing_safety_doc)]
 
-use crate::instance::{Category, Instance, LogSink, Status};
+use crate::instance::{Category, Instance, LogSink, Status, STATUS};
 use crate::model::Model;
 use crate::{documentation, model_description, resource};
 use fmi_sys::fmi2::*;
@@ -17,6 +17,18 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 /// Marks a live instance; cleared when it is freed, so a stale or foreign pointer is refused
 /// instead of being used (as far as a C ABI allows).
 const MAGIC: u64 = 0x4556_5349_4d46_4d55; // "EVSIMFMU"
+
+/// The mark of a live instance of model `M`: MAGIC mixed with the FMU's GUID, so that a live
+/// component of another FMU built on this runtime (same header, different model) is refused
+/// too instead of being read as an `Instance<M>`. Never 0, the mark of a freed instance.
+fn magic<M: Model>() -> u64 {
+    let mut hash = MAGIC;
+    for b in M::INFO.guid.bytes() {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash | 1
+}
 
 #[repr(C)]
 pub struct Component<M: Model> {
@@ -102,7 +114,7 @@ unsafe fn with<M: Model>(
         return fmi2Status_fmi2Error;
     }
     let component = c as *mut Component<M>;
-    if (*component).magic != MAGIC {
+    if (*component).magic != magic::<M>() {
         return fmi2Status_fmi2Error;
     }
     let instance = &mut (*component).instance;
@@ -208,7 +220,7 @@ pub unsafe fn instantiate<M: Model>(
         let instance = Instance::<M>::new(Box::new(logger), logging_on != 0, resource_dir);
         instance.trace(|| format!("fmi2Instantiate('{name}')"));
         Box::into_raw(Box::new(Component {
-            magic: MAGIC,
+            magic: magic::<M>(),
             instance,
         })) as fmi2Component
     }));
@@ -220,7 +232,7 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
         return;
     }
     let component = c as *mut Component<M>;
-    if (*component).magic != MAGIC {
+    if (*component).magic != magic::<M>() {
         return;
     }
     (*component).magic = 0;
@@ -549,6 +561,10 @@ pub unsafe fn get_status<M: Model>(
         if value.is_null() {
             return inst.error("fmi2GetStatus: value pointer is NULL");
         }
+        // The whole status family is allowed in step complete, step failed and terminated only.
+        if let Err(s) = inst.check("fmi2GetStatus", STATUS) {
+            return s;
+        }
         if kind == fmi2StatusKind_fmi2DoStepStatus {
             // Steps are synchronous: there is never a pending step to report on.
             inst.log(
@@ -575,6 +591,10 @@ pub unsafe fn get_real_status<M: Model>(
     with::<M>(c, "fmi2GetRealStatus", |inst| {
         if value.is_null() {
             return inst.error("fmi2GetRealStatus: value pointer is NULL");
+        }
+        // The whole status family is allowed in step complete, step failed and terminated only.
+        if let Err(s) = inst.check("fmi2GetRealStatus", STATUS) {
+            return s;
         }
         if kind != fmi2StatusKind_fmi2LastSuccessfulTime {
             inst.log(
@@ -605,6 +625,10 @@ pub unsafe fn get_integer_status<M: Model>(
         if value.is_null() {
             return inst.error("fmi2GetIntegerStatus: value pointer is NULL");
         }
+        // The whole status family is allowed in step complete, step failed and terminated only.
+        if let Err(s) = inst.check("fmi2GetIntegerStatus", STATUS) {
+            return s;
+        }
         inst.log(
             Status::Discard,
             Category::Discard,
@@ -622,6 +646,10 @@ pub unsafe fn get_boolean_status<M: Model>(
     with::<M>(c, "fmi2GetBooleanStatus", |inst| {
         if value.is_null() {
             return inst.error("fmi2GetBooleanStatus: value pointer is NULL");
+        }
+        // The whole status family is allowed in step complete, step failed and terminated only.
+        if let Err(s) = inst.check("fmi2GetBooleanStatus", STATUS) {
+            return s;
         }
         if kind != fmi2StatusKind_fmi2Terminated {
             inst.log(
@@ -649,6 +677,10 @@ pub unsafe fn get_string_status<M: Model>(
     with::<M>(c, "fmi2GetStringStatus", |inst| {
         if value.is_null() {
             return inst.error("fmi2GetStringStatus: value pointer is NULL");
+        }
+        // The whole status family is allowed in step complete, step failed and terminated only.
+        if let Err(s) = inst.check("fmi2GetStringStatus", STATUS) {
+            return s;
         }
         inst.log(
             Status::Discard,

@@ -795,6 +795,8 @@ impl<M: Model> Instance<M> {
             match self.states.get_mut(&handle) {
                 Some(state) => {
                     **state = self.s.clone();
+                    // A blob measured by fmi2SerializedFMUstateSize is now stale.
+                    self.serialized = None;
                     return Ok(handle);
                 }
                 None => {
@@ -842,6 +844,8 @@ impl<M: Model> Instance<M> {
         if self.states.remove(&handle).is_none() {
             return self.error(&format!("fmi2FreeFMUstate: FMUstate {handle:#x} was not created by this instance or was freed"));
         }
+        // A new state may get this address: never serve it the freed state's blob.
+        self.serialized = None;
         Status::Ok
     }
 
@@ -888,6 +892,7 @@ impl<M: Model> Instance<M> {
             .map_err(|msg| self.error(&format!("fmi2DeSerializeFMUstate: {msg}")))?;
         if let Some(existing) = into.and_then(|h| self.states.get_mut(&h)) {
             **existing = state;
+            self.serialized = None;
             return Ok(into.unwrap_or_default());
         }
         Ok(self.adopt(Box::new(state)))

@@ -1,0 +1,181 @@
+//! A fuzzer of the C ABI of every packaged FMU (dist/<Id>.fmu): random sequences of FMI calls
+//! with random arguments (NULL pointers, unknown value references, NaN/inf/huge values, calls in
+//! every state, FMU states own/foreign/freed/truncated/corrupted/forged, the status functions,
+//! SetDebugLogging, unsupported functions, Reset, FreeInstance, several instances at once),
+//! checked against a model of the state machine of tools/fmi-export/src/instance.rs: no crash,
+//! no hang (watchdog), refusals return fmi2Error (or fmi2Discard/fmi2Fatal where due) with a
+//! log line, allowed calls return fmi2OK, values read back are the values set.
+//!
+//! The engine is the long-run fuzzer's (src/bin/evsim-fuzz.rs, included as a module): a failure
+//! prints the sequence number, which that binary replays call by call:
+//!     cargo run --release -p evsim --bin evsim-fuzz -- --fmu ID --replay N --seed S
+//! EVSIM_FUZZ_SEQUENCES (per FMU, default 500) and EVSIM_FUZZ_SEED change the run.
+
+mod common;
+
+#[path = "../src/bin/evsim-fuzz.rs"]
+#[allow(dead_code)]
+mod engine;
+
+use engine::{Config, Foreign, Stats, Target, FMU_IDS};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::{Duration, Instant};
+
+const DEFAULT_SEED: u64 = 0x5eed_f00d;
+
+fn env_u64(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn targets() -> Vec<Target> {
+    FMU_IDS
+        .iter()
+        .map(|id| {
+            let f = common::fmu(id);
+            Target::new(f.lib.clone(), &f.xml, &f.resource_uri).unwrap_or_else(|e| panic!("{e}"))
+        })
+        .collect()
+}
+
+/// For each FMU: the other FMUs' serialized states and live components (to be refused).
+fn foreign(targets: &[Target]) -> (Vec<Foreign>, Vec<evsim::fmu::Instance>) {
+    let samples: Vec<(Vec<u8>, evsim::fmu::Instance)> = targets
+        .iter()
+        .map(|t| engine::sample_blob(t).unwrap_or_else(|e| panic!("{}: {e}", t.id)))
+        .collect();
+    let per_fmu = (0..targets.len())
+        .map(|i| Foreign {
+            blobs: samples
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, s)| s.0.clone())
+                .collect(),
+            components: samples
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, s)| s.1.raw() as usize)
+                .collect(),
+        })
+        .collect();
+    (per_fmu, samples.into_iter().map(|s| s.1).collect())
+}
+
+/// Runs sequences `range` of FMU `i`; returns the failures' messages.
+fn fuzz(
+    t: &Target,
+    i: usize,
+    foreign: &Foreign,
+    seed: u64,
+    range: std::ops::Range<u64>,
+    stats: &mut Stats,
+) -> Vec<String> {
+    let cfg = Config::default();
+    let mut failures = Vec::new();
+    for seq in range {
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            engine::run_sequence(t, i, foreign, &cfg, seed, seq, stats)
+        }));
+        if let Err(p) = r {
+            failures.push(format!("seed {seed}: {}", engine::panic_text(&*p)));
+            if failures.len() >= 5 {
+                break;
+            }
+        }
+    }
+    failures
+}
+
+#[test]
+fn fuzz_the_c_abi_of_every_fmu() {
+    engine::start_watchdog(Duration::from_secs(30));
+    let n = env_u64("EVSIM_FUZZ_SEQUENCES", 500);
+    let seed = env_u64("EVSIM_FUZZ_SEED", DEFAULT_SEED);
+    let targets = targets();
+    let (foreign, _live) = foreign(&targets);
+    let started = Instant::now();
+    let mut failures = Vec::new();
+    let mut total = Stats::default();
+    for (i, t) in targets.iter().enumerate() {
+        let mut stats = Stats::default();
+        failures.extend(fuzz(t, i, &foreign[i], seed, 0..n, &mut stats));
+        println!("fuzz {}: {}", t.id, stats.summary());
+        total.merge(&stats);
+    }
+    println!(
+        "fuzz: {} sequences of up to {} calls on {} FMUs, {} calls in {:.1} s (seed {seed})",
+        total.sequences,
+        Config::default().max_calls,
+        targets.len(),
+        total.calls,
+        started.elapsed().as_secs_f64()
+    );
+    assert_eq!(total.by_status[1], 0, "no call should return fmi2Warning");
+    assert!(
+        failures.is_empty(),
+        "{} fuzz failure(s):\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
+    // The sequences went deep enough to mean something.
+    for call in [
+        "fmi2DoStep OK",
+        "fmi2DeSerializeFMUstate OK",
+        "fmi2SerializeFMUstate OK",
+        "fmi2SetFMUstate OK",
+        "fmi2GetRealStatus OK",
+        "fmi2Terminate OK",
+        "fmi2Reset OK",
+    ] {
+        let count = total.by_result.get(call).copied().unwrap_or(0);
+        assert!(
+            count >= 20,
+            "only {count} x {call}: the fuzzer stays too shallow"
+        );
+    }
+}
+
+/// Two threads fuzz each library at once (distinct instances; the runtime has no global state).
+#[test]
+fn fuzz_two_threads_per_library() {
+    engine::start_watchdog(Duration::from_secs(30));
+    let n = env_u64("EVSIM_FUZZ_SEQUENCES", 500) / 5;
+    let seed = env_u64("EVSIM_FUZZ_SEED", DEFAULT_SEED) ^ 0x7472_6561_6473;
+    let targets = targets();
+    let (foreign, _live) = foreign(&targets);
+    let mut failures = Vec::new();
+    let mut total = Stats::default();
+    for (i, t) in targets.iter().enumerate() {
+        let results: Vec<(Vec<String>, Stats)> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..2u64)
+                .map(|k| {
+                    let f = &foreign[i];
+                    scope.spawn(move || {
+                        let mut stats = Stats::default();
+                        let fails = fuzz(t, i, f, seed, k * n..(k + 1) * n, &mut stats);
+                        (fails, stats)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("fuzz thread"))
+                .collect()
+        });
+        for (f, s) in results {
+            failures.extend(f);
+            total.merge(&s);
+        }
+    }
+    println!("fuzz, 2 threads per library: {}", total.summary());
+    assert!(
+        failures.is_empty(),
+        "{} fuzz failure(s):\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
+}
