@@ -62,10 +62,10 @@
   <DefaultExperiment startTime="0" stopTime="3600" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="i_load_1" valueReference="0" description="Current drawn at the DC bus by load 1 (&gt;= 0 driving, &lt; 0 regenerating)" causality="input" variability="continuous">
-      <Real unit="A" start="0"/>
+      <Real unit="A" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="i_load_2" valueReference="1" description="Current drawn at the DC bus by load 2 (&gt;= 0 driving, &lt; 0 regenerating)" causality="input" variability="continuous">
-      <Real unit="A" start="0"/>
+      <Real unit="A" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="v_bus" valueReference="2" description="DC bus voltage at the loads (after the battery cable)" causality="output" variability="continuous" initial="calculated">
       <Real unit="V"/>

@@ -70,10 +70,10 @@
   <DefaultExperiment startTime="0" stopTime="1800" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="v" valueReference="0" description="Vehicle speed" causality="input" variability="continuous">
-      <Real unit="m/s" displayUnit="km/h" start="0"/>
+      <Real unit="m/s" displayUnit="km/h" min="-1000" max="1000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="soc" valueReference="1" description="Battery state of charge" causality="input" variability="continuous">
-      <Real unit="1" displayUnit="%" start="1"/>
+      <Real unit="1" displayUnit="%" min="-1" max="2" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="depleted" valueReference="0" description="Battery end-of-discharge flag" causality="input" variability="discrete">
       <Boolean start="false"/>

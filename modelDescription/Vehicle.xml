@@ -77,13 +77,13 @@
   <DefaultExperiment startTime="0" stopTime="60" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="T_motor_1" valueReference="0" description="Shaft torque of drivetrain path 1" causality="input" variability="continuous">
-      <Real unit="N.m" start="0"/>
+      <Real unit="N.m" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="T_motor_2" valueReference="1" description="Shaft torque of drivetrain path 2 (unused with n_paths = 1)" causality="input" variability="continuous">
-      <Real unit="N.m" start="0"/>
+      <Real unit="N.m" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="T_brake" valueReference="2" description="Friction brake torque at the wheels, total (&gt;= 0; negative counts as 0)" causality="input" variability="continuous">
-      <Real unit="N.m" start="0"/>
+      <Real unit="N.m" min="-1000000" max="1000000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="grade" valueReference="3" description="Road inclination (uphill positive)" causality="input" variability="continuous">
       <Real unit="rad" displayUnit="deg" min="-1.5707963267948966" max="1.5707963267948966" start="0"/>

@@ -32,14 +32,24 @@ const VARIABLES: &[V] = &[
         "Current drawn at the DC bus by load 1 (>= 0 driving, < 0 regenerating)",
         |m| m.u.i_load_1,
     )
-    .input(|m, v| m.u.i_load_1 = v),
+    .input(|m, v| m.u.i_load_1 = v)
+    // Plausibility bounds: beyond them a finite input still overflows the physics.
+    .min(-1e5)
+    .max(1e5)
+    .min(-1e5)
+    .max(1e5),
     V::real(
         "i_load_2",
         "A",
         "Current drawn at the DC bus by load 2 (>= 0 driving, < 0 regenerating)",
         |m| m.u.i_load_2,
     )
-    .input(|m, v| m.u.i_load_2 = v),
+    .input(|m, v| m.u.i_load_2 = v)
+    // Plausibility bounds: beyond them a finite input still overflows the physics.
+    .min(-1e5)
+    .max(1e5)
+    .min(-1e5)
+    .max(1e5),
     // Outputs
     V::real(
         "v_bus",

@@ -78,9 +78,15 @@ macro_rules! param {
 const VARIABLES: &[V] = &[
     V::real("v", "m/s", "Vehicle speed", |m| m.u.v)
         .input(|m, v| m.u.v = v)
+        // Plausibility bounds: beyond them a finite input still overflows the physics.
+        .min(-1e3)
+        .max(1e3)
         .display("km/h"),
     V::real("soc", "1", "Battery state of charge", |m| m.u.soc)
         .input(|m, v| m.u.soc = v)
+        // Plausibility bounds: beyond them a finite input still overflows the physics.
+        .min(-1.0)
+        .max(2.0)
         .display("%"),
     V::boolean("depleted", "Battery end-of-discharge flag", |m| {
         m.u.depleted

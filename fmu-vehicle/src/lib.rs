@@ -33,21 +33,30 @@ const VARIABLES: &[V] = &[
         "Shaft torque of drivetrain path 1",
         |m| m.u.t_motor_1,
     )
-    .input(|m, v| m.u.t_motor_1 = v),
+    .input(|m, v| m.u.t_motor_1 = v)
+    // Plausibility bounds: beyond them a finite input still overflows the physics.
+    .min(-1e5)
+    .max(1e5),
     V::real(
         "T_motor_2",
         "N.m",
         "Shaft torque of drivetrain path 2 (unused with n_paths = 1)",
         |m| m.u.t_motor_2,
     )
-    .input(|m, v| m.u.t_motor_2 = v),
+    .input(|m, v| m.u.t_motor_2 = v)
+    // Plausibility bounds: beyond them a finite input still overflows the physics.
+    .min(-1e5)
+    .max(1e5),
     V::real(
         "T_brake",
         "N.m",
         "Friction brake torque at the wheels, total (>= 0; negative counts as 0)",
         |m| m.u.t_brake,
     )
-    .input(|m, v| m.u.t_brake = v),
+    .input(|m, v| m.u.t_brake = v)
+    // Plausibility bounds: beyond them a finite input still overflows the physics.
+    .min(-1e6)
+    .max(1e6),
     V::real("grade", "rad", "Road inclination (uphill positive)", |m| {
         m.u.grade
     })
