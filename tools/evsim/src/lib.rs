@@ -5,3 +5,4 @@ pub mod md;
 pub mod package;
 pub mod runner;
 pub mod ssp;
+pub mod sweep;

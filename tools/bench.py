@@ -1,0 +1,464 @@
+#!/usr/bin/env python3
+"""Throughput benchmark: simulated seconds per wall second and peak RSS of
+
+  - the native runner (`evsim range`, release build, mamba-seed, default step),
+  - the FMPy harness (tests/harness.py, the same master algorithm in Python over FMPy),
+    on the same run,
+  - FASTSim 3 (NREL; PyPI `fastsim`), its 2022 Renault Zoe ZE50 R135 over UDDS repeated
+    --udds-repeats times, as a peer vehicle simulator (quasi-static, 1 s steps),
+
+each the median of several runs, every run in its own child process (its peak RSS is the
+child's ru_maxrss from wait4). Wall time is that of one complete run as the tool itself
+reports it: loading, initialization, simulation and results, not the interpreter's or the
+process's start (for evsim: summary.json's wall_time_s; for the harness: its wall_time_s;
+for FASTSim: SimDrive(...) plus walk()). CPU time is the same span's process CPU time (for
+evsim: the whole child's user + system time, its start included), the figure to trust when
+other work shares the cores: each row gives sim s / wall s and sim s / CPU s.
+
+    tools/bench.sh            # build, then: city procedure to the end of discharge (~55,000 s)
+    tools/bench.sh --quick    # one WLTC each (for CI)
+    python tools/bench.py --evsim target/release/evsim --ssp dist/Mamba.ssp [--quick]
+    tools/bench.sh --profile  # instead: perf record of one WLTC, the share of each FMU's .so
+
+FASTSim is not pinned in tests/requirements.txt (it pulls in polars and plotly, ~100 MB):
+unless --no-install, it is installed on demand (pip, FASTSIM_VERSION) into the virtual
+environment running this script. If it cannot be installed or run, its row says why and
+the rest of the benchmark still runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import io
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+FASTSIM_VERSION = "3.1.0"
+FASTSIM_VEHICLE = "2022_Renault_Zoe_ZE50_R135.yaml"
+FASTSIM_CYCLE = "udds.csv"
+
+FASTSIM_CHILD = r"""
+import json, sys, time
+import importlib.metadata
+import fastsim as fsim
+repeats = int(sys.argv[1])
+cyc = fsim.Cycle.from_resource(sys.argv[3])
+d = cyc.to_dict()
+t0, v0 = d["time_seconds"], d["speed_meters_per_second"]
+period = t0[-1] + (t0[-1] - t0[-2])
+t = [k * period + x for k in range(repeats) for x in t0]
+cycle = fsim.Cycle.from_dict({"time_seconds": t, "speed_meters_per_second": v0 * repeats})
+veh = fsim.Vehicle.from_resource(sys.argv[2])
+started, cpu = time.perf_counter(), time.process_time()
+sd = fsim.SimDrive(veh, cycle)
+sd.walk()
+wall, cpu = time.perf_counter() - started, time.process_time() - cpu
+out = {"simulated_time_s": t[-1], "wall_time_s": wall, "cpu_time_s": cpu,
+       "version": importlib.metadata.version("fastsim")}
+try:
+    veh_out = sd.to_dict()["veh"]
+    out["distance_km"] = veh_out["state"]["dist_meters"] / 1000.0
+    out["soc_final"] = veh_out["pt_type"]["BEV"]["res"]["state"]["soc"]
+except Exception:
+    pass
+print(json.dumps(out))
+"""
+
+
+def run_child(cmd, **kwargs):
+    """Runs cmd; returns (returncode, stdout, stderr, peak RSS in MiB, CPU s) of that child alone."""
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, **kwargs)
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        proc.cpu_time_s = usage.ru_utime + usage.ru_stime
+        return (proc.returncode, out.read().decode(), err.read().decode(), usage.ru_maxrss / 1024.0, proc.cpu_time_s)
+
+
+def measure(label, runs, once):
+    """Calls once() runs times; each returns a dict with simulated_time_s, wall_time_s,
+    cpu_time_s, rss_mib."""
+    samples = []
+    for k in range(runs):
+        s = once()
+        samples.append(s)
+        print(
+            f"  {label} run {k + 1}/{runs}: {s['simulated_time_s']:.0f} s simulated in "
+            f"{s['wall_time_s']:.2f} s wall, {s['cpu_time_s']:.2f} s CPU, {s['rss_mib']:.1f} MiB",
+            file=sys.stderr,
+            flush=True,
+        )
+    wall = statistics.median(s["wall_time_s"] for s in samples)
+    rate = statistics.median(s["simulated_time_s"] / s["wall_time_s"] for s in samples)
+    return {
+        "runs": runs,
+        "simulated_time_s": samples[0]["simulated_time_s"],
+        "wall_time_s": wall,
+        "wall_times_s": [s["wall_time_s"] for s in samples],
+        "sim_s_per_wall_s": rate,
+        "cpu_time_s": statistics.median(s["cpu_time_s"] for s in samples),
+        "sim_s_per_cpu_s": statistics.median(s["simulated_time_s"] / s["cpu_time_s"] for s in samples),
+        "rss_mib": statistics.median(s["rss_mib"] for s in samples),
+        "extra": {k: v for k, v in samples[0].items()
+                  if k not in ("simulated_time_s", "wall_time_s", "cpu_time_s", "rss_mib")},
+    }
+
+
+def native_once(evsim, ssp, procedure):
+    def once():
+        with tempfile.TemporaryDirectory(prefix="bench-") as out:
+            cmd = [evsim, "range", "--ssp", ssp, "--parameter-set", "mamba-seed", "--procedure", procedure, "--out", out]
+            rc, _, err, rss, cpu = run_child(cmd)
+            if rc != 0:
+                raise RuntimeError(f"{' '.join(cmd)} failed: {err.strip()}")
+            summary = json.loads(Path(out, "summary.json").read_text())
+        return {
+            "simulated_time_s": summary["simulated_time_s"],
+            "wall_time_s": summary["wall_time_s"],
+            "cpu_time_s": cpu,
+            "rss_mib": rss,
+            "stop_reason": summary["stop_reason"],
+            "range_km": summary["range_km"],
+        }
+
+    return once
+
+
+FMPY_CHILD = r"""
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+import harness
+ssp, procedure = sys.argv[2], sys.argv[3]
+max_time = float(sys.argv[4]) if len(sys.argv) > 4 else 1e6
+cpu = time.process_time()
+summary = harness.run(ssp, "mamba-seed", procedure=procedure, max_time=max_time)
+summary["cpu_time_s"] = time.process_time() - cpu
+print(json.dumps(summary))
+"""
+
+
+def fmpy_once(ssp, procedure, max_time):
+    def once():
+        cmd = [sys.executable, "-c", FMPY_CHILD, str(REPO / "tests"), ssp, procedure]
+        if max_time is not None:
+            cmd.append(str(max_time))
+        rc, out, err, rss, _ = run_child(cmd)
+        if rc != 0:
+            raise RuntimeError(f"FMPy harness failed: {err.strip()[-2000:]}")
+        summary = json.loads(out.strip().splitlines()[-1])
+        return {
+            "simulated_time_s": summary["simulated_time_s"],
+            "wall_time_s": summary["wall_time_s"],
+            "cpu_time_s": summary["cpu_time_s"],
+            "rss_mib": rss,
+            "stop_reason": summary["stop_reason"],
+            "range_km": summary["range_km"],
+        }
+
+    return once
+
+
+SWEEP_GRIDS = ["vehicle.m=600,650,700,750,800,850,900,950", "vehicle.C_d=0.3,0.337"]
+
+
+def sweep_speedup(evsim, ssp, grids, jobs_list, runs):
+    """Wall and CPU time of `evsim sweep` over the same WLTC variants with each --jobs (runs
+    alternating between them); returns {jobs: (median wall s, median CPU s)}."""
+    walls = {j: [] for j in jobs_list}
+    cpus = {j: [] for j in jobs_list}
+    for k in range(runs):
+        for j in jobs_list:
+            with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
+                cmd = [evsim, "sweep", "--ssp", ssp, "--parameter-set", "mamba-seed", "--procedure", "wltc",
+                       "--jobs", str(j), "--out", os.path.join(out, "sweep.csv")]
+                for g in grids:
+                    cmd += ["--grid", g]
+                started = time.perf_counter()
+                rc, _, err, _, cpu = run_child(cmd)
+                wall = time.perf_counter() - started
+                if rc != 0:
+                    raise RuntimeError(f"{' '.join(cmd)} failed: {err.strip()}")
+            walls[j].append(wall)
+            cpus[j].append(cpu)
+            print(f"  sweep run {k + 1}/{runs}, --jobs {j}: {wall:.2f} s wall, {cpu:.2f} s CPU",
+                  file=sys.stderr, flush=True)
+    return {j: (statistics.median(walls[j]), statistics.median(cpus[j])) for j in jobs_list}
+
+
+def ensure_fastsim(install):
+    """None if `import fastsim` works here (installing it first if allowed), else why not."""
+    probe = [sys.executable, "-c", "import fastsim"]
+    if subprocess.run(probe, capture_output=True).returncode == 0:
+        return None
+    if not install:
+        return "fastsim is not installed (--no-install)"
+    if sys.prefix == sys.base_prefix:
+        return f"fastsim is not installed and {sys.executable} is not a virtual environment to install it into"
+    print(f"bench: installing fastsim=={FASTSIM_VERSION} into {sys.prefix}", file=sys.stderr, flush=True)
+    pip = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--disable-pip-version-check", f"fastsim=={FASTSIM_VERSION}"],
+        capture_output=True,
+        text=True,
+    )
+    if pip.returncode != 0:
+        return f"pip install fastsim=={FASTSIM_VERSION} failed: {pip.stderr.strip()[-500:]}"
+    check = subprocess.run(probe, capture_output=True, text=True)
+    if check.returncode != 0:
+        return f"fastsim installed but does not import: {check.stderr.strip()[-500:]}"
+    return None
+
+
+def fastsim_once(repeats):
+    def once():
+        cmd = [sys.executable, "-c", FASTSIM_CHILD, str(repeats), FASTSIM_VEHICLE, FASTSIM_CYCLE]
+        rc, out, err, rss, _ = run_child(cmd)
+        if rc != 0:
+            raise RuntimeError(f"FASTSim run failed: {err.strip()[-1000:]}")
+        r = json.loads(out.strip().splitlines()[-1])
+        r["rss_mib"] = rss
+        return r
+
+    return once
+
+
+def profile(evsim, ssp, procedure, frequency):
+    """perf record (DWARF call graphs) of one `evsim range`; prints the share of each shared
+    object (self, and with what it calls) and the hottest symbols."""
+    if shutil.which("perf") is None:
+        sys.exit("bench: --profile needs perf (Debian: linux-perf)")
+    with tempfile.TemporaryDirectory(prefix="bench-perf-") as work:
+        data = os.path.join(work, "perf.data")
+        cmd = ["perf", "record", "-q", "--call-graph", "dwarf", "-F", str(frequency), "-o", data,
+               evsim, "range", "--ssp", ssp, "--parameter-set", "mamba-seed", "--procedure", procedure,
+               "--out", os.path.join(work, "out")]
+        run = subprocess.run(cmd, capture_output=True, text=True)
+        if run.returncode != 0:
+            sys.exit(f"bench: {' '.join(cmd)} failed: {run.stderr.strip()}")
+        # The runner extracted each FMU's binary into a temporary directory that it removed at
+        # the end: put copies (the same build) back at those paths so perf finds the symbols.
+        mmaps = subprocess.run(["perf", "script", "-i", data, "--show-mmap-events"],
+                               capture_output=True, text=True).stdout
+        paths = sorted(set(re.findall(r"(/\S*/binaries/linux64/(\w+)\.so)", mmaps)))
+        binaries = {}
+        with zipfile.ZipFile(ssp) as archive:
+            for name in archive.namelist():
+                if name.endswith(".fmu"):
+                    with zipfile.ZipFile(io.BytesIO(archive.read(name))) as fmu:
+                        for entry in fmu.namelist():
+                            if entry.startswith("binaries/linux64/") and entry.endswith(".so"):
+                                binaries[Path(entry).stem] = fmu.read(entry)
+        restored = []
+        for path, stem in paths:
+            if stem in binaries and not os.path.exists(path):
+                top = Path(path).parents[3]  # the run's own temporary directory
+                os.makedirs(os.path.dirname(path), exist_ok=True)
+                Path(path).write_bytes(binaries[stem])
+                restored.append(top)
+        try:
+            def report(*extra):
+                return subprocess.run(["perf", "report", "-i", data, "--stdio", "-g", "none", *extra],
+                                      capture_output=True, text=True).stdout
+            by_sym = report("--no-children", "--sort", "dso,sym")
+            script = subprocess.run(["perf", "script", "-i", data, "-F", "ip,sym,dso"],
+                                    capture_output=True, text=True).stdout
+        finally:
+            for top in set(restored):
+                shutil.rmtree(top, ignore_errors=True)
+    # Each sample to the object it ran in, and to its owner: the innermost frame in one of the
+    # FMU binaries or evsim itself (so libm's hypot called by MotorDrive.so counts for it).
+    system = ("libm.so", "libc.so", "ld-linux", "libgcc_s", "[kernel", "[unknown]", "[vdso]")
+    own, owner_of, calls = {}, {}, {}
+    total = 0
+    for block in script.split("\n\n"):
+        frames = []
+        for line in block.splitlines():
+            if line.startswith(("\t", " ")) and " (" in line:
+                head, dso = line.strip().rsplit(" (", 1)
+                dso = os.path.basename(dso.rstrip(")").strip())
+                if dso != "inlined":  # perf's extra frames of inlined calls
+                    frames.append((dso, head.split(" ", 1)[-1]))
+        if not frames:
+            continue
+        total += 1
+        own[frames[0][0]] = own.get(frames[0][0], 0) + 1
+        owner = next((f for f, _ in frames if not f.startswith(system)), "(libc/libm/kernel only)")
+        owner_of[owner] = owner_of.get(owner, 0) + 1
+        if frames[0][0].startswith(("libm.so", "libc.so")):
+            key = (owner, frames[0][1].split("@")[0])
+            calls[key] = calls.get(key, 0) + 1
+    print(f"perf record --call-graph dwarf -F {frequency} of evsim range --procedure {procedure}: "
+          f"{total} samples")
+    print(f"{'object':<26} {'self':>7} {'with the libm/libc/kernel time it calls':>40}")
+    for name in sorted(set(own) | set(owner_of), key=lambda n: -owner_of.get(n, 0) - own.get(n, 0) / 1e6):
+        print(f"{name:<26} {100 * own.get(name, 0) / total:>6.1f}% {100 * owner_of.get(name, 0) / total:>39.1f}%")
+    print("\nlibm/libc time by caller:")
+    for (owner, sym), n in sorted(calls.items(), key=lambda kv: -kv[1])[:6]:
+        print(f"  {100 * n / total:5.1f}%  {sym} from {owner}")
+    print("\nhottest symbols (self):")
+    lines = [line for line in by_sym.splitlines() if line.strip() and not line.startswith("#")]
+    print("\n".join(lines[:15]))
+
+
+def machine():
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    ram = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal:"):
+                ram = int(line.split()[1]) / 1024 / 1024
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+        if dirty:
+            commit += " (+ uncommitted changes)"
+    except OSError:
+        commit = "unknown"
+    return {
+        "date": datetime.date.today().isoformat(),
+        "commit": commit,
+        "nproc": os.cpu_count(),
+        "cpu": cpu,
+        "ram_gib": ram,
+        "python": platform.python_version(),
+        "load_average_at_start": os.getloadavg(),
+    }
+
+
+def ratio(results, ok, key, name):
+    wall = ok["native"]["sim_s_per_wall_s"] / ok[key]["sim_s_per_wall_s"]
+    cpu = ok["native"]["sim_s_per_cpu_s"] / ok[key]["sim_s_per_cpu_s"]
+    results[f"native_over_{key}"] = {"wall": wall, "cpu": cpu}
+    print(f"{'ratio native / ' + name:<46} {'':>4} {'':>11} {'':>8} {wall:>12.3g} {cpu:>11.3g}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--evsim", default=str(REPO / "target" / "release" / "evsim"))
+    ap.add_argument("--ssp", default=str(REPO / "dist" / "Mamba.ssp"))
+    ap.add_argument("--quick", action="store_true", help="one WLTC instead of the city procedure to the end of discharge")
+    ap.add_argument("--runs", type=int, help="runs per row (default: 5 quick, 3 full; FASTSim and the sweep pairs 5)")
+    ap.add_argument("--fmpy-max-time", type=float, help="stop the FMPy harness after this much simulated time (a shortened run)")
+    ap.add_argument("--udds-repeats", type=int, default=20, help="FASTSim: UDDS repeated this many times (default 20)")
+    ap.add_argument("--skip", action="append", default=[], choices=["native", "fmpy", "fastsim", "sweep"])
+    ap.add_argument("--no-install", action="store_true", help="do not pip-install fastsim if it is missing")
+    ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--profile", action="store_true", help="only profile one WLTC of evsim range with perf")
+    ap.add_argument("--profile-procedure", default="wltc",
+                    help="--profile this procedure instead (e.g. city: no start-up cost, 1 kHz sampling)")
+    args = ap.parse_args(argv)
+    if args.profile:
+        p = args.profile_procedure
+        profile(args.evsim, args.ssp, p, 10000 if p == "wltc" else 1000)
+        return
+
+    procedure = "wltc" if args.quick else "city"
+    what = "one WLTC" if args.quick else "city to the end of discharge"
+    runs = args.runs or (5 if args.quick else 3)
+    info = machine()
+    results = {"machine": info, "procedure": procedure, "rows": {}}
+    print(f"bench: {info['date']}, commit {info['commit']}, {info['nproc']} x {info['cpu']}, "
+          f"{info['ram_gib']:.0f} GiB; load average {info['load_average_at_start'][0]:.2f}", file=sys.stderr)
+
+    rows = results["rows"]
+    if "native" not in args.skip:
+        for path in (args.evsim, args.ssp):
+            if not Path(path).is_file():
+                sys.exit(f"bench: {path} does not exist (tools/bench.sh builds and packages first)")
+        rows["native"] = measure("native", runs, native_once(args.evsim, args.ssp, procedure))
+        rows["native"]["what"] = f"evsim range, {what}"
+    if "fmpy" not in args.skip:
+        try:
+            rows["fmpy"] = measure("fmpy", runs, fmpy_once(args.ssp, procedure, args.fmpy_max_time))
+            shortened = f", first {args.fmpy_max_time:.0f} s" if args.fmpy_max_time else ""
+            rows["fmpy"]["what"] = f"FMPy harness, {what}{shortened}"
+        except Exception as e:  # noqa: BLE001 - report and go on
+            rows["fmpy"] = {"error": str(e), "what": "FMPy harness"}
+    if "fastsim" not in args.skip:
+        why = ensure_fastsim(not args.no_install)
+        label = f"FASTSim Zoe, UDDS x {args.udds_repeats}"
+        if why is None:
+            try:
+                rows["fastsim"] = measure("fastsim", max(runs, 5), fastsim_once(args.udds_repeats))
+                rows["fastsim"]["what"] = f"FASTSim {rows['fastsim']['extra'].get('version', '?')} Zoe, UDDS x {args.udds_repeats}"
+            except Exception as e:  # noqa: BLE001
+                rows["fastsim"] = {"error": str(e), "what": label}
+        else:
+            rows["fastsim"] = {"error": why, "what": label}
+
+    if "sweep" not in args.skip:
+        grids = SWEEP_GRIDS if not args.quick else ["vehicle.m=600,800", "vehicle.C_d=0.3,0.337"]
+        n_variants = 1
+        for g in grids:
+            n_variants *= len(g.split("=", 1)[1].split(","))
+        jobs = max(2, os.cpu_count() or 1)
+        try:
+            walls = sweep_speedup(args.evsim, args.ssp, grids, [1, jobs], args.runs or 5)
+            results["sweep"] = {"variants": n_variants, "grids": grids, "jobs": jobs,
+                                "wall_s": {j: w for j, (w, _) in walls.items()},
+                                "cpu_s": {j: c for j, (_, c) in walls.items()},
+                                "speedup": walls[1][0] / walls[jobs][0]}
+        except Exception as e:  # noqa: BLE001
+            results["sweep"] = {"error": str(e)}
+
+    # the table
+    print()
+    print(f"{'run':<46} {'runs':>4} {'simulated s':>11} {'wall s':>8} {'sim s/wall s':>12} "
+          f"{'sim s/CPU s':>11} {'peak RSS MiB':>12}")
+    for key in ("native", "fmpy", "fastsim"):
+        r = rows.get(key)
+        if r is None:
+            continue
+        if "error" in r:
+            print(f"{r['what']:<46}  skipped: {r['error']}")
+            continue
+        print(f"{r['what']:<46} {r['runs']:>4} {r['simulated_time_s']:>11.0f} {r['wall_time_s']:>8.2f} "
+              f"{r['sim_s_per_wall_s']:>12.0f} {r['sim_s_per_cpu_s']:>11.0f} {r['rss_mib']:>12.1f}")
+    ok = {k: r for k, r in rows.items() if "error" not in r}
+    if "native" in ok and "fmpy" in ok:
+        ratio(results, ok, "fmpy", "FMPy harness")
+    if "native" in ok and "fastsim" in ok:
+        ratio(results, ok, "fastsim", "FASTSim")
+    sw = results.get("sweep")
+    if sw and "error" in sw:
+        print(f"evsim sweep: failed: {sw['error']}")
+    elif sw:
+        j = sw["jobs"]
+        print(f"evsim sweep, {sw['variants']} WLTC variants: --jobs 1 {sw['wall_s'][1]:.2f} s, "
+              f"--jobs {j} {sw['wall_s'][j]:.2f} s wall: speed-up {sw['speedup']:.2f} "
+              f"(cores busy: {sw['cpu_s'][1] / sw['wall_s'][1]:.2f} and {sw['cpu_s'][j] / sw['wall_s'][j]:.2f})")
+    info["load_average_at_end"] = os.getloadavg()
+    print(f"(medians; {info['date']}, commit {info['commit']}, {info['nproc']} x {info['cpu']}; "
+          f"load average {info['load_average_at_start'][0]:.2f} at the start, "
+          f"{info['load_average_at_end'][0]:.2f} at the end)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    failed = [k for k in ("native", "fmpy") if k in rows and "error" in rows[k]]
+    if failed:
+        sys.exit(f"bench: {', '.join(failed)} failed")
+
+
+if __name__ == "__main__":
+    main()
