@@ -204,8 +204,8 @@
     <ScalarVariable name="anti_windup" valueReference="1" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="38" description="Longest internal step (integration is exact; bounds the clamp search)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" min="0" start="0.01"/>
+    <ScalarVariable name="solver.max_step" valueReference="38" description="Longest internal step (integration is exact and mode switches are located inside any step)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

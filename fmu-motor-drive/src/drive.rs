@@ -92,7 +92,7 @@ impl Drive {
             None
         };
         let r_cable = p.cable_resistance_phase();
-        let i_scale = 1.0 + i_q_ref.abs() + x0[0].hypot(x0[1]);
+        let i_scale = 1.0 + i_q_ref.abs() + (x0[0] * x0[0] + x0[1] * x0[1]).sqrt();
         // Guard tolerances: 1e-10 of each guard's natural scale, far above the rounding
         // of the guard expressions (~1e-15 of the same scale).
         let eps = 1e-10;
@@ -255,7 +255,7 @@ impl Drive {
 
     /// Whether the inverter modulates (switching loss on) at x.
     pub fn modulating(&self, x: &V4) -> bool {
-        self.always_modulating || x[0].hypot(x[1]) > self.i_threshold
+        self.always_modulating || (x[0] * x[0] + x[1] * x[1]).sqrt() > self.i_threshold
     }
 
     /// Move v* exactly onto the limit along u by adjusting z (a change of order
@@ -375,7 +375,7 @@ impl Drive {
         if self.always_modulating {
             return None;
         }
-        let g = x[0].hypot(x[1]) - self.i_threshold;
+        let g = (x[0] * x[0] + x[1] * x[1]).sqrt() - self.i_threshold;
         Some(if modulating { g } else { -g })
     }
 

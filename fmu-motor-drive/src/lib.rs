@@ -7,6 +7,7 @@ pub mod physics;
 
 mod drive;
 mod expm;
+mod modal;
 mod radau;
 #[cfg(test)]
 mod tests;
@@ -120,7 +121,7 @@ const VARIABLES: &[V] = &[
         .display("rpm"),
     V::boolean("anti_windup", "Stop integrating the PI while its voltage is limited", |m| m.p.anti_windup)
         .parameter_boolean(|m, v| m.p.anti_windup = v),
-    param!("solver.max_step", "s", "Longest internal step (integration is exact; bounds the clamp search)", max_step)
+    param!("solver.max_step", "s", "Longest internal step (integration is exact and mode switches are located inside any step)", max_step)
         .above(0.0),
 ];
 
@@ -138,9 +139,12 @@ With anti-windup the integrators stop while limited. The switching loss is alway
 subtracted it while regenerating); with sw.V_rated, sw.I_rated &gt; 0 it scales as
 P_sw (v_dc/V_rated)(|i|/I_rated).</p>
 <p>Integration: the closed current loop is ~1 us fast against 10-100 ms steps. Every linear mode
-(unlimited, seed-clamped, sliding on the clamp) is integrated exactly with the matrix exponential
-of the augmented system, energies included; the mode switches are located inside the step (Brent).
-The saturated svpwm mode is nonlinear and uses Radau IIA with error control.</p>
+(unlimited, seed-clamped, sliding on the clamp) is integrated exactly, energies included: in
+closed form from its eigenvalues (the seed limit), else with the matrix exponential of the
+augmented system. Mode switches are located inside the step: a bound on each guard over the
+modes rules out a switch (normally over the whole step at once) or isolates it for Newton's
+method, so even short excursions are found. The saturated svpwm mode is nonlinear and uses
+Radau IIA with error control.</p>
 <p>Rotor speed: the input is taken as a sample of a continuously varying speed. With
 <code>w_rotor.extrapolate</code> (default) each communication step is integrated with the speed
 linearly extrapolated from the last two samples to the step's midpoint, so the shaft energy the

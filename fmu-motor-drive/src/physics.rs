@@ -6,23 +6,34 @@
 //! switching losses), motor cables, and the non-salient PMSM in the amplitude-invariant
 //! dq frame. Inputs are held over a step.
 //!
-//! Numerics: the closed current loop is ~1 us fast, the steps are milliseconds, so
-//! nothing is integrated explicitly. Every mode that is linear (Inside, and all Seed
-//! modes) is integrated exactly with the matrix exponential of the augmented 5x5 system,
-//! energies exactly with the same doubling (see `expm`; int |i| for the scaled switching
-//! loss by Boole's rule on the graded grid, ~1e-9 relative). Mode switches (clamp engages
-//! or releases, anti-windup freeze changes, sliding on the limit, the idle inverter stops
-//! modulating) are found on a graded sample grid of the exact solution (quarter points of
-//! every octave from ~1e-9 s to the step) and located with Brent's method; an excursion
-//! that begins and ends between two samples is not seen (its effect is bounded by its
-//! duration, sub-microsecond in practice). The saturated Svpwm modes (nonlinear) use
-//! Radau IIA (order 5, L-stable) with step-doubling error control: local error <= 1e-8
-//! relative on the states and the power integrals. See `drive` for the modes.
+//! Numerics: the closed current loop is ~1 us fast, the steps are milliseconds to
+//! seconds, so nothing is integrated explicitly. Two exact propagators:
+//! - Closed form (`modal`; the Seed limit with kp, ki > 0 and the constant switching loss,
+//!   i.e. the default drive): every Seed mode is linear; its solution, its guards and its
+//!   energy integrals are finite sums of exponentials from the eigenvalues (quadratic
+//!   formula Inside, a cubic on the clamp). A bound on each guard over the modes proves a
+//!   step free of switches (normally at once for the whole step) or isolates the first
+//!   switch, located by Newton's method to a few ulps; no excursion is missed, however
+//!   short. Steady state and energies are exact to rounding (~1e-13); one internal step per
+//!   communication step suffices, whatever its length.
+//! - General (everything else, and any segment the closed form leaves undecided), in
+//!   pieces of at most GENERAL_STEP: every mode that is linear (Inside, and all Seed
+//!   modes) with the matrix exponential of the augmented 5x5 system, energies exactly with
+//!   the same doubling (see `expm`; int |i| for the scaled switching loss by Boole's rule
+//!   on the graded grid, ~1e-9 relative). Mode switches (clamp engages or releases,
+//!   anti-windup freeze changes, sliding on the limit, the idle inverter stops modulating)
+//!   are found on a graded sample grid of the exact solution (quarter points of every
+//!   octave from ~1e-9 s to the piece) and located with Brent's method; an excursion that
+//!   begins and ends between two samples is not seen (its effect is bounded by its
+//!   duration, sub-microsecond in practice). The saturated Svpwm modes (nonlinear) use
+//!   Radau IIA (order 5, L-stable) with step-doubling error control: local error <= 1e-8
+//!   relative on the states and the power integrals. See `drive` for the modes.
 
 use serde::{Deserialize, Serialize};
 
 use crate::drive::{Drive, Mode, N_LINEAR_MODES};
 use crate::expm::{expm, Segment, M5, V5};
+use crate::modal::{self, CoreEig, Found, Guard, InsideEig, Scratch};
 use crate::radau::{self, N_POWERS, V4};
 
 /// `voltage_limit`: how the PI voltage demand is limited by the DC bus.
@@ -101,11 +112,10 @@ impl Default for Params {
             t_max: 400.0,
             voltage_limit: VoltageLimit::Seed,
             anti_windup: true,
-            // Accuracy does not depend on the step (exact integration). 10 ms keeps the
-            // guard samples of the last octave 1.25 ms apart, below the clamped current's
-            // L/R = 1.6 ms and far below the slow loop's (kp+R)/ki = 80 ms, so clamp
-            // crossings cannot hide between samples; ~3 us per step in release.
-            max_step: 0.01,
+            // Accuracy does not depend on the step: the integration is exact and every mode
+            // switch inside a step is located (see `modal`), so one internal step per
+            // communication step; the general propagator subdivides on its own.
+            max_step: 1.0,
         }
     }
 }
@@ -188,23 +198,42 @@ pub enum StepOutcome {
     Err(String),
 }
 
-/// Precomputed propagators for one (params, inputs, dt); a pure function of those, so it
-/// is never part of State and serialises as empty (rebuilt on demand).
+/// Work that depends only on (params, inputs), kept between steps; a pure function of
+/// those, so it is never part of State and serialises as empty (rebuilt on demand). Holds
+/// no result: a step gives bitwise the same result with a fresh cache.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepCache {
+    /// The parameters last validated (validation runs only when they change).
     #[serde(skip)]
-    key: Option<(Params, Inputs, u64)>,
+    validated: Option<Params>,
+    /// Inputs (bit patterns) the modal data below belong to.
+    #[serde(skip)]
+    modal_key: Option<[u64; 3]>,
+    #[serde(skip)]
+    inside: Option<InsideEig>,
+    /// The clamp core's eigen-structure, computed on first use for these inputs.
+    #[serde(skip)]
+    core: Option<Option<CoreEig>>,
+    #[serde(skip)]
+    scratch: Scratch,
+    /// General propagator: the (inputs, dt) of the full-step segments below.
+    #[serde(skip)]
+    general_key: Option<([u64; 3], u64)>,
     #[serde(skip)]
     valid: [bool; N_LINEAR_MODES],
     #[serde(skip)]
     linear: [Option<Box<Segment>>; N_LINEAR_MODES],
     #[serde(skip)]
-    scratch: Option<Box<Segment>>,
+    segment: Option<Box<Segment>>,
 }
 
 /// Mode switches allowed in one step before it is declared a numerical failure (a
 /// realistic step has at most a handful; this only stops a pathological chatter).
 const MAX_EVENTS_PER_STEP: usize = 200;
+/// Longest piece the general propagator integrates at once: its last octave's guard
+/// samples are then 1.25 ms apart, below the clamped current's L/R = 1.6 ms and far
+/// below the slow loop's (kp+R)/ki = 80 ms, so clamp crossings cannot hide between them.
+const GENERAL_STEP: f64 = 0.01;
 const MAX_RADAU_STEPS: usize = 200_000;
 const RADAU_RTOL: f64 = 1e-8;
 
@@ -342,15 +371,16 @@ impl Params {
         }
     }
 
-    /// Advance `state` by `dt` with inputs held (no persistent cache: rebuilds the
-    /// propagators each call; prefer `step_cached` in a loop).
+    /// Advance `state` by `dt` with inputs held (no persistent cache: validates the
+    /// parameters and rebuilds the propagators each call; prefer `step_cached` in a loop).
     pub fn step(&self, state: &mut State, inputs: &Inputs, dt: f64) -> StepOutcome {
         let mut cache = StepCache::default();
         self.step_cached(&mut cache, state, inputs, dt)
     }
 
-    /// Advance `state` by `dt` with inputs held, reusing `cache` while
-    /// (params, inputs, dt) stay the same.
+    /// Advance `state` by `dt` with inputs held, reusing `cache` (parameter validation,
+    /// eigen-structures, propagators) while params and inputs stay the same. The result
+    /// does not depend on the cache.
     pub fn step_cached(
         &self,
         cache: &mut StepCache,
@@ -388,16 +418,186 @@ impl Params {
         if dt == 0.0 {
             return Ok(());
         }
-        cache.rekey(self, inputs, dt)?;
+        cache.check_params(self)?;
         let mut x = V4::new(state.i_d, state.i_q, state.z_d, state.z_q);
-        let d = Drive::new(self, inputs, &x);
         let mut acc = Energies::default();
+        // The modal path integrates as far as it can decide (normally the whole step);
+        // the general propagator takes whatever is left, in pieces of GENERAL_STEP.
+        let done = if self.modal_applies() {
+            self.modal_step(cache, &mut x, &mut acc, inputs, dt, state.time)?
+        } else {
+            0.0
+        };
+        if done < dt {
+            let rest = dt - done;
+            let n = (rest / GENERAL_STEP).ceil().max(1.0);
+            let h = rest / n;
+            for k in 0..n as usize {
+                let time = state.time + done + h * k as f64;
+                self.general_step(cache, &mut x, &mut acc, inputs, h, time)?;
+            }
+        }
+        if !(x.iter().all(|v| v.is_finite()) && acc.is_finite()) {
+            return Err("motor drive: state became non-finite".to_string());
+        }
+        state.i_d = x[0];
+        state.i_q = x[1];
+        state.z_d = x[2];
+        state.z_q = x[3];
+        acc.add_to(state);
+        state.time += dt;
+        Ok(())
+    }
+
+    /// Whether the closed-form path covers these parameters: the Seed limit (all its modes
+    /// are linear), a proper PI (kp, ki > 0: the loop has an equilibrium and no double
+    /// roots at zero), and the constant switching loss (int |i| has no closed form).
+    fn modal_applies(&self) -> bool {
+        #[cfg(test)]
+        if test_stats::FORCE_GENERAL.with(|f| f.get()) {
+            return false;
+        }
+        self.voltage_limit == VoltageLimit::Seed
+            && self.kp > 0.0
+            && self.ki > 0.0
+            && !(self.sw_v_rated > 0.0 && self.sw_i_rated > 0.0)
+    }
+
+    /// Integrate from the start of the step in closed form, segment by segment, until the
+    /// step ends or a segment cannot be decided. Returns the time reached.
+    fn modal_step(
+        &self,
+        cache: &mut StepCache,
+        x: &mut V4,
+        acc: &mut Energies,
+        inputs: &Inputs,
+        dt: f64,
+        time: f64,
+    ) -> Result<f64, String> {
+        let d = Drive::new(self, inputs, x);
+        cache.rekey_modal(&d, inputs);
+        let mut modulating = d.modulating(x);
         let mut t = 0.0;
         let mut events = 0;
-        let mut modulating = d.modulating(&x);
         loop {
             let remaining = dt - t;
-            let mode = d.classify(&mut x);
+            let mode = d.classify(x);
+            let traj = match mode {
+                Mode::Inside => match &cache.inside {
+                    Some(e) => e.traj(&d, x),
+                    None => return Ok(t),
+                },
+                _ => {
+                    let core = cache.core.get_or_insert_with(|| CoreEig::new(&d));
+                    match core {
+                        Some(e) => e.traj(&d, mode, x),
+                        None => return Ok(t),
+                    }
+                }
+            };
+            let (lin, n_lin) = modal::mode_guards(&d, mode);
+            let guards = &mut cache.scratch.guards;
+            guards.clear();
+            for (f, f0) in lin.iter().take(n_lin) {
+                guards.push(Guard::linear(&traj, *f, *f0));
+            }
+            // The idle inverter's threshold, located at |i| = I_threshold exactly, or at the
+            // tolerance while the segment starts within it (just after a toggle; see
+            // Guards::offset). In that case the segment also ends where the current leaves
+            // the band, so that the next crossing is exact again.
+            let mut threshold = None;
+            let mut band_exit = None;
+            if let Some(g) = d.threshold_guard(modulating, x) {
+                let thr = d.i_threshold;
+                let offset = if g <= d.eps_i { d.eps_i } else { 0.0 };
+                let out = thr + 2.0 * d.eps_i;
+                let inn = thr - 2.0 * d.eps_i;
+                if !modulating {
+                    threshold = Some(guards.len());
+                    guards.push(Guard::current_squared(&traj, -1.0, (thr + offset).powi(2)));
+                    if offset > 0.0 && inn > 0.0 {
+                        band_exit = Some(guards.len());
+                        guards.push(Guard::current_squared(&traj, 1.0, inn * inn));
+                    }
+                } else if thr - offset > 0.0 {
+                    threshold = Some(guards.len());
+                    guards.push(Guard::current_squared(&traj, 1.0, (thr - offset).powi(2)));
+                    if offset > 0.0 {
+                        band_exit = Some(guards.len());
+                        guards.push(Guard::current_squared(&traj, -1.0, out * out));
+                    }
+                }
+            }
+            let p_end = modal::point(&traj.lam, traj.n, remaining);
+            let found = modal::search(&traj.lam, traj.n, &p_end, &mut cache.scratch);
+            let (tau, event) = match found {
+                Found::Undecided => return Ok(t),
+                Found::Clear => (remaining, None),
+                Found::Event(tau, i) => {
+                    let kind = if Some(i) == threshold {
+                        Some(Event::Modulation)
+                    } else if Some(i) == band_exit {
+                        None
+                    } else {
+                        Some(Event::ModeSwitch)
+                    };
+                    (tau.min(remaining), Some(kind))
+                }
+            };
+            #[cfg(test)]
+            test_stats::record_segment(mode);
+            let p = if tau == remaining {
+                p_end
+            } else {
+                modal::point(&traj.lam, traj.n, tau)
+            };
+            let (i2, vi, iq) = traj.integrals(&p);
+            acc.add(&d, modulating, tau, [i2, vi, iq, 0.0]);
+            *x = traj.state(&p);
+            let Some(event) = event else {
+                return Ok(dt);
+            };
+            if event == Some(Event::Modulation) {
+                modulating = !modulating;
+            }
+            t += tau;
+            events += 1;
+            #[cfg(test)]
+            if event.is_some() {
+                test_stats::record_event(mode);
+            }
+            if events > MAX_EVENTS_PER_STEP {
+                return Err(format!(
+                    "motor drive: more than {MAX_EVENTS_PER_STEP} mode switches in one step at t = {} s",
+                    time + t
+                ));
+            }
+            if t >= dt {
+                return Ok(dt);
+            }
+        }
+    }
+
+    /// The general propagator over one piece of at most GENERAL_STEP: matrix exponentials
+    /// of the augmented 5x5 system with guards sampled on their graded grid (linear
+    /// modes), Radau IIA (saturated Svpwm modes).
+    fn general_step(
+        &self,
+        cache: &mut StepCache,
+        x: &mut V4,
+        acc: &mut Energies,
+        inputs: &Inputs,
+        dt: f64,
+        time: f64,
+    ) -> Result<(), String> {
+        cache.rekey_general(inputs, dt);
+        let d = Drive::new(self, inputs, x);
+        let mut t = 0.0;
+        let mut events = 0;
+        let mut modulating = d.modulating(x);
+        loop {
+            let remaining = dt - t;
+            let mode = d.classify(x);
             #[cfg(test)]
             test_stats::record_segment(mode);
             let guards = Guards {
@@ -413,19 +613,19 @@ impl Params {
                 } else {
                     cache.scratch_segment(&m, &q_vi, remaining)?
                 };
-                match scan_linear(&guards, seg, &m, &x)? {
+                match scan_linear(&guards, seg, &m, x)? {
                     None => {
-                        apply_linear(&d, modulating, seg, &mut x, &mut acc);
+                        apply_linear(&d, modulating, seg, x, acc);
                         (remaining, None)
                     }
                     Some((tau, offset)) => {
                         let seg = cache.scratch_segment(&m, &q_vi, tau)?;
-                        apply_linear(&d, modulating, seg, &mut x, &mut acc);
-                        (tau, Some(guards.kind(&x, offset)))
+                        apply_linear(&d, modulating, seg, x, acc);
+                        (tau, Some(guards.kind(x, offset)))
                     }
                 }
             } else {
-                radau_segment(&guards, &mut x, &mut acc, remaining)?
+                radau_segment(&guards, x, acc, remaining)?
             };
             let Some(event) = event else { break };
             if event == Event::Modulation {
@@ -438,24 +638,23 @@ impl Params {
             if events > MAX_EVENTS_PER_STEP {
                 return Err(format!(
                     "motor drive: more than {MAX_EVENTS_PER_STEP} mode switches in one step at t = {} s",
-                    state.time + t
+                    time + t
                 ));
             }
             if t >= dt {
                 break;
             }
         }
-        if !(x.iter().all(|v| v.is_finite()) && acc.is_finite()) {
-            return Err("motor drive: state became non-finite".to_string());
-        }
-        state.i_d = x[0];
-        state.i_q = x[1];
-        state.z_d = x[2];
-        state.z_q = x[3];
-        acc.add_to(state);
-        state.time += dt;
         Ok(())
     }
+}
+
+fn input_bits(inputs: &Inputs) -> [u64; 3] {
+    [
+        inputs.t_ref.to_bits(),
+        inputs.w_rotor.to_bits(),
+        inputs.v_dc.to_bits(),
+    ]
 }
 
 impl StepCache {
@@ -463,14 +662,33 @@ impl StepCache {
         Self::default()
     }
 
-    fn rekey(&mut self, params: &Params, inputs: &Inputs, dt: f64) -> Result<(), String> {
-        let same = matches!(&self.key, Some((p, i, b)) if p == params && i == inputs && *b == dt.to_bits());
-        if !same {
+    /// Validate the parameters when they differ from the ones validated last (once per
+    /// simulation in practice; the FMU also validates at initialization).
+    fn check_params(&mut self, params: &Params) -> Result<(), String> {
+        if self.validated.as_ref() != Some(params) {
             params.validate()?;
-            self.key = Some((params.clone(), inputs.clone(), dt.to_bits()));
-            self.valid = [false; N_LINEAR_MODES];
+            self.validated = Some(params.clone());
+            self.modal_key = None;
+            self.general_key = None;
         }
         Ok(())
+    }
+
+    fn rekey_modal(&mut self, d: &Drive, inputs: &Inputs) {
+        let key = input_bits(inputs);
+        if self.modal_key != Some(key) {
+            self.modal_key = Some(key);
+            self.inside = InsideEig::new(d);
+            self.core = None;
+        }
+    }
+
+    fn rekey_general(&mut self, inputs: &Inputs, dt: f64) {
+        let key = (input_bits(inputs), dt.to_bits());
+        if self.general_key != Some(key) {
+            self.general_key = Some(key);
+            self.valid = [false; N_LINEAR_MODES];
+        }
     }
 
     fn full_step_segment(
@@ -499,7 +717,7 @@ impl StepCache {
 
     fn scratch_segment(&mut self, m: &M5, q_vi: &M5, duration: f64) -> Result<&Segment, String> {
         let seg = self
-            .scratch
+            .segment
             .get_or_insert_with(|| Box::new(Segment::empty()));
         seg.build(m, &q_i2(), q_vi, duration)?;
         Ok(seg)
@@ -509,8 +727,10 @@ impl StepCache {
 #[cfg(test)]
 pub(crate) mod test_stats {
     use crate::drive::Mode;
-    use std::cell::RefCell;
+    use std::cell::{Cell, RefCell};
     thread_local! {
+        /// Integrate every step with the general propagator (to compare the two).
+        pub static FORCE_GENERAL: Cell<bool> = const { Cell::new(false) };
         /// Modes that ended in an event, in order (test diagnostics only).
         pub static EVENTS: RefCell<Vec<Mode>> = const { RefCell::new(Vec::new()) };
         /// Mode of every segment integrated, in order.

@@ -827,3 +827,133 @@ fn random_inputs_never_fail_and_conserve_energy() {
         assert!(res.abs() < 1e-9 * scale, "{res} of {scale}");
     }
 }
+
+/// The closed-form path (one step per communication step) against the general matrix
+/// exponential path (pieces of 10 ms, guards sampled on their grid): the varied profile
+/// and a random sequence, for the Seed variants the closed forms cover.
+#[test]
+fn closed_form_and_matrix_exponential_paths_agree() {
+    let no_aw = Params {
+        anti_windup: false,
+        ..mamba()
+    };
+    let mut seed: u64 = 5;
+    let mut uniform = move || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let random: Vec<Inputs> = (0..40)
+        .map(|_| {
+            let t_ref = if uniform() < 0.2 {
+                0.0
+            } else {
+                800.0 * (uniform() - 0.5)
+            };
+            inputs(t_ref, 300.0 * uniform(), 100.0 + 250.0 * uniform())
+        })
+        .collect();
+    let varied: Vec<Inputs> = (0..30).map(|k| profile(k, 1.0)).collect();
+    for p in [mamba(), no_aw] {
+        for seq in [&varied, &random] {
+            let run = |general: bool| {
+                test_stats::FORCE_GENERAL.with(|f| f.set(general));
+                let mut s = State::default();
+                let mut cache = StepCache::new();
+                let mut trace = Vec::new();
+                for inp in seq.iter() {
+                    assert_eq!(
+                        p.step_cached(&mut cache, &mut s, inp, 0.1),
+                        StepOutcome::Continue
+                    );
+                    trace.push(s.clone());
+                }
+                test_stats::FORCE_GENERAL.with(|f| f.set(false));
+                trace
+            };
+            let (exact, general) = (run(false), run(true));
+            let (mut worst, mut worst_sw): (f64, f64) = (0.0, 0.0);
+            for (a, b) in exact.iter().zip(&general) {
+                let i_scale = 1.0 + b.i_d.hypot(b.i_q);
+                let z_scale = 1.0 + b.z_d.hypot(b.z_q);
+                let e_scale = 1.0 + b.e_dc.abs() + b.e_loss_copper;
+                worst = worst
+                    .max(rel(a.i_d, b.i_d, i_scale))
+                    .max(rel(a.i_q, b.i_q, i_scale))
+                    .max(rel(a.z_d, b.z_d, z_scale))
+                    .max(rel(a.z_q, b.z_q, z_scale))
+                    .max(rel(
+                        a.e_dc - a.e_loss_switching,
+                        b.e_dc - b.e_loss_switching,
+                        e_scale,
+                    ))
+                    .max(rel(a.e_shaft, b.e_shaft, e_scale))
+                    .max(rel(a.e_loss_copper, b.e_loss_copper, e_scale));
+                worst_sw = worst_sw.max(rel(a.e_loss_switching, b.e_loss_switching, e_scale));
+            }
+            // Both are exact propagations: states and energies agree to rounding (observed
+            // 4e-13). The switching energy also differs by what the sampled grid of the
+            // general path does not resolve: in the varied profile |i| dips to 0.0944 A,
+            // below the 0.1 A idle threshold, for 0.16 us at t = 0.4 s, which only the
+            // closed-form path locates (P_sw x 0.16 us = 6e-6 J; observed 3.7e-9).
+            assert!(worst < 1e-11, "anti_windup {}: {worst:.2e}", p.anti_windup);
+            assert!(
+                worst_sw < 1e-8,
+                "anti_windup {}: E_sw {worst_sw:.2e}",
+                p.anti_windup
+            );
+        }
+    }
+}
+
+/// T_ref = 0 at standstill from i = 0.2 A with the fast mode set to swing the current
+/// through zero: |i| falls below the 0.1 A threshold for ~0.7 us and comes back, then the
+/// integral tail decays through it after ~88 ms. All three toggles of the switching loss
+/// are located on the exact solution, so E_sw = P_sw (t1 + t3 - t2) to 1e-9 (missing the
+/// dip would leave 1e-5).
+#[test]
+fn a_sub_microsecond_dip_of_the_idle_current_is_located() {
+    let p = mamba();
+    let (s1, s2) = loop_poles(&p);
+    let (c1, c2) = (0.5, -0.3);
+    let i0 = c1 + c2;
+    let di0 = c1 * s1 + c2 * s2;
+    let r = p.phase_resistance();
+    let mut s = State {
+        i_q: i0,
+        // L i' = kp (0 - i) + ki z - R i.
+        z_q: (p.inductance * di0 + (p.kp + r) * i0) / p.ki,
+        ..State::default()
+    };
+    let current = |t: f64| second_order(&p, 0.0, i0, di0, t);
+    let crossing = |mut a: f64, mut b: f64, level: f64| {
+        let above = current(a) > level;
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if (current(m) > level) == above {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let t_zero = crossing(0.0, 1e-4, 0.0);
+    let t1 = crossing(0.0, t_zero, 0.1);
+    let t2 = crossing(t_zero, 1e-4, -0.1);
+    let t3 = crossing(1e-3, 0.2, -0.1);
+    assert!(t2 - t1 < 1e-6 && t2 - t1 > 1e-7, "dip of {} s", t2 - t1);
+    let inp = inputs(0.0, 0.0, 300.0);
+    test_stats::take();
+    assert_eq!(p.step(&mut s, &inp, 0.2), StepOutcome::Continue);
+    let (events, _) = test_stats::take();
+    assert_eq!(events, [Mode::Inside; 3]);
+    let expected = p.p_sw * (t1 + t3 - t2);
+    assert!(
+        rel(s.e_loss_switching, expected, expected) < 1e-9,
+        "{} vs {expected}",
+        s.e_loss_switching
+    );
+    assert!(rel(s.i_q, current(0.2), 1.0) < 1e-12);
+}
