@@ -79,13 +79,13 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="T_ref" valueReference="0" description="Torque request" causality="input" variability="continuous">
-      <Real unit="N.m" start="0"/>
+      <Real unit="N.m" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="w_rotor" valueReference="1" description="Rotor speed" causality="input" variability="continuous">
-      <Real unit="rad/s" displayUnit="rpm" start="0"/>
+      <Real unit="rad/s" displayUnit="rpm" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="v_dc" valueReference="2" description="DC bus voltage (&gt; 0 while stepping)" causality="input" variability="continuous">
-      <Real unit="V" start="151.2"/>
+      <Real unit="V" min="0" max="100000" start="151.2"/>
     </ScalarVariable>
     <ScalarVariable name="T_shaft" valueReference="3" description="Shaft torque to the drivetrain (electromagnetic minus viscous friction)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>

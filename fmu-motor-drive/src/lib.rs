@@ -54,9 +54,18 @@ macro_rules! param {
 }
 
 const VARIABLES: &[V] = &[
-    V::real("T_ref", "N.m", "Torque request", |m| m.u.t_ref).input(|m, v| m.u.t_ref = v),
-    V::real("w_rotor", "rad/s", "Rotor speed", |m| m.u.w_rotor).input(|m, v| m.u.w_rotor = v).display("rpm"),
-    V::real("v_dc", "V", "DC bus voltage (> 0 while stepping)", |m| m.u.v_dc).input(|m, v| m.u.v_dc = v),
+    V::real("T_ref", "N.m", "Torque request", |m| m.u.t_ref).input(|m, v| m.u.t_ref = v)
+        // Plausibility bounds: beyond them a finite input still overflows the physics.
+        .min(-1e5)
+        .max(1e5),
+    V::real("w_rotor", "rad/s", "Rotor speed", |m| m.u.w_rotor).input(|m, v| m.u.w_rotor = v)
+        // Plausibility bounds: beyond them a finite input still overflows the physics.
+        .min(-1e5)
+        .max(1e5).display("rpm"),
+    V::real("v_dc", "V", "DC bus voltage (> 0 while stepping)", |m| m.u.v_dc).input(|m, v| m.u.v_dc = v)
+        // Plausibility bounds: beyond them a finite input still overflows the physics.
+        .min(0.0)
+        .max(1e5),
     V::real("T_shaft", "N.m", "Shaft torque to the drivetrain (electromagnetic minus viscous friction)", |m| m.y.t_shaft)
         .depends_on(&["w_rotor"]),
     V::real("T_em", "N.m", "Electromagnetic torque 1.5 N psi_f i_q", |m| m.y.t_em),

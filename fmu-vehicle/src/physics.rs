@@ -532,11 +532,13 @@ impl Params {
         }
     }
 
-    fn load_term_slope(&self, f_z: f64) -> f64 {
+    /// F_z^beta and its derivative from one power (the Newton loop's hot spot).
+    fn load_term_and_slope(&self, f_z: f64) -> (f64, f64) {
         if f_z > 0.0 {
-            self.rr_beta * f_z.powf(self.rr_beta - 1.0)
+            let p = f_z.powf(self.rr_beta - 1.0);
+            (f_z * p, self.rr_beta * p)
         } else {
-            0.0
+            (0.0, 0.0)
         }
     }
 
@@ -574,10 +576,11 @@ impl Params {
         let dload_da = self.m * self.h / (self.f + self.r);
         for _ in 0..MAX_ACCEL_ITER {
             let (f_zf, f_zr) = self.normal_loads(grade, a);
-            let f_rr = k * (self.load_term(f_zf) + self.load_term(f_zr));
+            let (load_f, slope_f) = self.load_term_and_slope(f_zf);
+            let (load_r, slope_r) = self.load_term_and_slope(f_zr);
+            let f_rr = k * (load_f + load_r);
             let residual = m_eq * a + f_rr - f_ext;
-            let slope =
-                m_eq + k * dload_da * (self.load_term_slope(f_zr) - self.load_term_slope(f_zf));
+            let slope = m_eq + k * dload_da * (slope_r - slope_f);
             // Near wheel lift F_z^beta has an unbounded slope; fall back to a fixed-point step.
             let correction = if slope.is_finite() && slope > 0.5 * m_eq {
                 residual / slope
