@@ -96,8 +96,14 @@ struct Component {
     bool_in_values: Vec<bool>,
 }
 
+/// A Boolean variable resolved to its component and value reference.
+pub struct BooleanProbe {
+    component: usize,
+    vr: u32,
+    name: String,
+}
+
 /// A connection resolved to buffer slots: (from component, from slot, to component, to slot).
-/// The links are sorted by their target, so each component's inputs are one run of them.
 #[derive(Clone, Copy)]
 struct Link {
     from: usize,
@@ -195,15 +201,6 @@ impl Component {
         let mut out = [0.0];
         self.fmu
             .get_real(&[vr], &mut out)
-            .map_err(|e| format!("{}.{var}: {e}", self.name))?;
-        Ok(out[0])
-    }
-
-    fn boolean(&self, var: &str) -> Result<bool, String> {
-        let vr = self.md.vr(var)?;
-        let mut out = [false];
-        self.fmu
-            .get_boolean(&[vr], &mut out)
             .map_err(|e| format!("{}.{var}: {e}", self.name))?;
         Ok(out[0])
     }
@@ -542,8 +539,32 @@ impl System {
     }
 
     pub fn boolean(&self, qualified: &str) -> Result<bool, String> {
+        self.read_boolean(&self.boolean_probe(qualified)?)
+    }
+
+    /// Resolves `instance.variable` (Boolean) once, for a value read at every step.
+    pub fn boolean_probe(&self, qualified: &str) -> Result<BooleanProbe, String> {
         let (inst, var) = split_name(qualified)?;
-        self.component(inst)?.boolean(var)
+        let component = self
+            .components
+            .iter()
+            .position(|c| c.name == inst)
+            .ok_or_else(|| format!("the system has no instance '{inst}'"))?;
+        let vr = self.components[component].md.vr(var)?;
+        Ok(BooleanProbe {
+            component,
+            vr,
+            name: qualified.to_string(),
+        })
+    }
+
+    pub fn read_boolean(&self, probe: &BooleanProbe) -> Result<bool, String> {
+        let mut out = [false];
+        self.components[probe.component]
+            .fmu
+            .get_boolean(&[probe.vr], &mut out)
+            .map_err(|e| format!("{}: {e}", probe.name))?;
+        Ok(out[0])
     }
 
     pub fn instance_names(&self) -> Vec<String> {
@@ -879,6 +900,7 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
     let mut next_sample = 0.0;
     let mut last_progress = Instant::now();
     let terminal = opts.progress && std::io::stderr().is_terminal();
+    let finished = system.boolean_probe("driver.finished")?;
     let mut fmu_stop = None;
     let mut k: u64 = 0;
     loop {
@@ -890,7 +912,7 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
             rows.push(row);
             next_sample += 1.0;
         }
-        if system.boolean("driver.finished")? || system.time >= opts.max_time {
+        if system.read_boolean(&finished)? || system.time >= opts.max_time {
             break;
         }
         if let Some(t) = system.step(h)? {

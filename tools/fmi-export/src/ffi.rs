@@ -11,7 +11,7 @@ use crate::instance::{Category, Instance, LogSink, Status, STATUS};
 use crate::model::Model;
 use crate::{documentation, model_description, resource};
 use fmi_sys::fmi2::*;
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Marks a live instance; cleared when it is freed, so a stale or foreign pointer is refused
@@ -716,8 +716,6 @@ pub unsafe fn write_documentation<M: Model>(buffer: *mut c_char, capacity: usize
         _ => 0,
     }
 }
-
-pub type Void = c_void;
 
 /// Exports the 34 functions of fmi2Functions.h (common and co-simulation) for model type `$m`,
 /// plus the two packaging helpers. The only FFI an FMU crate contains is this one line.
