@@ -170,12 +170,6 @@ def test_energy_balance(native, custom_sets, procedure):
         assert s["driving_time_s"] == pytest.approx(380.0, abs=H)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: the range at 0.1 s is 0.9 % above the range at 0.025 s and does not settle at finer "
-    "steps either; the driver's derivative term (T_f = 0.01 s) makes the closed loop depend on the "
-    "communication step (with Kd = 0 it converges). Open in the system issue; strict, so a fix shows.",
-)
 def test_convergence(native):
     """Range at the default step within 0.2 % of the range at a quarter of it (city to depletion)."""
     runs = [(H, native.get("city", H)), (H / 4, native.get("city", H / 4))]
@@ -205,6 +199,17 @@ def test_regeneration_only_below_soc_regen(native):
     assert np.any(t_ref[low] < 0.0), "no regeneration below SOC_regen"
     # the motors follow the request (both paths)
     assert np.any(tr["T_shaft_1"][low] < 0.0) and np.any(tr["T_shaft_2"][low] < 0.0)
+    # A stopped car (v = 0 held, v_ref 0 on both sides of the sample) asks for nothing: no
+    # regenerative torque at zero speed, whatever the SOC (the driver rests its PID).
+    v, v_ref = tr["v"], tr["v_ref"]
+    stopped = np.zeros_like(v, dtype=bool)
+    stopped[1:-1] = (v[1:-1] == 0.0) & (v_ref[:-2] == 0.0) & (v_ref[1:-1] == 0.0) & (v_ref[2:] == 0.0)
+    assert (stopped & low).sum() > 100, "the run must stop below SOC_regen"
+    # 1e-9 N m, not 0: a speed input of rounding size just before a stop (seen: 1.7e-320 m/s)
+    # gives a request of that size, still a million times below any torque that matters.
+    assert np.all(np.abs(t_ref[stopped]) <= 1e-9) and np.all(t_brake[stopped] <= 1e-9), (
+        f"torque at a stop: T_ref {t_ref[stopped].min()}..{t_ref[stopped].max()}"
+    )
 
 
 def css_e_start(trace: dict, css_speed: float) -> float:

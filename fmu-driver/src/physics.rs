@@ -402,6 +402,19 @@ pub fn limit_torque(request: f64, v: f64, soc: f64, soc_regen: f64, brake_gain: 
     }
 }
 
+/// The car stands and the reference stays at 0 on this piece: the PID is at rest (integral
+/// and filter 0, request 0).
+///
+/// Why: the vehicle holds a stopped car at exactly v = 0, so the error is 0 and an integral
+/// wound negative while braking would stay frozen, asking the motors for a regenerative
+/// torque at zero speed for the whole stop: pure copper and switching loss, and a value
+/// that depends on the step with which the stop was reached. In the original the car
+/// rocks about v = 0 instead (the limiter gives no torque for v < 0) and that sliding
+/// motion unwinds the integral to a zero request; resting the PID is that limit.
+fn parked(r: &Reference, v: f64) -> bool {
+    v <= 0.0 && r.speed == 0.0 && r.slope == 0.0
+}
+
 /// `x` limited to `[lo, hi]`; unlike `f64::clamp` it cannot panic on bad bounds.
 fn bounded(x: f64, lo: f64, hi: f64) -> f64 {
     x.max(lo).min(hi)
@@ -495,8 +508,12 @@ impl Driver {
         let p = &self.params;
         let r = self.reference(state);
         let error = r.speed - inputs.v;
-        let derivative = (error - self.sampled_filter(state, inputs.v)) / p.t_f;
-        let unsaturated = p.kp * error + p.ki * state.integral + p.kd * derivative;
+        let unsaturated = if parked(&r, inputs.v) {
+            0.0
+        } else {
+            let derivative = (error - self.sampled_filter(state, inputs.v)) / p.t_f;
+            p.kp * error + p.ki * state.integral + p.kd * derivative
+        };
         let request = bounded(unsaturated, -p.t_gen_max, p.t_max);
         let (t_ref, t_brake) = if state.finished.is_some() {
             // Done: no traction, stop with the friction brake and hold.
@@ -652,7 +669,12 @@ impl Driver {
             }
         }
 
-        self.integrate_pid(state, inputs.v, r.speed, r.slope, tau);
+        if parked(&r, inputs.v) {
+            state.integral = 0.0;
+            state.filter = 0.0;
+        } else {
+            self.integrate_pid(state, inputs.v, r.speed, r.slope, tau);
+        }
         state.distance += inputs.v * tau;
         state.time = if tau >= remaining {
             t_end
@@ -920,6 +942,62 @@ mod tests {
                 "request {request}, v {v}, soc {soc}"
             );
         }
+    }
+
+    /// A stop reached with a wound integral: the car stands (v = 0) and v_ref stays 0 from
+    /// t = 2 s. While braking the integral is negative (the request regenerates); once
+    /// stopped the request is exactly 0 (no regenerative torque at zero speed, no brake
+    /// needed) and the integral rests at 0, so the start at t = 4 s begins from rest. A car
+    /// still rolling at v_ref = 0 is not parked: it keeps being braked.
+    #[test]
+    fn a_stopped_car_rests_the_pid() {
+        let d = custom_driver(Params::default(), "time_s,speed_mps\n0,2\n2,0\n4,0\n5,1\n");
+        let mut state = d.initial_state(0.0);
+        // Braking: the car is ahead of the falling reference.
+        for k in 0..20 {
+            let v = 2.0 - 0.1 * k as f64 + 0.3;
+            assert_eq!(
+                d.step(&mut state, &inputs(v, 0.5), 0.1),
+                StepOutcome::Continue
+            );
+        }
+        assert!(
+            state.integral < -0.1,
+            "wound while braking: {}",
+            state.integral
+        );
+        // Still rolling at v_ref = 0: braked (regeneration below soc_regen).
+        let rolling = d.outputs(&state, &inputs(0.4, 0.5));
+        assert!(rolling.t_ref < 0.0, "rolling car braked: {rolling:?}");
+        // Stopped: nothing asked, and the integral rests.
+        let stopped = d.outputs(&state, &inputs(0.0, 0.5));
+        assert_eq!(
+            (stopped.t_ref, stopped.t_brake, stopped.t_request),
+            (0.0, 0.0, 0.0)
+        );
+        for _ in 0..19 {
+            assert_eq!(
+                d.step(&mut state, &inputs(0.0, 0.5), 0.1),
+                StepOutcome::Continue
+            );
+            assert_eq!(d.outputs(&state, &inputs(0.0, 0.5)).t_ref, 0.0);
+        }
+        assert_eq!((state.integral, state.filter), (0.0, 0.0));
+        // The reference rises at t = 4 s: the PID acts again, from rest (a drive request).
+        assert_eq!(
+            d.step(&mut state, &inputs(0.0, 0.5), 0.1),
+            StepOutcome::Continue
+        );
+        for _ in 0..5 {
+            assert_eq!(
+                d.step(&mut state, &inputs(0.0, 0.5), 0.1),
+                StepOutcome::Continue
+            );
+        }
+        // At t = 4.5 s: e = 0.5 m/s, I = 0.125 m, the filtered slope ~1 m/s^2:
+        // 200 0.5 + 100 0.125 + 25 ~1 = ~137 N m (a wound integral would still hold it < 0).
+        let start = d.outputs(&state, &inputs(0.0, 0.5));
+        assert!((start.t_ref - 137.0).abs() < 5.0, "moves off: {start:?}");
     }
 
     /// The exact piecewise integration against the closed form for a ramp reference and
