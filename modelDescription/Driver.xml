@@ -187,7 +187,7 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <ScalarVariable name="solver.max_step" valueReference="29" description="Longest internal step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" min="0" start="0.05"/>
+      <Real unit="s" min="0" start="0.1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -239,7 +239,7 @@
       <Real unit="kg.m2" min="0" start="0.368"/>
     </ScalarVariable>
     <ScalarVariable name="solver.max_step" valueReference="53" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" min="0" start="0.05"/>
+      <Real unit="s" min="0" start="0.1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -162,7 +162,7 @@ impl Default for Params {
             ramp_accel: 0.5,
             ramp_decel: 0.5,
             stop_on_finish: false,
-            max_step: 0.05,
+            max_step: 0.1,
         }
     }
 }

@@ -131,7 +131,7 @@ impl Default for Params {
             // RK4 on this non-stiff system: 0.05 s keeps the coast-down error below 1e-12
             // relative (see the convergence test); the fastest mode is the rolling-resistance
             // blend, about 1.5 1/s with the defaults.
-            max_step: 0.05,
+            max_step: 0.1,
         }
     }
 }

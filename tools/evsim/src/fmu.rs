@@ -404,28 +404,50 @@ impl Instance {
 
     pub fn get_boolean(&self, vrs: &[u32], out: &mut [bool]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), out.len());
-        let mut raw = vec![0 as c_int; vrs.len()];
-        let s = unsafe {
-            call(self.lib.api.get_boolean)(
-                self.component,
-                vrs.as_ptr(),
-                vrs.len(),
-                raw.as_mut_ptr(),
-            )
-        };
-        for (o, r) in out.iter_mut().zip(raw) {
-            *o = r != 0;
+        // Read every step (driver.finished, battery.depleted): in chunks through a stack
+        // buffer, not a Vec per call.
+        let mut raw = [0 as c_int; 16];
+        let mut status = OK;
+        for (vrs, out) in vrs.chunks(raw.len()).zip(out.chunks_mut(raw.len())) {
+            let raw = &mut raw[..vrs.len()];
+            // SAFETY: a live component; vrs and raw have vrs.len() elements.
+            let s = unsafe {
+                call(self.lib.api.get_boolean)(
+                    self.component,
+                    vrs.as_ptr(),
+                    vrs.len(),
+                    raw.as_mut_ptr(),
+                )
+            };
+            status = self.check("fmi2GetBoolean", s)?.max(status);
+            for (o, r) in out.iter_mut().zip(raw.iter()) {
+                *o = *r != 0;
+            }
         }
-        self.check("fmi2GetBoolean", s)
+        Ok(status)
     }
 
     pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), values.len());
-        let raw: Vec<c_int> = values.iter().map(|&b| b as c_int).collect();
-        let s = unsafe {
-            call(self.lib.api.set_boolean)(self.component, vrs.as_ptr(), vrs.len(), raw.as_ptr())
-        };
-        self.check("fmi2SetBoolean", s)
+        let mut raw = [0 as c_int; 16];
+        let mut status = OK;
+        for (vrs, values) in vrs.chunks(raw.len()).zip(values.chunks(raw.len())) {
+            let raw = &mut raw[..vrs.len()];
+            for (r, &b) in raw.iter_mut().zip(values) {
+                *r = b as c_int;
+            }
+            // SAFETY: a live component; vrs and raw have vrs.len() elements.
+            let s = unsafe {
+                call(self.lib.api.set_boolean)(
+                    self.component,
+                    vrs.as_ptr(),
+                    vrs.len(),
+                    raw.as_ptr(),
+                )
+            };
+            status = self.check("fmi2SetBoolean", s)?.max(status);
+        }
+        Ok(status)
     }
 
     pub fn get_string(&self, vr: u32) -> Result<String, CallError> {

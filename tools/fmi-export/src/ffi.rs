@@ -320,6 +320,9 @@ pub unsafe fn get_integer<M: Model>(
     )
 }
 
+/// Booleans are converted between fmi2Boolean and bool through a stack buffer of this size.
+const BOOL_CHUNK: usize = 16;
+
 pub unsafe fn get_boolean<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
@@ -332,14 +335,26 @@ pub unsafe fn get_boolean<M: Model>(
         n,
         !vr.is_null() && !value.is_null(),
         |inst| {
-            let mut flags = vec![false; n];
-            let status = inst.get_boolean(slice(vr, n), &mut flags);
-            if status == Status::Ok {
-                for (out, flag) in slice_mut(value, n).iter_mut().zip(flags) {
-                    *out = flag as c_int;
+            // Through a stack buffer in chunks: masters read Booleans every step.
+            if n == 0 {
+                return inst.get_boolean(&[], &mut []); // still checks the state
+            }
+            let mut flags = [false; BOOL_CHUNK];
+            let out = slice_mut(value, n);
+            for (vrs, out) in slice(vr, n)
+                .chunks(BOOL_CHUNK)
+                .zip(out.chunks_mut(BOOL_CHUNK))
+            {
+                let flags = &mut flags[..vrs.len()];
+                let status = inst.get_boolean(vrs, flags);
+                if status != Status::Ok {
+                    return status;
+                }
+                for (out, flag) in out.iter_mut().zip(flags.iter()) {
+                    *out = *flag as c_int;
                 }
             }
-            status
+            Status::Ok
         },
     )
 }
@@ -409,8 +424,16 @@ pub unsafe fn set_boolean<M: Model>(
         n,
         !vr.is_null() && !value.is_null(),
         |inst| {
-            let flags: Vec<bool> = slice(value, n).iter().map(|&b| b != 0).collect();
-            inst.set_boolean(slice(vr, n), &flags)
+            if n > BOOL_CHUNK {
+                // Rare: keep the call all-or-nothing (a refused value changes nothing).
+                let flags: Vec<bool> = slice(value, n).iter().map(|&b| b != 0).collect();
+                return inst.set_boolean(slice(vr, n), &flags);
+            }
+            let mut flags = [false; BOOL_CHUNK];
+            for (flag, &b) in flags.iter_mut().zip(slice(value, n)) {
+                *flag = b != 0;
+            }
+            inst.set_boolean(slice(vr, n), &flags[..n])
         },
     )
 }

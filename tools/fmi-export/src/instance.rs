@@ -577,7 +577,8 @@ impl<M: Model> Instance<M> {
             return s;
         }
         let vars = M::variables();
-        let mut targets = Vec::with_capacity(vrs.len());
+        // Two passes over the value references (the lookup is an index) instead of a list
+        // of targets: a set is made every step, and this keeps it free of allocation.
         for (vr, value) in vrs.iter().zip(values) {
             let i = match self.lookup(call, base, *vr) {
                 Ok(i) => i,
@@ -602,12 +603,14 @@ impl<M: Model> Instance<M> {
             if let Err(msg) = check(&var.access, var.name, *value) {
                 return self.error(&format!("{call}: {msg}"));
             }
-            targets.push(i);
         }
         let mut parameter_changed = false;
-        for (&i, value) in targets.iter().zip(values) {
-            write(&vars[i].access, &mut self.s.model, *value);
-            parameter_changed |= vars[i].causality == Causality::Parameter;
+        for (vr, value) in vrs.iter().zip(values) {
+            // Every reference was found in the first pass.
+            if let Some(&i) = self.index.of(base).get(*vr as usize) {
+                write(&vars[i].access, &mut self.s.model, *value);
+                parameter_changed |= vars[i].causality == Causality::Parameter;
+            }
         }
         if parameter_changed {
             self.s.needs_init = true;

@@ -400,11 +400,6 @@ pub fn check_real_range(
     if !value.is_finite() {
         return Err(format!("{name} = {value} is not a finite number"));
     }
-    let unit = if unit == "1" || unit.is_empty() {
-        String::new()
-    } else {
-        format!(" {unit}")
-    };
     let low_ok = match min {
         Bound::None => true,
         Bound::Inclusive(lo) => value >= lo,
@@ -416,8 +411,13 @@ pub fn check_real_range(
         Bound::Exclusive(hi) => value < hi,
     };
     if low_ok && high_ok {
-        return Ok(());
+        return Ok(()); // the hot path: called for every value set, so nothing allocated
     }
+    let unit = if unit == "1" || unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
     let lower = match min {
         Bound::None => None,
         Bound::Inclusive(lo) => Some(format!(">= {lo}{unit}")),
