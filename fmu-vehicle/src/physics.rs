@@ -30,6 +30,66 @@ use serde::{Deserialize, Serialize};
 /// Gravitational acceleration, m/s^2 (model.md convention).
 pub const GRAVITY: f64 = 9.81;
 
+/// Where the weight transfer is within this fraction of each axle's static load, the load
+/// term comes from its binomial series instead of `powf` (the vehicle's hot spot: the
+/// implicit acceleration needs F_z^beta at every Newton iteration of every RK4 stage).
+/// For the Mamba that covers |a| <= 1.4 m/s^2 on the flat.
+const BINOMIAL_RANGE: f64 = 0.05;
+/// Terms of the series: the first one left out is below |C(beta, 12)| 0.05^12 ~ 1e-18 of
+/// the value, under rounding.
+const BINOMIAL_TERMS: usize = 12;
+
+/// The rolling resistance's load term F_zf^beta + F_zr^beta as a function of the
+/// acceleration at one grade: the axle loads are linear in a (weight transfer), so around
+/// the static loads F0 (a = 0) each term is F0^beta (1 + x)^beta with x = -/+ c a / F0, and
+/// the sum is one polynomial in a. Built once per internal step (the grade is held).
+pub struct AxleLoads {
+    grade: f64,
+    /// Coefficients of the load term in powers of a, and the |a| up to which they hold.
+    poly: [f64; BINOMIAL_TERMS],
+    a_max: f64,
+}
+
+impl AxleLoads {
+    pub fn new(p: &Params, grade: f64) -> AxleLoads {
+        let (f0, r0) = p.normal_loads(grade, 0.0);
+        let transfer = p.m * p.h / (p.f + p.r);
+        let mut poly = [0.0; BINOMIAL_TERMS];
+        let a_max = if f0 > 0.0 && r0 > 0.0 && transfer > 0.0 {
+            let (mut term_f, mut term_r) = (p.load_term(f0), p.load_term(r0));
+            let (ratio_f, ratio_r) = (-transfer / f0, transfer / r0);
+            let mut binomial = 1.0;
+            for (n, q) in poly.iter_mut().enumerate() {
+                *q = binomial * (term_f + term_r);
+                binomial *= (p.rr_beta - n as f64) / (n + 1) as f64;
+                term_f *= ratio_f;
+                term_r *= ratio_r;
+            }
+            BINOMIAL_RANGE * f0.min(r0) / transfer
+        } else {
+            0.0 // wheel lift or no transfer: powf throughout
+        };
+        AxleLoads { grade, poly, a_max }
+    }
+
+    /// F_zf^beta + F_zr^beta at acceleration a, and its derivative with respect to a.
+    pub fn load_terms(&self, p: &Params, a: f64) -> (f64, f64) {
+        if a.abs() < self.a_max {
+            let (mut value, mut slope) = (0.0, 0.0);
+            for q in self.poly.iter().rev() {
+                slope = slope * a + value; // Horner for the derivative alongside the value
+                value = value * a + q;
+            }
+            return (value, slope);
+        }
+        let (f_zf, f_zr) = p.normal_loads(self.grade, a);
+        let (load_f, slope_f) = p.load_term_and_slope(f_zf);
+        let (load_r, slope_r) = p.load_term_and_slope(f_zr);
+        let dload_da = p.m * p.h / (p.f + p.r);
+        (load_f + load_r, dload_da * (slope_r - slope_f))
+    }
+}
+
 /// All parameters, SI units. Field docs give the interface name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Params {
@@ -566,21 +626,17 @@ impl Params {
 
     /// Solves m_eq a + F_rr(v, F_z(a)) = f_ext for a (F_rr depends on a through the
     /// weight transfer and F_z^beta) by Newton's method.
-    fn solve_acceleration(&self, v: f64, grade: f64, f_ext: f64) -> Result<f64, String> {
+    fn solve_acceleration(&self, v: f64, loads: &AxleLoads, f_ext: f64) -> Result<f64, String> {
         let m_eq = self.m_eq();
         let k = self.rr_speed_factor(v);
         let mut a = f_ext / m_eq;
         if k == 0.0 {
             return Ok(a);
         }
-        let dload_da = self.m * self.h / (self.f + self.r);
         for _ in 0..MAX_ACCEL_ITER {
-            let (f_zf, f_zr) = self.normal_loads(grade, a);
-            let (load_f, slope_f) = self.load_term_and_slope(f_zf);
-            let (load_r, slope_r) = self.load_term_and_slope(f_zr);
-            let f_rr = k * (load_f + load_r);
-            let residual = m_eq * a + f_rr - f_ext;
-            let slope = m_eq + k * dload_da * (slope_r - slope_f);
+            let (load, dload_da) = loads.load_terms(self, a);
+            let residual = m_eq * a + k * load - f_ext;
+            let slope = m_eq + k * dload_da;
             // Near wheel lift F_z^beta has an unbounded slope; fall back to a fixed-point step.
             let correction = if slope.is_finite() && slope > 0.5 * m_eq {
                 residual / slope
@@ -597,13 +653,24 @@ impl Params {
         }
         Err(format!(
             "the implicit acceleration (rolling resistance depends on it through the normal \
-             loads) did not converge at v = {v} m/s, grade = {grade} rad, net force {f_ext} N"
+             loads) did not converge at v = {v} m/s, grade = {} rad, net force {f_ext} N",
+            loads.grade
         ))
     }
 
     /// Forces while moving forward at speed v (also used at v = 0 when the car moves off,
     /// and at RK4 stages just below 0 near a stop): the brake opposes forward motion.
     pub fn moving_forces(&self, v: f64, inputs: &Inputs) -> Result<Forces, String> {
+        self.moving_forces_with(v, inputs, &AxleLoads::new(self, inputs.grade))
+    }
+
+    /// [`Self::moving_forces`] with the load term prepared for `inputs.grade`.
+    fn moving_forces_with(
+        &self,
+        v: f64,
+        inputs: &Inputs,
+        loads: &AxleLoads,
+    ) -> Result<Forces, String> {
         let omega = self.motor_speed(v);
         let mut t_wheel = 0.0;
         let mut p_shaft = 0.0;
@@ -617,11 +684,11 @@ impl Params {
         let f_aero = self.aero_drag(v);
         let f_grade = self.grade_force(inputs.grade);
         let f_ext = t_wheel / self.r_wheel - f_brake - f_aero - f_grade;
-        let a = self.solve_acceleration(v, inputs.grade, f_ext)?;
+        let a = self.solve_acceleration(v, loads, f_ext)?;
         let (f_zf, f_zr) = self.normal_loads(inputs.grade, a);
         Ok(Forces {
             a,
-            f_rr: self.rolling_resistance(v, f_zf, f_zr),
+            f_rr: self.rr_speed_factor(v) * loads.load_terms(self, a).0,
             f_aero,
             f_grade,
             f_zf,
@@ -694,8 +761,8 @@ impl Params {
         0.5 * self.m_eq() * v * v
     }
 
-    fn rates(&self, v: f64, inputs: &Inputs) -> Result<Y, String> {
-        let fo = self.moving_forces(v, inputs)?;
+    fn rates(&self, v: f64, inputs: &Inputs, loads: &AxleLoads) -> Result<Y, String> {
+        let fo = self.moving_forces_with(v, inputs, loads)?;
         Ok([
             fo.a,
             v,
@@ -709,11 +776,11 @@ impl Params {
     }
 
     /// One classic RK4 step of length h of the moving dynamics. The rates depend on v only.
-    fn rk4(&self, y0: &Y, inputs: &Inputs, h: f64) -> Result<Y, String> {
-        let k1 = self.rates(y0[V], inputs)?;
-        let k2 = self.rates(y0[V] + 0.5 * h * k1[V], inputs)?;
-        let k3 = self.rates(y0[V] + 0.5 * h * k2[V], inputs)?;
-        let k4 = self.rates(y0[V] + h * k3[V], inputs)?;
+    fn rk4(&self, y0: &Y, inputs: &Inputs, loads: &AxleLoads, h: f64) -> Result<Y, String> {
+        let k1 = self.rates(y0[V], inputs, loads)?;
+        let k2 = self.rates(y0[V] + 0.5 * h * k1[V], inputs, loads)?;
+        let k3 = self.rates(y0[V] + 0.5 * h * k2[V], inputs, loads)?;
+        let k4 = self.rates(y0[V] + h * k3[V], inputs, loads)?;
         let mut y = *y0;
         for ((((yi, a), b), c), d) in y.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
             *yi += h / 6.0 * (a + 2.0 * b + 2.0 * c + d);
@@ -731,6 +798,7 @@ impl Params {
         h_end: f64,
         target: f64,
         inputs: &Inputs,
+        loads: &AxleLoads,
     ) -> Result<(f64, Y), String> {
         let (mut lo, mut g_lo) = (0.0, y0[V] - target);
         let (mut hi, mut g_hi) = (h_end, y_end[V] - target);
@@ -741,7 +809,7 @@ impl Params {
             if !(h > lo && h < hi) {
                 h = 0.5 * (lo + hi);
             }
-            let y = self.rk4(y0, inputs, h)?;
+            let y = self.rk4(y0, inputs, loads, h)?;
             let g = y[V] - target;
             if g.abs() <= g_tol || hi - lo <= 1e-15 * h_end {
                 return Ok((h, y));
@@ -762,7 +830,7 @@ impl Params {
         }
         // Not reached in practice (the bracket shrinks to rounding first).
         let h = 0.5 * (lo + hi);
-        Ok((h, self.rk4(y0, inputs, h)?))
+        Ok((h, self.rk4(y0, inputs, loads, h)?))
     }
 
     /// One internal step of length dt <= max_step with the inputs held. The step is cut
@@ -771,6 +839,7 @@ impl Params {
     /// pieces.
     fn internal_step(&self, state: &mut State, inputs: &Inputs, dt: f64) -> Result<(), String> {
         let v_blend = self.rr_v_blend;
+        let loads = AxleLoads::new(self, inputs.grade);
         let mut y = state.pack();
         let mut remaining = dt;
         for _ in 0..4 {
@@ -780,18 +849,19 @@ impl Params {
                     break; // held for the rest of the step: only time advances
                 }
             }
-            let y_end = self.rk4(&y, inputs, remaining)?;
+            let y_end = self.rk4(&y, inputs, &loads, remaining)?;
             let crosses_blend =
                 (y[V] > v_blend && y_end[V] < v_blend) || (y[V] < v_blend && y_end[V] > v_blend);
             if crosses_blend {
-                let (h, y_cross) = self.locate_speed(&y, &y_end, remaining, v_blend, inputs)?;
+                let (h, y_cross) =
+                    self.locate_speed(&y, &y_end, remaining, v_blend, inputs, &loads)?;
                 y = y_cross;
                 y[V] = v_blend; // exact, so the next piece does not see the crossing again
                 remaining -= h;
             } else if y_end[V] < 0.0 && y[V] > 0.0 {
                 // Stopped. The net force just before the stop was backward, so by continuity
                 // the car is held for the rest of the step.
-                let (_, y_stop) = self.locate_speed(&y, &y_end, remaining, 0.0, inputs)?;
+                let (_, y_stop) = self.locate_speed(&y, &y_end, remaining, 0.0, inputs, &loads)?;
                 y = y_stop;
                 y[V] = 0.0;
                 break;

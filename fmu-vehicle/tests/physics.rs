@@ -615,3 +615,41 @@ fn validate_accepts_the_mamba_and_refuses_bad_values() {
     };
     assert_eq!(ok.validate(), Ok(()));
 }
+
+/// The load term F_zf^beta + F_zr^beta that the implicit acceleration solves with, from the
+/// binomial series around the static loads, against `powf` of the loads themselves: within
+/// 4 ulp-scale (1e-15 relative) for accelerations whose weight transfer stays inside the
+/// series' 5 % (here |a| <= 1.3 m/s^2) and beyond it (where `powf` takes over), on three
+/// grades; the slope against the analytic derivative beta F^(beta-1) dF/da, 1e-14 of the
+/// size of its two terms.
+#[test]
+fn series_load_term_matches_powf() {
+    let p = Params::default();
+    let transfer = p.m * p.h / (p.f + p.r);
+    let mut worst: f64 = 0.0;
+    for grade in [0.0, 0.06, -0.06] {
+        let loads = fmu_vehicle::physics::AxleLoads::new(&p, grade);
+        for i in -60..=60 {
+            let a = i as f64 * 0.05;
+            let (f_zf, f_zr) = p.normal_loads(grade, a);
+            let truth = f_zf.powf(p.rr_beta) + f_zr.powf(p.rr_beta);
+            let slope_truth =
+                transfer * p.rr_beta * (f_zr.powf(p.rr_beta - 1.0) - f_zf.powf(p.rr_beta - 1.0));
+            let (load, slope) = loads.load_terms(&p, a);
+            worst = worst.max(rel_err(load, truth));
+            assert!(
+                rel_err(load, truth) < 1e-15,
+                "a = {a}, grade {grade}: {load} vs {truth}"
+            );
+            // The slope is a difference of two terms of ~60 N per m/s^2 that nearly cancel:
+            // measure its error against their size.
+            let scale =
+                transfer * p.rr_beta * (f_zr.powf(p.rr_beta - 1.0) + f_zf.powf(p.rr_beta - 1.0));
+            assert!(
+                (slope - slope_truth).abs() <= 1e-14 * scale,
+                "slope at a = {a}: {slope} vs {slope_truth}"
+            );
+        }
+    }
+    println!("worst relative difference to powf: {worst:e}");
+}
