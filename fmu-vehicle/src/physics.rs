@@ -48,6 +48,8 @@ pub struct AxleLoads {
     /// Coefficients of the load term in powers of a, and the |a| up to which they hold.
     poly: [f64; BINOMIAL_TERMS],
     a_max: f64,
+    /// P^alpha of the tyre pressure.
+    pressure_factor: f64,
 }
 
 impl AxleLoads {
@@ -69,7 +71,21 @@ impl AxleLoads {
         } else {
             0.0 // wheel lift or no transfer: powf throughout
         };
-        AxleLoads { grade, poly, a_max }
+        AxleLoads {
+            grade,
+            poly,
+            a_max,
+            pressure_factor: p.pressure_factor(),
+        }
+    }
+
+    /// The load term at a = 0.
+    fn static_load_term(&self, p: &Params) -> f64 {
+        if self.a_max > 0.0 {
+            self.poly[0]
+        } else {
+            self.load_terms(p, 0.0).0
+        }
     }
 
     /// F_zf^beta + F_zr^beta at acceleration a, and its derivative with respect to a.
@@ -578,8 +594,13 @@ impl Params {
 
     /// P^alpha (a + b v + c v^2) times the blend: the per-axle factor in front of F_z^beta.
     fn rr_speed_factor(&self, v: f64) -> f64 {
+        self.rr_speed_factor_at(v, self.pressure_factor())
+    }
+
+    /// [`Self::rr_speed_factor`] with P^alpha given (a constant, kept by [`AxleLoads`]).
+    fn rr_speed_factor_at(&self, v: f64, pressure_factor: f64) -> f64 {
         let v_kmh = 3.6 * v;
-        self.pressure_factor()
+        pressure_factor
             * (self.rr_a + self.rr_b * v_kmh + self.rr_c * v_kmh * v_kmh)
             * self.rr_blend(v)
     }
@@ -625,17 +646,26 @@ impl Params {
     }
 
     /// Solves m_eq a + F_rr(v, F_z(a)) = f_ext for a (F_rr depends on a through the
-    /// weight transfer and F_z^beta) by Newton's method.
-    fn solve_acceleration(&self, v: f64, loads: &AxleLoads, f_ext: f64) -> Result<f64, String> {
+    /// weight transfer and F_z^beta) by Newton's method. Returns a and F_rr at the last
+    /// iterate (within 1e-12 (1 + |a|) of a, so F_rr within ~1e-15 of its value at a).
+    fn solve_acceleration(
+        &self,
+        v: f64,
+        loads: &AxleLoads,
+        f_ext: f64,
+    ) -> Result<(f64, f64), String> {
         let m_eq = self.m_eq();
-        let k = self.rr_speed_factor(v);
-        let mut a = f_ext / m_eq;
+        let k = self.rr_speed_factor_at(v, loads.pressure_factor);
         if k == 0.0 {
-            return Ok(a);
+            return Ok((f_ext / m_eq, 0.0));
         }
+        // Start from the static loads' resistance: the weight transfer changes it by under
+        // 1e-3, so Newton needs about two iterations.
+        let mut a = (f_ext - k * loads.static_load_term(self)) / m_eq;
         for _ in 0..MAX_ACCEL_ITER {
             let (load, dload_da) = loads.load_terms(self, a);
-            let residual = m_eq * a + k * load - f_ext;
+            let f_rr = k * load;
+            let residual = m_eq * a + f_rr - f_ext;
             let slope = m_eq + k * dload_da;
             // Near wheel lift F_z^beta has an unbounded slope; fall back to a fixed-point step.
             let correction = if slope.is_finite() && slope > 0.5 * m_eq {
@@ -648,7 +678,7 @@ impl Params {
                 break;
             }
             if correction.abs() <= 1e-12 * (1.0 + a.abs()) {
-                return Ok(a);
+                return Ok((a, f_rr));
             }
         }
         Err(format!(
@@ -684,11 +714,11 @@ impl Params {
         let f_aero = self.aero_drag(v);
         let f_grade = self.grade_force(inputs.grade);
         let f_ext = t_wheel / self.r_wheel - f_brake - f_aero - f_grade;
-        let a = self.solve_acceleration(v, loads, f_ext)?;
+        let (a, f_rr) = self.solve_acceleration(v, loads, f_ext)?;
         let (f_zf, f_zr) = self.normal_loads(inputs.grade, a);
         Ok(Forces {
             a,
-            f_rr: self.rr_speed_factor(v) * loads.load_terms(self, a).0,
+            f_rr,
             f_aero,
             f_grade,
             f_zf,
