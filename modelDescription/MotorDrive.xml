@@ -204,6 +204,9 @@
     <ScalarVariable name="anti_windup" valueReference="1" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
+    <ScalarVariable name="sw.loss_in_regen" valueReference="2" description="Count P_sw as a loss also while regenerating (T_ref &lt; 0); false reproduces the original&apos;s sign, a gain" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
     <ScalarVariable name="solver.max_step" valueReference="38" description="Longest internal step (integration is exact and mode switches are located inside any step)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="1"/>
     </ScalarVariable>

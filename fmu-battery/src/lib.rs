@@ -418,6 +418,15 @@ fmi_export::export_fmu!(Battery);
 #[cfg(test)]
 mod tests {
     #[test]
+    fn committed_docs_tables_are_current() {
+        fmi_export::check_committed_docs::<super::Battery>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/battery.md"
+        ))
+        .unwrap();
+    }
+
+    #[test]
     fn committed_model_description_is_current() {
         fmi_export::check_committed_model_description::<super::Battery>(concat!(
             env!("CARGO_MANIFEST_DIR"),

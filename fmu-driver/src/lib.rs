@@ -470,6 +470,15 @@ fmi_export::export_fmu!(DriverFmu);
 #[cfg(test)]
 mod tests {
     #[test]
+    fn committed_docs_tables_are_current() {
+        fmi_export::check_committed_docs::<super::DriverFmu>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/driver.md"
+        ))
+        .unwrap();
+    }
+
+    #[test]
     fn committed_model_description_is_current() {
         fmi_export::check_committed_model_description::<super::DriverFmu>(concat!(
             env!("CARGO_MANIFEST_DIR"),

@@ -86,8 +86,15 @@ impl Drive {
             VoltageLimit::Seed => v_dc,
             VoltageLimit::Svpwm => v_dc / 3f64.sqrt(),
         };
+        // The original's defect, on request: switching counted as a gain while regenerating
+        // (a braking torque request).
+        let p_sw = if !p.sw_loss_in_regen && inputs.t_ref < 0.0 {
+            -p.p_sw
+        } else {
+            p.p_sw
+        };
         let sw_per_amp = if p.sw_v_rated > 0.0 && p.sw_i_rated > 0.0 {
-            Some(p.p_sw * v_dc / (p.sw_v_rated * p.sw_i_rated))
+            Some(p_sw * v_dc / (p.sw_v_rated * p.sw_i_rated))
         } else {
             None
         };
@@ -115,7 +122,7 @@ impl Drive {
             aw: p.anti_windup && p.ki > 0.0,
             always_modulating: inputs.t_ref != 0.0,
             i_threshold: p.sw_i_threshold,
-            p_sw: p.p_sw,
+            p_sw,
             sw_per_amp,
             i_scale,
             eps_v: eps * v_lim,

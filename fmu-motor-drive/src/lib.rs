@@ -130,6 +130,12 @@ const VARIABLES: &[V] = &[
         .display("rpm"),
     V::boolean("anti_windup", "Stop integrating the PI while its voltage is limited", |m| m.p.anti_windup)
         .parameter_boolean(|m, v| m.p.anti_windup = v),
+    V::boolean(
+        "sw.loss_in_regen",
+        "Count P_sw as a loss also while regenerating (T_ref < 0); false reproduces the original's sign, a gain",
+        |m| m.p.sw_loss_in_regen,
+    )
+    .parameter_boolean(|m, v| m.p.sw_loss_in_regen = v),
     param!("solver.max_step", "s", "Longest internal step (integration is exact and mode switches are located inside any step)", max_step)
         .above(0.0),
 ];
@@ -303,6 +309,15 @@ mod fmu_tests {
 
 #[cfg(test)]
 mod model_description_test {
+    #[test]
+    fn committed_docs_tables_are_current() {
+        fmi_export::check_committed_docs::<super::MotorDrive>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/motor-drive.md"
+        ))
+        .unwrap();
+    }
+
     #[test]
     fn committed_model_description_is_current() {
         fmi_export::check_committed_model_description::<super::MotorDrive>(concat!(

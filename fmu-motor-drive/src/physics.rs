@@ -86,6 +86,9 @@ pub struct Params {
     pub voltage_limit: VoltageLimit,
     /// `anti_windup`: conditional integration of the PI while limited.
     pub anti_windup: bool,
+    /// `sw.loss_in_regen`: P_sw is a loss also while regenerating (true); false restores
+    /// the original's sign, which subtracted it while T_ref < 0 (model.md's known defect).
+    pub sw_loss_in_regen: bool,
     /// `solver.max_step`: longest internal step the runtime may request (s).
     pub max_step: f64,
 }
@@ -112,6 +115,7 @@ impl Default for Params {
             t_max: 400.0,
             voltage_limit: VoltageLimit::Seed,
             anti_windup: true,
+            sw_loss_in_regen: true,
             // Accuracy does not depend on the step: the integration is exact and every mode
             // switch inside a step is located (see `modal`), so one internal step per
             // communication step; the general propagator subdivides on its own.
@@ -337,7 +341,7 @@ impl Params {
         let p_sw = if d.modulating(&x) {
             match d.sw_per_amp {
                 Some(k) => k * i2.sqrt(),
-                None => self.p_sw,
+                None => d.p_sw,
             }
         } else {
             0.0

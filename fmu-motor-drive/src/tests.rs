@@ -145,6 +145,35 @@ fn steady_state_matches_closed_form() {
     }
 }
 
+/// `sw.loss_in_regen = false` restores the original's sign: while regenerating (T_ref < 0)
+/// P_sw is subtracted from P_dc and E_loss_switching falls at P_sw; the balance still closes
+/// (1e-12, rounding) with that negative "loss". Motoring is unaffected.
+#[test]
+fn original_switching_sign_on_request() {
+    let p = Params {
+        sw_loss_in_regen: false,
+        ..mamba()
+    };
+    let inp = inputs(-300.0, 100.0, 300.0);
+    let mut s = steady_state(&p, -300.0, 100.0);
+    let s0 = s.clone();
+    run(&p, &mut s, &inp, 0.01, 10);
+    let o = p.outputs(&s, &inp);
+    assert_eq!(o.p_sw, -p.p_sw);
+    assert!(rel(o.p_dc, o.p_ac + o.p_cond - p.p_sw, o.p_dc.abs()) < 1e-14);
+    let dt = s.time - s0.time;
+    let rate = (s.e_loss_switching - s0.e_loss_switching) / dt;
+    assert!(rel(rate, -p.p_sw, p.p_sw) < 1e-9, "{rate}");
+    let (res, scale) = balance(&p, &s0, &s);
+    assert!(res.abs() < 1e-12 * scale, "{res} {scale}");
+    // The default and motoring keep it a loss.
+    assert_eq!(mamba().outputs(&s, &inp).p_sw, p.p_sw);
+    let motoring = inputs(150.0, 50.0, 300.0);
+    let mut m = steady_state(&p, 150.0, 50.0);
+    run(&p, &mut m, &motoring, 0.01, 10);
+    assert_eq!(p.outputs(&m, &motoring).p_sw, p.p_sw);
+}
+
 #[test]
 fn regeneration_draws_negative_dc_current_and_every_loss_is_positive() {
     let p = mamba();

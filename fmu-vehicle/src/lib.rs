@@ -358,6 +358,15 @@ fmi_export::export_fmu!(Vehicle);
 #[cfg(test)]
 mod tests {
     #[test]
+    fn committed_docs_tables_are_current() {
+        fmi_export::check_committed_docs::<super::Vehicle>(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/vehicle.md"
+        ))
+        .unwrap();
+    }
+
+    #[test]
     fn committed_model_description_is_current() {
         fmi_export::check_committed_model_description::<super::Vehicle>(concat!(
             env!("CARGO_MANIFEST_DIR"),

@@ -408,6 +408,7 @@ fn reset_restores_every_start_value() {
         ("T_max", Value::Real(300.0)),
         ("voltage_limit", Value::Integer(2)),
         ("anti_windup", Value::Boolean(false)),
+        ("sw.loss_in_regen", Value::Boolean(false)),
         ("w_rotor.extrapolate", Value::Boolean(false)),
         ("solver.max_step", Value::Real(0.02)),
         ("T_ref", Value::Real(120.0)),

@@ -2,7 +2,8 @@
 //! same declarations as the XML.
 
 use crate::model::Model;
-use crate::variables::{value_reference, Access};
+use crate::units::UNITS;
+use crate::variables::{value_reference, Access, Bound, Causality, Variable};
 use crate::xml::{format_real, start_value};
 
 fn escape(s: &str) -> String {
@@ -101,4 +102,164 @@ td,th{{border:1px solid #ccc;padding:0.2em 0.5em;vertical-align:top}}th{{backgro
         version = escape(info.version),
         notes = info.documentation,
     )
+}
+
+/// The two variable tables of a docs/*.md page, generated from the declarations so that the
+/// pages cannot drift from the XML: `inputs and outputs` (every variable that is not a
+/// parameter) and `parameters`.
+pub fn markdown_tables<M: Model>() -> (String, String) {
+    let start = M::new();
+    let mut io = String::from("| name | causality | unit | meaning |\n|---|---|---|---|\n");
+    let mut params =
+        String::from("| name | unit | start | allowed | meaning |\n|---|---|---|---|---|\n");
+    for v in M::variables() {
+        let meaning = v.description.replace('|', "\\|");
+        if v.causality == Causality::Parameter {
+            params.push_str(&format!(
+                "| `{}` | {} | {} | {} | {meaning} |\n",
+                v.name,
+                markdown_kind(&v.access),
+                markdown_start(v, &start),
+                markdown_allowed(&v.access),
+            ));
+        } else {
+            io.push_str(&format!(
+                "| `{}` | {} | {} | {meaning} |\n",
+                v.name,
+                v.causality.as_str(),
+                markdown_kind(&v.access),
+            ));
+        }
+    }
+    (io, params)
+}
+
+/// The unit of a Real, else the type (an enumeration with its items).
+fn markdown_kind<M>(access: &Access<M>) -> String {
+    match access {
+        Access::Real { unit, .. } => unit.to_string(),
+        Access::Integer { .. } => "Integer".into(),
+        Access::Boolean { .. } => "Boolean".into(),
+        Access::String { .. } => "String".into(),
+        Access::Enumeration { items, .. } => {
+            let names: Vec<&str> = items.iter().map(|it| it.0).collect();
+            format!("enum ({})", names.join(", "))
+        }
+    }
+}
+
+/// Six significant digits, in the XML's number style.
+fn short(v: f64) -> String {
+    let rounded: f64 = format!("{v:.5e}").parse().unwrap_or(v);
+    format_real(rounded)
+}
+
+fn markdown_start<M>(var: &Variable<M>, model: &M) -> String {
+    match &var.access {
+        Access::Real {
+            get,
+            unit,
+            display_unit: Some(display),
+            ..
+        } => {
+            let value = get(model);
+            let factor = UNITS
+                .iter()
+                .find(|u| u.name == *unit)
+                .and_then(|u| u.display.iter().find(|d| d.name == *display))
+                .map(|d| d.factor);
+            match factor {
+                Some(f) if value != 0.0 => {
+                    format!("{} ({} {display})", short(value), short(value * f))
+                }
+                _ => short(value),
+            }
+        }
+        Access::Real { get, .. } => short(get(model)),
+        Access::Enumeration { get, items, .. } => {
+            let k = get(model);
+            match usize::try_from(k - 1).ok().and_then(|i| items.get(i)) {
+                Some(item) => format!("`{}`", item.0),
+                None => k.to_string(),
+            }
+        }
+        Access::String { get, .. } => format!("\"{}\"", get(model)),
+        _ => start_value(var, model),
+    }
+}
+
+/// The range the runtime enforces when the value is set: `> 0`, `[0, 1]`, `(0, 1]`, ...
+fn markdown_allowed<M>(access: &Access<M>) -> String {
+    let (lo, hi) = match access {
+        Access::Real { min, max, .. } => (*min, *max),
+        Access::Integer { min, max, .. } => (
+            min.map_or(Bound::None, |x| Bound::Inclusive(x as f64)),
+            max.map_or(Bound::None, |x| Bound::Inclusive(x as f64)),
+        ),
+        _ => (Bound::None, Bound::None),
+    };
+    match (lo, hi) {
+        (Bound::None, Bound::None) => String::new(),
+        (lo, Bound::None) => match lo {
+            Bound::Inclusive(x) => format!(">= {}", short(x)),
+            _ => format!("> {}", short(lo.value().unwrap_or_default())),
+        },
+        (Bound::None, hi) => match hi {
+            Bound::Inclusive(x) => format!("<= {}", short(x)),
+            _ => format!("< {}", short(hi.value().unwrap_or_default())),
+        },
+        (lo, hi) => format!(
+            "{}{}, {}{}",
+            if matches!(lo, Bound::Inclusive(_)) {
+                "["
+            } else {
+                "("
+            },
+            short(lo.value().unwrap_or_default()),
+            short(hi.value().unwrap_or_default()),
+            if matches!(hi, Bound::Inclusive(_)) {
+                "]"
+            } else {
+                ")"
+            },
+        ),
+    }
+}
+
+const GENERATED_IO: (&str, &str) = (
+    "<!-- generated: inputs and outputs (UPDATE_DOCS=1 cargo test regenerates) -->",
+    "<!-- end of generated inputs and outputs -->",
+);
+const GENERATED_PARAMETERS: (&str, &str) = (
+    "<!-- generated: parameters (UPDATE_DOCS=1 cargo test regenerates) -->",
+    "<!-- end of generated parameters -->",
+);
+
+/// Checks that the variable tables of `page` (a docs/*.md file, between the generated
+/// markers) are the ones the declarations give; with UPDATE_DOCS set, rewrites them first.
+pub fn check_committed_docs<M: Model>(page: &str) -> Result<(), String> {
+    let committed = std::fs::read_to_string(page).map_err(|e| format!("{page}: {e}"))?;
+    let (io, params) = markdown_tables::<M>();
+    let mut text = committed.clone();
+    for ((begin, end), table) in [(GENERATED_IO, io), (GENERATED_PARAMETERS, params)] {
+        let (Some(b), Some(e)) = (text.find(begin), text.find(end)) else {
+            return Err(format!("{page}: no '{begin}' ... '{end}' block"));
+        };
+        let from = b + begin.len();
+        if e < from {
+            return Err(format!("{page}: '{end}' comes before '{begin}'"));
+        }
+        text.replace_range(from..e, &format!("\n{table}"));
+    }
+    if std::env::var_os("UPDATE_DOCS").is_some() {
+        std::fs::write(page, &text).map_err(|e| format!("{page}: {e}"))?;
+        return Ok(());
+    }
+    if text == committed {
+        Ok(())
+    } else {
+        Err(format!(
+            "{page}: the variable tables differ from the declarations; regenerate them with UPDATE_DOCS=1 cargo test"
+        ))
+    }
 }

@@ -17,7 +17,7 @@ pub mod units;
 pub mod variables;
 mod xml;
 
-pub use doc::documentation;
+pub use doc::{check_committed_docs, documentation, markdown_tables};
 pub use model::{EventLog, InitContext, Model, ModelInfo, StepOutcome};
 pub use variables::{Access, Bound, Causality, Variability, Variable};
 pub use xml::{check_committed_model_description, format_real, model_description};
