@@ -1,6 +1,6 @@
-"""The documentation's promises that name parameters: every `instance.parameter` that
-docs/departures.md tells a user to set exists in the packaged FMU of that instance, and its
-"reproduce the original" command runs. (The variable tables of docs/<fmu>.md are generated
+"""The documentation's promises that name variables: every `instance.variable` the README and
+docs/ mention (the parameters departures.md tells a user to set among them) exists in the
+packaged FMU of that instance, and departures.md's "reproduce the original" command runs. (The variable tables of docs/<fmu>.md are generated
 from the declarations and checked by each FMU crate's `committed_docs_tables_are_current`.)
 """
 
@@ -31,15 +31,18 @@ def variable_names(dist: Path, identifier: str) -> set:
     return {v.name for v in md.modelVariables}
 
 
-def test_every_parameter_departures_names_exists(dist):
-    text = DEPARTURES.read_text()
+def test_every_variable_the_docs_name_exists(dist):
+    """docs/*.md and the README name variables as instance.name (for --set and in tables).
+    swapping.md is left out: it sets the vendor battery's own parameters."""
+    pages = [p for p in sorted((REPO / "docs").glob("*.md")) if p.name != "swapping.md"]
+    text = "\n".join(p.read_text() for p in [REPO / "README.md", *pages])
     names = {identifier: variable_names(dist, identifier) for identifier in set(INSTANCE_FMU.values())}
     pattern = re.compile(r"\b(battery|motor_1|motor_2|motor_\*|vehicle|driver)\.([A-Za-z_][\w.]*\w)")
     # (driver.md and the like are links to the pages, not parameters)
     found = [(m.group(1), m.group(2)) for m in pattern.finditer(text) if m.group(2) != "md"]
-    assert len(found) > 10, f"departures.md should name the parameters that restore the original: {found}"
+    assert len(found) > 30, f"the docs should name the parameters that restore the original: {found}"
     missing = sorted({f"{inst}.{var}" for inst, var in found if var not in names[INSTANCE_FMU[inst]]})
-    assert not missing, f"docs/departures.md names parameters the FMUs do not have: {missing}"
+    assert not missing, f"the docs name variables the FMUs do not have: {missing}"
 
 
 def test_reproduce_the_original_command_runs(evsim_command, ssp, tmp_path):
