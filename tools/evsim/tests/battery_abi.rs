@@ -430,43 +430,12 @@ fn two_instances_are_independent() {
         ("soc_0", Value::Real(0.8)),
         ("aux.P_LV", Value::Real(250.0)),
     ];
-    let (h, n) = (0.1, 3000);
-
-    // Side by side, stepped alternately.
-    let a = f.start_instance("a", None, &a_params);
-    let b = f.start_instance("b", None, &b_params);
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
-    for k in 0..n / 100 {
-        ta.extend(run_profile(&a, k * 100, h, 100));
-        tb.extend(run_profile(&b, k * 100, h, 100));
-    }
-    // Start values the other instance set do not leak.
-    assert_eq!(f.integer(&a, "N_p"), 48);
-    assert_eq!(f.integer(&b, "N_p"), 24);
-    drop((a, b));
-
-    // Each alone.
-    let a_alone = run_profile(&f.start_instance("a", None, &a_params), 0, h, n);
-    let b_alone = run_profile(&f.start_instance("b", None, &b_params), 0, h, n);
-    assert!(ta == a_alone, "instance a differs when b runs beside it");
-    assert!(tb == b_alone, "instance b differs when a runs beside it");
-    assert!(ta != tb, "different parameters gave identical results");
-
-    // Both at once on two threads.
-    let (a, b) = (
-        f.start_instance("a", None, &a_params),
-        f.start_instance("b", None, &b_params),
-    );
-    let ja = std::thread::spawn(move || run_profile(&a, 0, h, n));
-    let jb = std::thread::spawn(move || run_profile(&b, 0, h, n));
-    assert!(
-        ja.join().unwrap() == a_alone,
-        "instance a differs on a thread"
-    );
-    assert!(
-        jb.join().unwrap() == b_alone,
-        "instance b differs on a thread"
-    );
+    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
+    check_instances_independent(f, ["a", "b"], params, run_profile, (0.1, 3000), |a, b| {
+        // Start values the other instance set do not leak.
+        assert_eq!(f.integer(a, "N_p"), 48);
+        assert_eq!(f.integer(b, "N_p"), 24);
+    });
 }
 
 #[test]

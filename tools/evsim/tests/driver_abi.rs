@@ -410,40 +410,12 @@ fn two_instances_are_independent() {
         ("Kp", Value::Real(300.0)),
         ("soc", Value::Real(0.5)),
     ];
-    let (h, n) = (0.1, 3000);
-
-    let a = f.start_instance("a", None, &a_params);
-    let b = f.start_instance("b", None, &b_params);
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
-    for k in 0..n / 100 {
-        ta.extend(run_follower(&a, k * 100, h, 100));
-        tb.extend(run_follower(&b, k * 100, h, 100));
-    }
-    assert_eq!(f.integer(&a, "procedure"), WLTC);
-    assert_eq!(f.integer(&b, "procedure"), CONSECUTIVE);
-    assert_eq!(f.real(&a, "Kp"), 200.0);
-    drop((a, b));
-
-    let a_alone = run_follower(&f.start_instance("a", None, &a_params), 0, h, n);
-    let b_alone = run_follower(&f.start_instance("b", None, &b_params), 0, h, n);
-    assert!(ta == a_alone, "instance a differs when b runs beside it");
-    assert!(tb == b_alone, "instance b differs when a runs beside it");
-    assert!(ta != tb, "different parameters gave identical results");
-
-    let (a, b) = (
-        f.start_instance("a", None, &a_params),
-        f.start_instance("b", None, &b_params),
-    );
-    let ja = std::thread::spawn(move || run_follower(&a, 0, h, n));
-    let jb = std::thread::spawn(move || run_follower(&b, 0, h, n));
-    assert!(
-        ja.join().unwrap() == a_alone,
-        "instance a differs on a thread"
-    );
-    assert!(
-        jb.join().unwrap() == b_alone,
-        "instance b differs on a thread"
-    );
+    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
+    check_instances_independent(f, ["a", "b"], params, run_follower, (0.1, 3000), |a, b| {
+        assert_eq!(f.integer(a, "procedure"), WLTC);
+        assert_eq!(f.integer(b, "procedure"), CONSECUTIVE);
+        assert_eq!(f.real(a, "Kp"), 200.0);
+    });
 }
 
 #[test]

@@ -194,30 +194,12 @@ fn two_instances_are_independent() {
         ("R_s", Value::Real(0.08)),
         ("pole_pairs", Value::Integer(10)),
     ];
-    let (h, n) = (0.05, 800);
-    let a = f.start_instance("motor_1", None, &a_params);
-    let b = f.start_instance("motor_2", None, &b_params);
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
-    for k in 0..n / 100 {
-        ta.extend(run_profile(&a, k * 100, h, 100));
-        tb.extend(run_profile(&b, k * 100, h, 100));
-    }
-    assert_eq!(f.integer(&a, "pole_pairs"), 12);
-    assert_eq!(f.integer(&b, "pole_pairs"), 10);
-    drop((a, b));
-    let a_alone = run_profile(&f.start_instance("motor_1", None, &a_params), 0, h, n);
-    let b_alone = run_profile(&f.start_instance("motor_2", None, &b_params), 0, h, n);
-    assert!(ta == a_alone, "instance a differs when b runs beside it");
-    assert!(tb == b_alone, "instance b differs when a runs beside it");
-    assert!(ta != tb, "different parameters gave identical results");
-    let (a, b) = (
-        f.start_instance("motor_1", None, &a_params),
-        f.start_instance("motor_2", None, &b_params),
-    );
-    let ja = std::thread::spawn(move || run_profile(&a, 0, h, n));
-    let jb = std::thread::spawn(move || run_profile(&b, 0, h, n));
-    assert!(ja.join().unwrap() == a_alone, "instance a on a thread");
-    assert!(jb.join().unwrap() == b_alone, "instance b on a thread");
+    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
+    let names = ["motor_1", "motor_2"];
+    check_instances_independent(f, names, params, run_profile, (0.05, 800), |a, b| {
+        assert_eq!(f.integer(a, "pole_pairs"), 12);
+        assert_eq!(f.integer(b, "pole_pairs"), 10);
+    });
 }
 
 #[test]

@@ -172,42 +172,14 @@ fn two_instances_are_independent() {
         ("n_paths", Value::Integer(1)),
         ("C_d", Value::Real(0.4)),
     ];
-    let (h, n) = (0.1, 2400);
-
-    let a = f.start_instance("a", None, &a_params);
-    let b = f.start_instance("b", None, &b_params);
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
-    for k in 0..n / 100 {
-        ta.extend(run_profile(&a, k * 100, h, 100));
-        tb.extend(run_profile(&b, k * 100, h, 100));
-    }
-    assert_eq!(f.real(&a, "m"), 657.0);
-    assert_eq!(f.real(&b, "m"), 900.0);
-    assert_eq!(f.integer(&a, "n_paths"), 2);
-    assert_eq!(f.integer(&b, "n_paths"), 1);
-    assert_eq!(f.real(&b, "w_motor_2"), 0.0, "n_paths = 1: no path 2");
-    drop((a, b));
-
-    let a_alone = run_profile(&f.start_instance("a", None, &a_params), 0, h, n);
-    let b_alone = run_profile(&f.start_instance("b", None, &b_params), 0, h, n);
-    assert!(ta == a_alone, "instance a differs when b runs beside it");
-    assert!(tb == b_alone, "instance b differs when a runs beside it");
-    assert!(ta != tb, "different parameters gave identical results");
-
-    let (a, b) = (
-        f.start_instance("a", None, &a_params),
-        f.start_instance("b", None, &b_params),
-    );
-    let ja = std::thread::spawn(move || run_profile(&a, 0, h, n));
-    let jb = std::thread::spawn(move || run_profile(&b, 0, h, n));
-    assert!(
-        ja.join().unwrap() == a_alone,
-        "instance a differs on a thread"
-    );
-    assert!(
-        jb.join().unwrap() == b_alone,
-        "instance b differs on a thread"
-    );
+    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
+    check_instances_independent(f, ["a", "b"], params, run_profile, (0.1, 2400), |a, b| {
+        assert_eq!(f.real(a, "m"), 657.0);
+        assert_eq!(f.real(b, "m"), 900.0);
+        assert_eq!(f.integer(a, "n_paths"), 2);
+        assert_eq!(f.integer(b, "n_paths"), 1);
+        assert_eq!(f.real(b, "w_motor_2"), 0.0, "n_paths = 1: no path 2");
+    });
 }
 
 #[test]

@@ -441,3 +441,51 @@ pub fn expect_error<T>(result: Result<T, fmu::CallError>, needles: &[&str]) -> S
         }
     }
 }
+
+/// A step-by-step record of one instance's outputs (bit patterns), as the ABI tests' profile
+/// runners return it: `run(instance, first step index, h, steps)`.
+pub type ProfileRun = fn(&Instance, usize, f64, usize) -> Vec<Vec<u64>>;
+
+/// Two instances of one FMU with different parameters give bitwise the results each gives
+/// alone, whether they are stepped interleaved (in blocks of 100 steps) or at once on two
+/// threads, and the two results differ. `after_interleaved` gets both instances after the
+/// interleaved run, for the FMU's own checks that the parameters did not leak.
+pub fn check_instances_independent(
+    f: &Fmu,
+    names: [&str; 2],
+    params: [&[(&str, Value)]; 2],
+    run: ProfileRun,
+    (h, n): (f64, usize),
+    after_interleaved: impl FnOnce(&Instance, &Instance),
+) {
+    let a = f.start_instance(names[0], None, params[0]);
+    let b = f.start_instance(names[1], None, params[1]);
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    for k in 0..n / 100 {
+        ta.extend(run(&a, k * 100, h, 100));
+        tb.extend(run(&b, k * 100, h, 100));
+    }
+    after_interleaved(&a, &b);
+    drop((a, b));
+
+    let a_alone = run(&f.start_instance(names[0], None, params[0]), 0, h, n);
+    let b_alone = run(&f.start_instance(names[1], None, params[1]), 0, h, n);
+    assert!(ta == a_alone, "instance a differs when b runs beside it");
+    assert!(tb == b_alone, "instance b differs when a runs beside it");
+    assert!(ta != tb, "different parameters gave identical results");
+
+    let (a, b) = (
+        f.start_instance(names[0], None, params[0]),
+        f.start_instance(names[1], None, params[1]),
+    );
+    let ja = std::thread::spawn(move || run(&a, 0, h, n));
+    let jb = std::thread::spawn(move || run(&b, 0, h, n));
+    assert!(
+        ja.join().unwrap() == a_alone,
+        "instance a differs on a thread"
+    );
+    assert!(
+        jb.join().unwrap() == b_alone,
+        "instance b differs on a thread"
+    );
+}
