@@ -152,19 +152,19 @@
       <Real unit="kg"/>
     </ScalarVariable>
     <ScalarVariable name="m" valueReference="25" description="Vehicle mass (including driver)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg" min="0" start="657"/>
+      <Real unit="kg" min="0" max="100000" start="657"/>
     </ScalarVariable>
     <ScalarVariable name="f" valueReference="26" description="Centre of gravity to front axle" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" start="1.2563"/>
+      <Real unit="m" min="0" max="20" start="1.2563"/>
     </ScalarVariable>
     <ScalarVariable name="r" valueReference="27" description="Centre of gravity to rear axle" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" start="1.0937"/>
+      <Real unit="m" min="0" max="20" start="1.0937"/>
     </ScalarVariable>
     <ScalarVariable name="h" valueReference="28" description="Centre of gravity height" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" start="0.3809"/>
+      <Real unit="m" min="0" max="10" start="0.3809"/>
     </ScalarVariable>
     <ScalarVariable name="tyre.pressure" valueReference="29" description="Tyre pressure (used in kPa inside SAE J2452)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" displayUnit="bar" min="0" start="250000"/>
+      <Real unit="Pa" displayUnit="bar" min="10000" max="10000000" start="250000"/>
     </ScalarVariable>
     <ScalarVariable name="rr.a" valueReference="30" description="SAE J2452 coefficient a" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="0.111"/>
@@ -185,22 +185,22 @@
       <Real unit="m/s" min="0" start="0.1"/>
     </ScalarVariable>
     <ScalarVariable name="R_wheel" valueReference="36" description="Effective wheel radius" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" start="0.3172"/>
+      <Real unit="m" min="0" max="2" start="0.3172"/>
     </ScalarVariable>
     <ScalarVariable name="rho_air" valueReference="37" description="Air density" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg/m3" min="0" start="1.25"/>
+      <Real unit="kg/m3" min="0" max="10" start="1.25"/>
     </ScalarVariable>
     <ScalarVariable name="C_d" valueReference="38" description="Drag coefficient" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="0.33725"/>
+      <Real unit="1" min="0" max="3" start="0.33725"/>
     </ScalarVariable>
     <ScalarVariable name="A_front" valueReference="39" description="Frontal area" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m2" min="0" start="1.55"/>
+      <Real unit="m2" min="0" max="30" start="1.55"/>
     </ScalarVariable>
     <ScalarVariable name="v_wind" valueReference="40" description="Head wind (positive against the car)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s" displayUnit="km/h" start="0"/>
+      <Real unit="m/s" displayUnit="km/h" min="-100" max="100" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="v_0" valueReference="41" description="Initial speed" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s" displayUnit="km/h" min="0" start="0"/>
+      <Real unit="m/s" displayUnit="km/h" min="0" max="150" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="n_paths" valueReference="0" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" max="2" start="2"/>

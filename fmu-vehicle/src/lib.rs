@@ -160,17 +160,26 @@ const VARIABLES: &[V] = &[
         |m| m.p.m_eq(),
     )
     .calculated_parameter(),
-    param!("m", "kg", "Vehicle mass (including driver)", m).above(0.0),
-    param!("f", "m", "Centre of gravity to front axle", f).above(0.0),
-    param!("r", "m", "Centre of gravity to rear axle", r).above(0.0),
-    param!("h", "m", "Centre of gravity height", h).min(0.0),
+    param!("m", "kg", "Vehicle mass (including driver)", m)
+        .above(0.0)
+        .max(1e5),
+    param!("f", "m", "Centre of gravity to front axle", f)
+        .above(0.0)
+        .max(20.0),
+    param!("r", "m", "Centre of gravity to rear axle", r)
+        .above(0.0)
+        .max(20.0),
+    param!("h", "m", "Centre of gravity height", h)
+        .min(0.0)
+        .max(10.0),
     param!(
         "tyre.pressure",
         "Pa",
         "Tyre pressure (used in kPa inside SAE J2452)",
         tyre_pressure
     )
-    .above(0.0)
+    .min(1e4)
+    .max(1e7)
     .display("bar"),
     param!("rr.a", "1", "SAE J2452 coefficient a", rr_a).min(0.0),
     param!("rr.b", "1", "SAE J2452 coefficient b (per km/h)", rr_b).min(0.0),
@@ -189,19 +198,30 @@ const VARIABLES: &[V] = &[
         rr_v_blend
     )
     .above(0.0),
-    param!("R_wheel", "m", "Effective wheel radius", r_wheel).above(0.0),
-    param!("rho_air", "kg/m3", "Air density", rho_air).min(0.0),
-    param!("C_d", "1", "Drag coefficient", c_d).min(0.0),
-    param!("A_front", "m2", "Frontal area", a_front).min(0.0),
+    param!("R_wheel", "m", "Effective wheel radius", r_wheel)
+        .above(0.0)
+        .max(2.0),
+    param!("rho_air", "kg/m3", "Air density", rho_air)
+        .min(0.0)
+        .max(10.0),
+    param!("C_d", "1", "Drag coefficient", c_d)
+        .min(0.0)
+        .max(3.0),
+    param!("A_front", "m2", "Frontal area", a_front)
+        .min(0.0)
+        .max(30.0),
     param!(
         "v_wind",
         "m/s",
         "Head wind (positive against the car)",
         v_wind
     )
+    .min(-100.0)
+    .max(100.0)
     .display("km/h"),
     param!("v_0", "m/s", "Initial speed", v_0)
         .min(0.0)
+        .max(150.0)
         .display("km/h"),
     V::integer("n_paths", "Number of drivetrain paths (1 or 2)", |m| {
         m.p.n_paths

@@ -693,7 +693,7 @@ fn bad_values_are_refused_with_the_variable_value_and_range() {
         );
         expect_error(
             inst.set_real(&vr("cable.area"), &[-1e-6]),
-            &["cable.area = -0.000001", "> 0"],
+            &["cable.area = -1e-6", "> 0"],
         );
         expect_error(
             inst.set_real(&vr("aux.P_LV"), &[f64::NAN]),

@@ -342,6 +342,20 @@ fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
             inst.set_real(&vr("C_d"), &[f64::NAN]),
             &["C_d = NaN", "finite"],
         );
+        // Finite but implausible: a value in the wrong unit or an absurd magnitude would
+        // otherwise run and silently give nonsense (a 1e300 m/s head wind: 0 km driven).
+        expect_error(
+            inst.set_real(&vr("v_wind"), &[1e300]),
+            &["v_wind = 1e300 m/s", "<= 100 m/s"],
+        );
+        expect_error(
+            inst.set_real(&vr("tyre.pressure"), &[2.5]),
+            &["tyre.pressure = 2.5 Pa", ">= 10000 Pa"],
+        );
+        expect_error(
+            inst.set_real(&vr("m"), &[657e3]),
+            &["m = 657000 kg", "<= 100000 kg"],
+        );
         // A refused call changes nothing, even the valid values before the bad one.
         expect_error(
             inst.set_real(&[f.vr("m"), f.vr("R_wheel")], &[700.0, -1.0]),

@@ -1,6 +1,8 @@
 //! The variable table: each FMU declares its variables once, here, and the value references,
 //! modelDescription.xml, the documentation and the get/set dispatch all come from that table.
 
+use crate::xml::format_real;
+
 /// FMI 2.0 causality.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
@@ -398,7 +400,10 @@ pub fn check_real_range(
     unit: &str,
 ) -> Result<(), String> {
     if !value.is_finite() {
-        return Err(format!("{name} = {value} is not a finite number"));
+        return Err(format!(
+            "{name} = {} is not a finite number",
+            format_real(value)
+        ));
     }
     let low_ok = match min {
         Bound::None => true,
@@ -420,13 +425,13 @@ pub fn check_real_range(
     };
     let lower = match min {
         Bound::None => None,
-        Bound::Inclusive(lo) => Some(format!(">= {lo}{unit}")),
-        Bound::Exclusive(lo) => Some(format!("> {lo}{unit}")),
+        Bound::Inclusive(lo) => Some(format!(">= {}{unit}", format_real(lo))),
+        Bound::Exclusive(lo) => Some(format!("> {}{unit}", format_real(lo))),
     };
     let upper = match max {
         Bound::None => None,
-        Bound::Inclusive(hi) => Some(format!("<= {hi}{unit}")),
-        Bound::Exclusive(hi) => Some(format!("< {hi}{unit}")),
+        Bound::Inclusive(hi) => Some(format!("<= {}{unit}", format_real(hi))),
+        Bound::Exclusive(hi) => Some(format!("< {}{unit}", format_real(hi))),
     };
     let range = match (lower, upper) {
         (Some(l), Some(u)) => format!("{l} and {u}"),
@@ -435,7 +440,8 @@ pub fn check_real_range(
         (None, None) => String::new(),
     };
     Err(format!(
-        "{name} = {value}{unit} is out of range: must be {range}"
+        "{name} = {}{unit} is out of range: must be {range}",
+        format_real(value)
     ))
 }
 
