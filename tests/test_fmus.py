@@ -1,6 +1,7 @@
 """Vehicle.fmu, Driver.fmu and MotorDrive.fmu through FMPy: validation, a stand-alone run of
 each over its default experiment, and the WLTC trace packaged inside Driver.fmu against an
-independent source, the `wltp` package (JRC; the tables of UN GTR No. 15).
+independent source, the `wltp` package (JRC; the tables of UN GTR No. 15). All four FMUs:
+FMU state get / set / serialize called by FMPy.
 
 All four FMUs are packaged in CI: a missing one fails its tests, naming the file.
 The C-ABI counterparts are tools/evsim/tests/{vehicle,driver}_abi.rs.
@@ -163,3 +164,64 @@ def test_driver_reads_the_packaged_trace_under_fmpy(dist, wltp_class3b):
     k20 = min(range(len(result)), key=lambda k: abs(float(result["time"][k]) - 20.0))
     assert float(result["v_ref"][k20]) == pytest.approx(27.5 / 3.6, rel=1e-12)
     assert all(float(g) == 0.0 for g in result["grade"])
+
+
+# Inputs that make each FMU do something (the start values leave most of them at rest).
+STATE_INPUTS = {
+    "Battery": {"i_load_1": 150.0, "i_load_2": 40.0},
+    "MotorDrive": {"T_ref": 120.0, "w_rotor": 300.0, "v_dc": 170.0},
+    "Vehicle": {"T_motor_1": 80.0, "T_motor_2": 80.0},
+    "Driver": {"v": 3.0, "soc": 0.9},
+}
+
+
+@pytest.mark.parametrize("model", list(STATE_INPUTS))
+def test_fmu_state_round_trip_through_fmpy(dist, tmp_path, model):
+    """fmi2GetFMUstate, fmi2SerializeFMUstate / fmi2DeSerializeFMUstate and fmi2SetFMUstate
+    called by FMPy: after stepping on, restoring the state (from the serialized bytes) and
+    stepping again gives bitwise the same outputs, in the same instance and in a second one."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    path = fmu_file(dist, model)
+    md = read_model_description(path)
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    unzipped = extract(path, unzipdir=str(tmp_path / model))
+
+    def start(name):
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        names = list(STATE_INPUTS[model])
+        fmu.setReal([refs[n] for n in names], [STATE_INPUTS[model][n] for n in names])
+        return fmu
+
+    def run(fmu, t0, n):
+        trace = []
+        for k in range(n):
+            fmu.doStep(currentCommunicationPoint=t0 + k * 0.1, communicationStepSize=0.1)
+            trace.append([x.hex() for x in fmu.getReal(outputs)])
+        return trace
+
+    a = start("a")
+    run(a, 0.0, 50)
+    state = a.getFMUState()
+    blob = a.serializeFMUState(state)
+    first = run(a, 5.0, 50)
+    assert first[0] != first[-1], "the outputs must move, or the comparison shows nothing"
+    a.setFMUState(state)
+    assert run(a, 5.0, 50) == first, "restored in the same instance"
+    a.freeFMUState(state)
+    b = start("b")
+    restored = b.deserializeFMUState(blob)
+    b.setFMUState(restored)
+    assert run(b, 5.0, 50) == first, "deserialized into a second instance"
+    b.freeFMUState(restored)
+    for fmu in (a, b):
+        fmu.terminate()
+        fmu.freeInstance()
