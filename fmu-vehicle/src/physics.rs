@@ -48,6 +48,8 @@ pub struct AxleLoads {
     /// Coefficients of the load term in powers of a, and the |a| up to which they hold.
     poly: [f64; BINOMIAL_TERMS],
     a_max: f64,
+    /// Weight transfer per unit acceleration, dF_zr/da = -dF_zf/da = m h / (f + r), kg.
+    transfer: f64,
     /// P^alpha of the tyre pressure.
     pressure_factor: f64,
 }
@@ -75,6 +77,7 @@ impl AxleLoads {
             grade,
             poly,
             a_max,
+            transfer,
             pressure_factor: p.pressure_factor(),
         }
     }
@@ -101,8 +104,7 @@ impl AxleLoads {
         let (f_zf, f_zr) = p.normal_loads(self.grade, a);
         let (load_f, slope_f) = p.load_term_and_slope(f_zf);
         let (load_r, slope_r) = p.load_term_and_slope(f_zr);
-        let dload_da = p.m * p.h / (p.f + p.r);
-        (load_f + load_r, dload_da * (slope_r - slope_f))
+        (load_f + load_r, self.transfer * (slope_r - slope_f))
     }
 }
 
@@ -733,7 +735,12 @@ impl Params {
     /// Forces at standstill: the car moves off only if the drive force exceeds the brake's
     /// capacity; otherwise it is held (a = 0) and the brake carries what it can.
     pub fn standstill_forces(&self, inputs: &Inputs) -> Result<Forces, String> {
-        let moving_off = self.moving_forces(0.0, inputs)?;
+        self.standstill_forces_with(inputs, &AxleLoads::new(self, inputs.grade))
+    }
+
+    /// [`Self::standstill_forces`] with the load term prepared for `inputs.grade`.
+    fn standstill_forces_with(&self, inputs: &Inputs, loads: &AxleLoads) -> Result<Forces, String> {
+        let moving_off = self.moving_forces_with(0.0, inputs, loads)?;
         if moving_off.a > 0.0 {
             return Ok(moving_off);
         }
@@ -875,7 +882,7 @@ impl Params {
         for _ in 0..4 {
             if y[V] <= 0.0 {
                 y[V] = 0.0;
-                if self.standstill_forces(inputs)?.a <= 0.0 {
+                if self.standstill_forces_with(inputs, &loads)?.a <= 0.0 {
                     break; // held for the rest of the step: only time advances
                 }
             }

@@ -198,31 +198,21 @@ fn markdown_allowed<M>(access: &Access<M>) -> String {
         ),
         _ => (Bound::None, Bound::None),
     };
-    match (lo, hi) {
-        (Bound::None, Bound::None) => String::new(),
-        (lo, Bound::None) => match lo {
-            Bound::Inclusive(x) => format!(">= {}", short(x)),
-            _ => format!("> {}", short(lo.value().unwrap_or_default())),
-        },
-        (Bound::None, hi) => match hi {
-            Bound::Inclusive(x) => format!("<= {}", short(x)),
-            _ => format!("< {}", short(hi.value().unwrap_or_default())),
-        },
-        (lo, hi) => format!(
-            "{}{}, {}{}",
-            if matches!(lo, Bound::Inclusive(_)) {
-                "["
-            } else {
-                "("
-            },
-            short(lo.value().unwrap_or_default()),
-            short(hi.value().unwrap_or_default()),
-            if matches!(hi, Bound::Inclusive(_)) {
-                "]"
-            } else {
-                ")"
-            },
-        ),
+    // (operator alone, bracket in an interval, value)
+    let lower = match lo {
+        Bound::Inclusive(x) => Some((">=", "[", short(x))),
+        Bound::Exclusive(x) => Some((">", "(", short(x))),
+        Bound::None => None,
+    };
+    let upper = match hi {
+        Bound::Inclusive(x) => Some(("<=", "]", short(x))),
+        Bound::Exclusive(x) => Some(("<", ")", short(x))),
+        Bound::None => None,
+    };
+    match (lower, upper) {
+        (None, None) => String::new(),
+        (Some((op, _, x)), None) | (None, Some((op, _, x))) => format!("{op} {x}"),
+        (Some((_, open, x)), Some((_, close, y))) => format!("{open}{x}, {y}{close}"),
     }
 }
 
