@@ -9,6 +9,7 @@ mod drive;
 mod expm;
 mod modal;
 mod radau;
+mod shared_step;
 #[cfg(test)]
 mod tests;
 
@@ -244,11 +245,19 @@ impl Model for MotorDrive {
             w_rotor: self.w_step,
             ..self.u.clone()
         };
+        let key = shared_step::StepKey::new(&self.p, &self.s, &inputs, dt);
+        if let Some(after) = shared_step::recall(&key) {
+            self.s = after;
+            return StepOutcome::Continue;
+        }
         match self
             .p
             .step_cached(&mut self.cache, &mut self.s, &inputs, dt)
         {
-            physics::StepOutcome::Continue => StepOutcome::Continue,
+            physics::StepOutcome::Continue => {
+                shared_step::remember(key, &self.s);
+                StepOutcome::Continue
+            }
             physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
         }
     }
@@ -268,6 +277,65 @@ mod fmu_tests {
     struct NoLog;
     impl EventLog for NoLog {
         fn event(&mut self, _: &str) {}
+    }
+
+    fn initialized() -> MotorDrive {
+        let mut m = MotorDrive::new();
+        let ctx = InitContext {
+            start_time: 0.0,
+            resource_dir: None,
+        };
+        m.initialize(&ctx, &mut NoLog).unwrap();
+        m
+    }
+
+    /// Communication step `k` (0.1 s) of a torque sequence scaled by `t_scale`.
+    fn drive_ramp(m: &mut MotorDrive, t_scale: f64, k: usize) {
+        m.u.t_ref = t_scale * (k as f64 * 7.0 + 1.0).sin() * 150.0;
+        m.u.w_rotor = 40.0 + k as f64;
+        m.begin_communication_step(k as f64 * 0.1, 0.1);
+        assert_eq!(
+            m.step(k as f64 * 0.1, 0.1, &mut NoLog),
+            StepOutcome::Continue
+        );
+    }
+
+    /// Two identical drives on identical inputs share each step's computation; a third drive
+    /// stepped in between with other inputs breaks no sharing and gets no wrong result. Each
+    /// ends bitwise where it ends when it runs alone on a thread of its own.
+    #[test]
+    fn identical_drives_share_steps_bitwise() {
+        let alone = |t_scale: f64| {
+            std::thread::spawn(move || {
+                let mut m = initialized();
+                for k in 0..40 {
+                    drive_ramp(&mut m, t_scale, k);
+                }
+                format!("{:?}", m.s)
+            })
+            .join()
+            .unwrap()
+        };
+        let (want_a, want_b) = (alone(1.0), alone(0.5));
+        assert_ne!(want_a, want_b);
+        let (mut a1, mut a2, mut b) = (initialized(), initialized(), initialized());
+        let hits = shared_step::HITS.with(|h| h.get());
+        for k in 0..40 {
+            drive_ramp(&mut a1, 1.0, k);
+            if k % 3 == 0 {
+                drive_ramp(&mut b, 0.5, k);
+            }
+            drive_ramp(&mut a2, 1.0, k);
+            if k % 3 != 0 {
+                drive_ramp(&mut b, 0.5, k);
+            }
+        }
+        assert_eq!(format!("{:?}", a1.s), want_a);
+        assert_eq!(format!("{:?}", a2.s), want_a);
+        assert_eq!(format!("{:?}", b.s), want_b);
+        // a2 reuses a1's step whenever b did not step in between (k % 3 != 0).
+        let shared = shared_step::HITS.with(|h| h.get()) - hits;
+        assert_eq!(shared, (0..40).filter(|k| k % 3 != 0).count());
     }
 
     /// A speed ramp sampled at irregular steps is integrated with its value at each step's
