@@ -5,7 +5,7 @@
 pub mod physics;
 
 use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
-use physics::{Inputs, Outputs, Params, State};
+use physics::{Inputs, LoadsCache, Outputs, Params, State};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -14,6 +14,9 @@ pub struct Vehicle {
     u: Inputs,
     s: State,
     y: Outputs,
+    /// The load term for the current (params, grade); a pure function of those, not state.
+    #[serde(skip)]
+    loads: LoadsCache,
 }
 
 const ALL_INPUTS: &[&str] = &["T_motor_1", "T_motor_2", "T_brake", "grade"];
@@ -322,7 +325,13 @@ impl Model for Vehicle {
         let s = State::initial(&p);
         let u = Inputs::default();
         let y = p.outputs(&s, &u).unwrap_or_else(|_| zero_outputs());
-        Vehicle { p, u, s, y }
+        Vehicle {
+            p,
+            u,
+            s,
+            y,
+            loads: LoadsCache::default(),
+        }
     }
 
     fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {
@@ -337,14 +346,17 @@ impl Model for Vehicle {
     }
 
     fn step(&mut self, _t: f64, dt: f64, _log: &mut dyn EventLog) -> StepOutcome {
-        match self.p.step(&mut self.s, &self.u, dt) {
+        match self
+            .p
+            .step_cached(&mut self.loads, &mut self.s, &self.u, dt)
+        {
             physics::StepOutcome::Continue => StepOutcome::Continue,
             physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
         }
     }
 
     fn update_outputs(&mut self) -> Result<(), String> {
-        self.y = self.p.outputs(&self.s, &self.u)?;
+        self.y = self.p.outputs_cached(&mut self.loads, &self.s, &self.u)?;
         Ok(())
     }
 }

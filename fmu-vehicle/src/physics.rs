@@ -42,7 +42,8 @@ const BINOMIAL_TERMS: usize = 12;
 /// The rolling resistance's load term F_zf^beta + F_zr^beta as a function of the
 /// acceleration at one grade: the axle loads are linear in a (weight transfer), so around
 /// the static loads F0 (a = 0) each term is F0^beta (1 + x)^beta with x = -/+ c a / F0, and
-/// the sum is one polynomial in a. Built once per internal step (the grade is held).
+/// the sum is one polynomial in a. Built once per grade (see [`LoadsCache`]).
+#[derive(Clone, Debug)]
 pub struct AxleLoads {
     grade: f64,
     /// Coefficients of the load term in powers of a, and the |a| up to which they hold.
@@ -105,6 +106,24 @@ impl AxleLoads {
         let (load_f, slope_f) = p.load_term_and_slope(f_zf);
         let (load_r, slope_r) = p.load_term_and_slope(f_zr);
         (load_f + load_r, self.transfer * (slope_r - slope_f))
+    }
+}
+
+/// The [`AxleLoads`] of the last (parameters, grade) asked for: rebuilt only when either
+/// changes (on a flat road, once per run), instead of at every step and every output
+/// update. Holds no result of its own: a step or an output is the same with a fresh cache.
+#[derive(Clone, Debug, Default)]
+pub struct LoadsCache(Option<(Params, u64, AxleLoads)>);
+
+impl LoadsCache {
+    pub fn get(&mut self, p: &Params, grade: f64) -> &AxleLoads {
+        if !matches!(&self.0, Some((q, g, _)) if *g == grade.to_bits() && q == p) {
+            self.0 = None;
+        }
+        let (_, _, loads) = self
+            .0
+            .get_or_insert_with(|| (p.clone(), grade.to_bits(), AxleLoads::new(p, grade)));
+        loads
     }
 }
 
@@ -760,10 +779,21 @@ impl Params {
 
     /// Outputs for the state and the current inputs.
     pub fn outputs(&self, state: &State, inputs: &Inputs) -> Result<Outputs, String> {
+        self.outputs_cached(&mut LoadsCache::default(), state, inputs)
+    }
+
+    /// [`Self::outputs`] with the load term from `cache`.
+    pub fn outputs_cached(
+        &self,
+        cache: &mut LoadsCache,
+        state: &State,
+        inputs: &Inputs,
+    ) -> Result<Outputs, String> {
+        let loads = cache.get(self, inputs.grade);
         let forces = if state.v > 0.0 {
-            self.moving_forces(state.v, inputs)?
+            self.moving_forces_with(state.v, inputs, loads)?
         } else {
-            self.standstill_forces(inputs)?
+            self.standstill_forces_with(inputs, loads)?
         };
         let w_motor = self.motor_speed(state.v);
         Ok(Outputs {
@@ -874,31 +904,36 @@ impl Params {
     /// where v crosses `rr.v_blend` (the blend's kink, which would cost RK4 its order) and
     /// where v reaches 0 (the stop); v is monotone within a step, so there are at most three
     /// pieces.
-    fn internal_step(&self, state: &mut State, inputs: &Inputs, dt: f64) -> Result<(), String> {
+    fn internal_step(
+        &self,
+        loads: &AxleLoads,
+        state: &mut State,
+        inputs: &Inputs,
+        dt: f64,
+    ) -> Result<(), String> {
         let v_blend = self.rr_v_blend;
-        let loads = AxleLoads::new(self, inputs.grade);
         let mut y = state.pack();
         let mut remaining = dt;
         for _ in 0..4 {
             if y[V] <= 0.0 {
                 y[V] = 0.0;
-                if self.standstill_forces_with(inputs, &loads)?.a <= 0.0 {
+                if self.standstill_forces_with(inputs, loads)?.a <= 0.0 {
                     break; // held for the rest of the step: only time advances
                 }
             }
-            let y_end = self.rk4(&y, inputs, &loads, remaining)?;
+            let y_end = self.rk4(&y, inputs, loads, remaining)?;
             let crosses_blend =
                 (y[V] > v_blend && y_end[V] < v_blend) || (y[V] < v_blend && y_end[V] > v_blend);
             if crosses_blend {
                 let (h, y_cross) =
-                    self.locate_speed(&y, &y_end, remaining, v_blend, inputs, &loads)?;
+                    self.locate_speed(&y, &y_end, remaining, v_blend, inputs, loads)?;
                 y = y_cross;
                 y[V] = v_blend; // exact, so the next piece does not see the crossing again
                 remaining -= h;
             } else if y_end[V] < 0.0 && y[V] > 0.0 {
                 // Stopped. The net force just before the stop was backward, so by continuity
                 // the car is held for the rest of the step.
-                let (_, y_stop) = self.locate_speed(&y, &y_end, remaining, 0.0, inputs, &loads)?;
+                let (_, y_stop) = self.locate_speed(&y, &y_end, remaining, 0.0, inputs, loads)?;
                 y = y_stop;
                 y[V] = 0.0;
                 break;
@@ -919,6 +954,17 @@ impl Params {
     /// Advances `state` by `dt` with the inputs held. A `dt` above `solver.max_step` is split
     /// into equal internal steps. On failure the state is unchanged.
     pub fn step(&self, state: &mut State, inputs: &Inputs, dt: f64) -> StepOutcome {
+        self.step_cached(&mut LoadsCache::default(), state, inputs, dt)
+    }
+
+    /// [`Self::step`] with the load term from `cache`.
+    pub fn step_cached(
+        &self,
+        cache: &mut LoadsCache,
+        state: &mut State,
+        inputs: &Inputs,
+        dt: f64,
+    ) -> StepOutcome {
         if !(dt.is_finite() && dt >= 0.0) {
             return StepOutcome::Err(format!("step length dt = {dt} s must be finite and >= 0"));
         }
@@ -938,9 +984,10 @@ impl Params {
         }
         let n = n as u64;
         let sub_dt = dt / n as f64;
+        let loads = cache.get(self, inputs.grade);
         let mut work = state.clone();
         for _ in 0..n {
-            if let Err(message) = self.internal_step(&mut work, inputs, sub_dt) {
+            if let Err(message) = self.internal_step(loads, &mut work, inputs, sub_dt) {
                 return StepOutcome::Err(format!("at t = {} s: {message}", work.time));
             }
             work.time += sub_dt;

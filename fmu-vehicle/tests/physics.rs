@@ -1,6 +1,6 @@
 //! Vehicle physics against closed forms, hand-computed values and conservation.
 
-use fmu_vehicle::physics::{Inputs, Params, State, StepOutcome, GRAVITY};
+use fmu_vehicle::physics::{Inputs, LoadsCache, Params, State, StepOutcome, GRAVITY};
 
 /// Steps like the runtime: communication step `h` split into ceil(h / max_step) steps.
 fn advance(p: &Params, st: &mut State, inputs: &Inputs, h: f64, comm_steps: usize) {
@@ -652,4 +652,34 @@ fn series_load_term_matches_powf() {
         }
     }
     println!("worst relative difference to powf: {worst:e}");
+}
+
+/// The load-term cache is invisible: one cache kept over steps whose grade and mass change
+/// gives bitwise the steps and outputs of a fresh cache each time.
+#[test]
+fn loads_cache_changes_no_result() {
+    let mut cache = LoadsCache::default();
+    let mut p = Params::default();
+    let (mut kept, mut fresh) = (State::initial(&p), State::initial(&p));
+    for k in 0..60 {
+        if k == 40 {
+            p.m *= 1.5;
+        }
+        let inputs = Inputs {
+            t_motor_1: 80.0 + 100.0 * (0.3 * k as f64).sin(),
+            t_motor_2: 80.0 + 100.0 * (0.3 * k as f64).sin(),
+            grade: if k % 20 < 10 { 0.0 } else { 0.03 },
+            ..Inputs::default()
+        };
+        assert_eq!(
+            p.step_cached(&mut cache, &mut kept, &inputs, 0.1),
+            StepOutcome::Continue
+        );
+        assert_eq!(p.step(&mut fresh, &inputs, 0.1), StepOutcome::Continue);
+        assert_eq!(format!("{kept:?}"), format!("{fresh:?}"), "step {k}");
+        let cached = p.outputs_cached(&mut cache, &kept, &inputs).unwrap();
+        let direct = p.outputs(&fresh, &inputs).unwrap();
+        assert_eq!(format!("{cached:?}"), format!("{direct:?}"), "step {k}");
+    }
+    assert!(kept.v > 0.0, "the car moved");
 }
