@@ -796,12 +796,31 @@ impl<'a> HeldCurrent<'a> {
             - self.tl.at(t)
     }
 
+    /// A lower bound of the terminal voltage over [0, h]: the sum of each piece's smaller end.
+    fn v_terminal_lower_bound(&self, h: f64) -> f64 {
+        let ocv: f64 = self
+            .ocv_terms
+            .iter()
+            .map(|&(amplitude, rate)| amplitude.min(amplitude * (-rate * h).exp()))
+            .sum();
+        let rc_max = |rc: &RcResponse| rc.v0.max(rc.at(h));
+        ocv - self.i * self.pack.r_series - rc_max(&self.ts) - rc_max(&self.tl)
+    }
+
     /// First time in [0, h] at which the terminal voltage is below N_s V_min, located by
     /// bisection to CROSSING_TOLERANCE; 0 if it already is at the start.
     fn crossing_time(&self, h: f64) -> Option<f64> {
         let below = |t: f64| self.v_terminal(t) < self.pack.v_min;
         if below(0.0) {
             return Some(0.0);
+        }
+        // Far from V_min (all but the last steps of a run) a bound decides at once: every piece
+        // of the terminal voltage (each OCV exponential along the linear SOC, each RC voltage)
+        // is monotone in t, so each is smallest at an end of the step. The margin covers the
+        // rounding between this form and `v_terminal`'s.
+        let margin = 1e-9 * self.pack.v_min.abs();
+        if self.v_terminal_lower_bound(h) >= self.pack.v_min + margin {
+            return None;
         }
         // Sample the step before bracketing: for a held current the terminal voltage is the sum
         // of monotone pieces, but an RC recovery against a falling OCV can make a brief dip,
@@ -858,4 +877,51 @@ fn bisect(below: impl Fn(f64) -> bool, mut lo: f64, mut hi: f64) -> f64 {
         }
     }
     hi
+}
+
+#[cfg(test)]
+mod bound_tests {
+    use super::*;
+
+    /// The bound that lets a step skip the V_min search is never above the terminal voltage
+    /// anywhere in the step (a fine grid of 2001 points), over charge and discharge currents,
+    /// relaxed and charged RC pairs (recovery against a falling OCV makes the dips), SOCs
+    /// across the fit and steps from 1 ms to 100 s; and far from V_min it is close (within
+    /// 1 %), so that it does decide.
+    #[test]
+    fn terminal_voltage_lower_bound_holds() {
+        let params = Params::default();
+        let pack = params.pack();
+        let mut tight = 0;
+        for (k, &i) in [-300.0, -20.0, 0.0, 5.0, 120.0, 400.0].iter().enumerate() {
+            for &soc in &[0.02, 0.2, 0.5, 0.9, 1.0] {
+                for &(v_ts, v_tl) in &[(0.0, 0.0), (3.0, 6.0), (-2.0, 4.0), (5.0, -5.0)] {
+                    for &h in &[1e-3, 0.1, 2.0, 100.0] {
+                        let state = State {
+                            soc,
+                            v_ts,
+                            v_tl,
+                            ..State::initial(&params, 0.0)
+                        };
+                        let held = HeldCurrent::new(&params, &pack, &state, i, i, 0.0);
+                        let bound = held.v_terminal_lower_bound(h);
+                        let min = (0..=2000)
+                            .map(|j| held.v_terminal(h * j as f64 / 2000.0))
+                            .fold(f64::INFINITY, f64::min);
+                        assert!(
+                            bound <= min + 1e-12 * min.abs(),
+                            "case {k}: i {i} soc {soc} rc ({v_ts}, {v_tl}) h {h}: bound {bound} > min {min}"
+                        );
+                        if h <= 2.0 && (min - bound) <= 0.01 * min.abs() {
+                            tight += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            tight >= 300,
+            "the bound was close in only {tight} of 360 short steps"
+        );
+    }
 }
