@@ -12,6 +12,9 @@ use std::collections::HashMap;
 use std::ffi::CString;
 use std::path::PathBuf;
 
+/// Values per set call whose table index the first pass keeps for the second.
+const SET_CHUNK: usize = 16;
+
 /// FMI status, in increasing severity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Status {
@@ -577,13 +580,18 @@ impl<M: Model> Instance<M> {
             return s;
         }
         let vars = M::variables();
-        // Two passes over the value references (the lookup is an index) instead of a list
-        // of targets: a set is made every step, and this keeps it free of allocation.
-        for (vr, value) in vrs.iter().zip(values) {
+        // Two passes, so that a refused value changes nothing: check all, then write all. The
+        // first pass keeps the table indices of the first SET_CHUNK references on the stack
+        // (a set is made every step: no allocation; more values look up again).
+        let mut resolved = [0usize; SET_CHUNK];
+        for (k, (vr, value)) in vrs.iter().zip(values).enumerate() {
             let i = match self.lookup(call, base, *vr) {
                 Ok(i) => i,
                 Err(s) => return s,
             };
+            if let Some(slot) = resolved.get_mut(k) {
+                *slot = i;
+            }
             let var = &vars[i];
             let phase_ok = match var.causality {
                 Causality::Input => true,
@@ -605,9 +613,13 @@ impl<M: Model> Instance<M> {
             }
         }
         let mut parameter_changed = false;
-        for (vr, value) in vrs.iter().zip(values) {
+        for (k, (vr, value)) in vrs.iter().zip(values).enumerate() {
             // Every reference was found in the first pass.
-            if let Some(&i) = self.index.of(base).get(*vr as usize) {
+            let index = match resolved.get(k) {
+                Some(&i) => Some(i),
+                None => self.index.of(base).get(*vr as usize).copied(),
+            };
+            if let Some(i) = index {
                 write(&vars[i].access, &mut self.s.model, *value);
                 parameter_changed |= vars[i].causality == Causality::Parameter;
             }

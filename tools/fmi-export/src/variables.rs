@@ -392,6 +392,8 @@ impl<M> Variable<M> {
 
 /// Checks a Real against its declared range; the message names the variable, the value and
 /// the allowed range.
+/// Inlined into every fmi2SetReal: the test only; the message is built out of line.
+#[inline]
 pub fn check_real_range(
     name: &str,
     value: f64,
@@ -399,12 +401,6 @@ pub fn check_real_range(
     max: Bound,
     unit: &str,
 ) -> Result<(), String> {
-    if !value.is_finite() {
-        return Err(format!(
-            "{name} = {} is not a finite number",
-            format_real(value)
-        ));
-    }
     let low_ok = match min {
         Bound::None => true,
         Bound::Inclusive(lo) => value >= lo,
@@ -415,8 +411,18 @@ pub fn check_real_range(
         Bound::Inclusive(hi) => value <= hi,
         Bound::Exclusive(hi) => value < hi,
     };
-    if low_ok && high_ok {
-        return Ok(()); // the hot path: called for every value set, so nothing allocated
+    if value.is_finite() && low_ok && high_ok {
+        Ok(())
+    } else {
+        Err(real_range_message(name, value, min, max, unit))
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn real_range_message(name: &str, value: f64, min: Bound, max: Bound, unit: &str) -> String {
+    if !value.is_finite() {
+        return format!("{name} = {} is not a finite number", format_real(value));
     }
     let unit = if unit == "1" || unit.is_empty() {
         String::new()
@@ -439,10 +445,10 @@ pub fn check_real_range(
         (None, Some(u)) => u,
         (None, None) => String::new(),
     };
-    Err(format!(
+    format!(
         "{name} = {}{unit} is out of range: must be {range}",
         format_real(value)
-    ))
+    )
 }
 
 pub fn check_integer_range(
