@@ -94,6 +94,9 @@ struct Component {
     real_in_values: Vec<f64>,
     bool_in: Vec<u32>,
     bool_in_values: Vec<bool>,
+    /// The Boolean inputs as last set (None: unknown, after a state restore). Flags change a
+    /// few times per run, so an unchanged set is skipped: the instance keeps its inputs.
+    bool_in_sent: Option<Vec<bool>>,
 }
 
 /// A Boolean variable resolved to its component and value reference.
@@ -116,7 +119,8 @@ struct Link {
 /// The loaded, parameterized system, ready to step.
 pub struct System {
     components: Vec<Component>,
-    links: Vec<Link>,
+    /// The connections into each component, by component index (set before each of its steps).
+    links_to: Vec<Vec<Link>>,
     pub time: f64,
     _dir: TempDir,
 }
@@ -287,6 +291,7 @@ impl System {
                 real_in_values: Vec::new(),
                 bool_in: Vec::new(),
                 bool_in_values: Vec::new(),
+                bool_in_sent: None,
             });
         }
         let find =
@@ -420,9 +425,12 @@ impl System {
                 .enter_initialization_mode()
                 .map_err(|e| format!("{}: {e}", c.name))?;
         }
+        let n_components = components.len();
         let mut system = System {
             components,
-            links,
+            links_to: (0..n_components)
+                .map(|i| links.iter().copied().filter(|l| l.to == i).collect())
+                .collect(),
             time: 0.0,
             _dir: dir,
         };
@@ -454,7 +462,7 @@ impl System {
 
     /// Sets the inputs of component `i` from the outputs last read from their sources.
     fn write_inputs(&mut self, i: usize) -> Result<(), String> {
-        for link in self.links.iter().filter(|l| l.to == i) {
+        for link in &self.links_to[i] {
             if link.boolean {
                 let v = self.components[link.from].bool_out_values[link.from_slot];
                 self.components[i].bool_in_values[link.to_slot] = v;
@@ -463,16 +471,17 @@ impl System {
                 self.components[i].real_in_values[link.to_slot] = v;
             }
         }
-        let c = &self.components[i];
+        let c = &mut self.components[i];
         if !c.real_in.is_empty() {
             c.fmu
                 .set_real(&c.real_in, &c.real_in_values)
                 .map_err(|e| format!("{}: {e}", c.name))?;
         }
-        if !c.bool_in.is_empty() {
+        if !c.bool_in.is_empty() && c.bool_in_sent.as_ref() != Some(&c.bool_in_values) {
             c.fmu
                 .set_boolean(&c.bool_in, &c.bool_in_values)
                 .map_err(|e| format!("{}: {e}", c.name))?;
+            c.bool_in_sent = Some(c.bool_in_values.clone());
         }
         Ok(())
     }
@@ -607,6 +616,7 @@ impl System {
                 .map_err(|e| format!("{}: {e}", c.name))?;
             c.real_out_values.clone_from(&s.real_out);
             c.bool_out_values.clone_from(&s.bool_out);
+            c.bool_in_sent = None;
         }
         self.time = state.time;
         Ok(())
