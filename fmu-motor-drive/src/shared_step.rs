@@ -15,12 +15,14 @@ use std::cell::RefCell;
 const PARAM_WORDS: usize = 20;
 const STATE_WORDS: usize = 12;
 
+/// Fields in the order of comparison: what differs between steps first, so that a miss is
+/// found at the first words.
 #[derive(Clone, Copy, PartialEq)]
 pub(crate) struct StepKey {
-    params: [u64; PARAM_WORDS],
-    state: [u64; STATE_WORDS],
     inputs: [u64; 3],
+    state: [u64; STATE_WORDS],
     dt: u64,
+    params: [u64; PARAM_WORDS],
 }
 
 fn param_bits(p: &Params) -> [u64; PARAM_WORDS] {
