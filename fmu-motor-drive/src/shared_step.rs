@@ -115,6 +115,11 @@ impl StepKey {
     }
 }
 
+// The kept step has no destructor, so the thread-local registers none: an importer may
+// dlclose the library while its threads live on, and a destructor left behind in unloaded code
+// would crash at thread exit.
+const _: () = assert!(!std::mem::needs_drop::<Option<(StepKey, State)>>());
+
 thread_local! {
     static LAST: RefCell<Option<(StepKey, State)>> = const { RefCell::new(None) };
     /// Steps recalled on this thread (tests only).
