@@ -53,6 +53,10 @@ pub struct AxleLoads {
     transfer: f64,
     /// P^alpha of the tyre pressure.
     pressure_factor: f64,
+    /// (F_zf, F_zr) at a = 0, N.
+    static_loads: (f64, f64),
+    /// m g sin(grade), N.
+    f_grade: f64,
 }
 
 impl AxleLoads {
@@ -80,7 +84,18 @@ impl AxleLoads {
             a_max,
             transfer,
             pressure_factor: p.pressure_factor(),
+            static_loads: (f0, r0),
+            f_grade: p.grade_force(grade),
         }
+    }
+
+    /// [`Params::normal_loads`] at this grade, bitwise, without its sine and cosine.
+    pub fn normal_loads(&self, p: &Params, a: f64) -> (f64, f64) {
+        let transfer = p.m * a * p.h / (p.f + p.r);
+        (
+            self.static_loads.0 - transfer,
+            self.static_loads.1 + transfer,
+        )
     }
 
     /// The load term at a = 0.
@@ -102,7 +117,7 @@ impl AxleLoads {
             }
             return (value, slope);
         }
-        let (f_zf, f_zr) = p.normal_loads(self.grade, a);
+        let (f_zf, f_zr) = self.normal_loads(p, a);
         let (load_f, slope_f) = p.load_term_and_slope(f_zf);
         let (load_r, slope_r) = p.load_term_and_slope(f_zr);
         (load_f + load_r, self.transfer * (slope_r - slope_f))
@@ -733,10 +748,10 @@ impl Params {
         }
         let f_brake = inputs.t_brake.max(0.0) / self.r_wheel;
         let f_aero = self.aero_drag(v);
-        let f_grade = self.grade_force(inputs.grade);
+        let f_grade = loads.f_grade;
         let f_ext = t_wheel / self.r_wheel - f_brake - f_aero - f_grade;
         let (a, f_rr) = self.solve_acceleration(v, loads, f_ext)?;
-        let (f_zf, f_zr) = self.normal_loads(inputs.grade, a);
+        let (f_zf, f_zr) = loads.normal_loads(self, a);
         Ok(Forces {
             a,
             f_rr,
@@ -765,7 +780,7 @@ impl Params {
         }
         let capacity = inputs.t_brake.max(0.0) / self.r_wheel;
         let f_drive = moving_off.t_wheel / self.r_wheel - moving_off.f_aero - moving_off.f_grade;
-        let (f_zf, f_zr) = self.normal_loads(inputs.grade, 0.0);
+        let (f_zf, f_zr) = loads.normal_loads(self, 0.0);
         Ok(Forces {
             a: 0.0,
             f_rr: 0.0,

@@ -1,6 +1,6 @@
 //! Vehicle physics against closed forms, hand-computed values and conservation.
 
-use fmu_vehicle::physics::{Inputs, LoadsCache, Params, State, StepOutcome, GRAVITY};
+use fmu_vehicle::physics::{AxleLoads, Inputs, LoadsCache, Params, State, StepOutcome, GRAVITY};
 
 /// Steps like the runtime: communication step `h` split into ceil(h / max_step) steps.
 fn advance(p: &Params, st: &mut State, inputs: &Inputs, h: f64, comm_steps: usize) {
@@ -682,4 +682,18 @@ fn loads_cache_changes_no_result() {
         assert_eq!(format!("{cached:?}"), format!("{direct:?}"), "step {k}");
     }
     assert!(kept.v > 0.0, "the car moved");
+}
+
+/// The normal loads kept per grade are bitwise the direct formula's, uphill and downhill.
+#[test]
+fn kept_normal_loads_match_the_formula_bitwise() {
+    let p = Params::default();
+    for grade in [-0.2, -0.03, 0.0, 0.05, 0.3] {
+        let loads = AxleLoads::new(&p, grade);
+        for a in [-6.0, -0.7, 0.0, 1e-9, 1.3, 4.0] {
+            let (kept, direct) = (loads.normal_loads(&p, a), p.normal_loads(grade, a));
+            assert_eq!(kept.0.to_bits(), direct.0.to_bits(), "grade {grade}, a {a}");
+            assert_eq!(kept.1.to_bits(), direct.1.to_bits(), "grade {grade}, a {a}");
+        }
+    }
 }
