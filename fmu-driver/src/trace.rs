@@ -32,7 +32,7 @@ pub const WLTC_HIGH_END_S: f64 = 1477.0;
 pub const WLTC_EXTRA_HIGH_END_S: f64 = 1800.0;
 
 /// A piecewise-linear speed (and grade) trace, SI units.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Trace {
     /// Times, s, strictly increasing, at least two.
     time: Vec<f64>,
@@ -40,6 +40,17 @@ pub struct Trace {
     speed: Vec<f64>,
     /// Road grade, rad (all zero when the file has no grade column).
     grade: Vec<f64>,
+    /// The piece the last sample fell in: a run samples forward, so the next sample is
+    /// normally in it or the one after, and the search starts there (any result is checked;
+    /// a wrong guess only costs the full search).
+    #[serde(skip)]
+    hint: std::cell::Cell<usize>,
+}
+
+impl PartialEq for Trace {
+    fn eq(&self, other: &Self) -> bool {
+        self.time == other.time && self.speed == other.speed && self.grade == other.grade
+    }
 }
 
 /// Where a trace is sampled: the value, its slope, and how long it stays linear.
@@ -89,6 +100,22 @@ impl Trace {
         }
     }
 
+    /// The number of breakpoints among the first `n` at or before `t` (as partition_point).
+    fn piece_after(&self, n: usize, t: f64) -> usize {
+        let time = &self.time[..n];
+        let at_or_before = |i: usize| time.get(i).is_some_and(|&ti| ti <= t);
+        let guess = self.hint.get();
+        for after in [guess, guess + 1] {
+            if after <= n && (after == 0 || at_or_before(after - 1)) && !at_or_before(after) {
+                self.hint.set(after);
+                return after;
+            }
+        }
+        let after = time.partition_point(|&ti| ti <= t);
+        self.hint.set(after);
+        after
+    }
+
     /// Samples the trace `elapsed` seconds after its first point. A breakpoint closer than
     /// `snap` seconds ahead counts as passed, so callers stepping to breakpoints make
     /// progress despite rounding. Outside the trace the end values are held (slope 0).
@@ -115,7 +142,7 @@ impl Trace {
         }
         // Index of the piece [time[i], time[i + 1]] that holds t (breakpoints within snap
         // ahead are treated as passed).
-        let after = self.time[..n].partition_point(|&ti| ti <= t + snap);
+        let after = self.piece_after(n, t + snap);
         if after >= n {
             return hold(n - 1);
         }
@@ -274,6 +301,7 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
         time: Vec::new(),
         speed: Vec::new(),
         grade: Vec::new(),
+        hint: Default::default(),
     };
     let mut last_line = header_line;
     for (line_no, line) in records {
@@ -362,6 +390,31 @@ mod tests {
 
     fn wltc() -> Trace {
         parse_trace(WLTC, WLTC_CLASS3B_FILE).expect("the shipped trace parses")
+    }
+
+    /// The piece search that starts at the last piece finds what a search from scratch
+    /// finds, forward at a run's pace, backward, jumping, at breakpoints and past both ends.
+    #[test]
+    fn hinted_piece_search_matches_partition_point() {
+        let trace = wltc();
+        let n = trace.len();
+        let mut times: Vec<f64> = (0..40_000).map(|k| k as f64 * 0.05 - 10.0).collect();
+        times.extend([
+            1800.0,
+            0.0,
+            1.0,
+            1.0 - 1e-13,
+            900.5,
+            3.0,
+            2000.0,
+            -1.0,
+            f64::NAN,
+        ]);
+        times.extend((0..2000).rev().map(|k| k as f64 * 0.9));
+        for t in times {
+            let want = trace.time.partition_point(|&ti| ti <= t);
+            assert_eq!(trace.piece_after(n, t), want, "t = {t}");
+        }
     }
 
     /// Trapezoid distance of the 1 Hz trace between two whole seconds, km.
