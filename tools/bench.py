@@ -19,6 +19,7 @@ other work shares the cores: each row gives sim s / wall s and sim s / CPU s.
     tools/bench.sh --quick    # one WLTC each (for CI)
     python tools/bench.py --evsim target/release/evsim --ssp dist/Mamba.ssp [--quick]
     tools/bench.sh --profile  # instead: perf record of one WLTC, the share of each FMU's .so
+    tools/bench.sh --against REV [--quick]  # instead: old (commit REV) against new, alternating
 
 FASTSim is not pinned in tests/requirements.txt (it pulls in polars and plotly, ~100 MB):
 unless --no-install, it is installed on demand (pip, FASTSIM_VERSION) into the virtual
@@ -313,6 +314,80 @@ def profile(evsim, ssp, procedure, frequency):
     print("\n".join(lines[:15]))
 
 
+def build_revision(rev):
+    """Builds `rev` (a commit of this repository) into .bench/: its tree from `git archive`,
+    its own target directory. Returns (evsim, ssp) of that build."""
+    sha = subprocess.run(["git", "rev-parse", "--verify", f"{rev}^{{commit}}"], cwd=REPO,
+                         capture_output=True, text=True)
+    if sha.returncode != 0:
+        sys.exit(f"bench: --against {rev}: not a commit of this repository")
+    sha = sha.stdout.strip()[:12]
+    tree = REPO / ".bench" / sha
+    if not (tree / "Cargo.toml").is_file():
+        tree.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "archive", sha], cwd=REPO, capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+    env = dict(os.environ, CARGO_TARGET_DIR=str(REPO / ".bench" / "target"))
+    print(f"bench: building {rev} ({sha}) in {tree}", file=sys.stderr, flush=True)
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "evsim"], cwd=tree, env=env, check=True)
+    evsim = REPO / ".bench" / "target" / "release" / "evsim"
+    subprocess.run([str(evsim), "package", "--out", str(tree / "dist")], cwd=tree, env=env, check=True,
+                   stdout=subprocess.DEVNULL)
+    # The next revision built shares the target directory: keep this evsim apart.
+    kept = tree / "evsim"
+    shutil.copy2(evsim, kept)
+    return str(kept), str(tree / "dist" / "Mamba.ssp")
+
+
+def instructions(evsim, ssp):
+    """callgrind's instruction count of one WLTC: (total, per communication step of
+    System::step), or None without valgrind."""
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        return None
+    with tempfile.TemporaryDirectory(prefix="bench-cg-") as work:
+        data = os.path.join(work, "cg.out")
+        cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={data}", evsim, "range", "--ssp", ssp,
+               "--parameter-set", "mamba-seed", "--procedure", "wltc", "--out", os.path.join(work, "out")]
+        run = subprocess.run(cmd, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {run.stderr.strip()[-500:]}")
+        summary = json.loads(Path(work, "out", "summary.json").read_text())
+        steps = round(summary["simulated_time_s"] / summary["macro_step_s"])
+        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", data], capture_output=True, text=True).stdout
+    total = re.search(r"([\d,]+) \(100\.0%\)\s+PROGRAM TOTALS", text)
+    step = re.search(r"([\d,]+) \([\d.]+%\)\s+\S*evsim::runner::System::step \[", text)
+    number = lambda m: int(m.group(1).replace(",", "")) if m else None  # noqa: E731
+    per_step = number(step) / steps if step else None
+    return number(total), per_step
+
+
+def against(rev, procedure, runs, evsim, ssp):
+    """Old (`rev`) against new (this tree's build), alternating runs of `evsim range`:
+    medians, their ratio, whether the results agree; then instruction counts of a WLTC."""
+    old_evsim, old_ssp = build_revision(rev)
+    sides = {"old": (old_evsim, old_ssp), "new": (evsim, ssp)}
+    walls = {k: [] for k in sides}
+    ranges = {}
+    for k in range(runs):
+        for side, (e, s) in sides.items():
+            r = native_once(e, s, procedure)()
+            walls[side].append(r["wall_time_s"])
+            ranges[side] = r["range_km"]
+            print(f"  pair {k + 1}/{runs}, {side}: {r['wall_time_s']:.3f} s wall, {r['range_km']!r} km",
+                  file=sys.stderr, flush=True)
+    old, new = statistics.median(walls["old"]), statistics.median(walls["new"])
+    same = "the same range" if ranges["old"] == ranges["new"] else f"ranges differ: {ranges['old']!r} against {ranges['new']!r} km"
+    print(f"evsim range, {procedure}: {rev} {old:.3f} s, this tree {new:.3f} s (medians of {runs} "
+          f"alternating pairs): ratio {old / new:.3f}; {same}")
+    counts = {side: instructions(e, s) for side, (e, s) in sides.items()}
+    if counts["old"] and counts["new"]:
+        (to, so), (tn, sn) = counts["old"], counts["new"]
+        print(f"instructions of one WLTC (callgrind): {to:,} -> {tn:,} ({100 * (tn / to - 1):+.1f} %)"
+              + (f"; per communication step {so:,.0f} -> {sn:,.0f} ({100 * (sn / so - 1):+.1f} %)" if so and sn else ""))
+    else:
+        print("instructions: valgrind not found (Debian: valgrind)")
+
+
 def machine():
     cpu = "unknown"
     try:
@@ -368,7 +443,12 @@ def main(argv=None):
     ap.add_argument("--profile", action="store_true", help="only profile one WLTC of evsim range with perf")
     ap.add_argument("--profile-procedure", default="wltc",
                     help="--profile this procedure instead (e.g. city: no start-up cost, 1 kHz sampling)")
+    ap.add_argument("--against", metavar="REV",
+                    help="only compare this tree's native runner with commit REV's (built into .bench/)")
     args = ap.parse_args(argv)
+    if args.against:
+        against(args.against, "wltc" if args.quick else "city", args.runs or 5, args.evsim, args.ssp)
+        return
     if args.profile:
         p = args.profile_procedure
         profile(args.evsim, args.ssp, p, 10000 if p == "wltc" else 1000)

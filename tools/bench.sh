@@ -2,6 +2,7 @@
 # The benchmark in one command (docs/performance.md):
 #   tools/bench.sh            city procedure to the end of discharge (several minutes)
 #   tools/bench.sh --quick    one WLTC each (for CI)
+#   tools/bench.sh --against REV [--quick]   this tree against commit REV (built into .bench/), alternating
 # Builds the release binaries and packages dist/, then runs tools/bench.py in .venv (further
 # options go to it: --runs N, --fmpy-max-time S, --udds-repeats N, --skip fastsim,
 # --no-install, --json FILE). FASTSim is installed into .venv on first use.
