@@ -404,12 +404,7 @@ impl Instance {
 
     pub fn get_boolean(&self, vrs: &[u32], out: &mut [bool]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), out.len());
-        // Read every step (driver.finished, battery.depleted): in chunks through a stack
-        // buffer, not a Vec per call.
-        let mut raw = [0 as c_int; 16];
-        let mut status = OK;
-        for (vrs, out) in vrs.chunks(raw.len()).zip(out.chunks_mut(raw.len())) {
-            let raw = &mut raw[..vrs.len()];
+        with_buffer(vrs.len(), |raw: &mut [c_int]| {
             // SAFETY: a live component; vrs and raw have vrs.len() elements.
             let s = unsafe {
                 call(self.lib.api.get_boolean)(
@@ -419,20 +414,18 @@ impl Instance {
                     raw.as_mut_ptr(),
                 )
             };
-            status = self.check("fmi2GetBoolean", s)?.max(status);
+            let status = self.check("fmi2GetBoolean", s)?;
             for (o, r) in out.iter_mut().zip(raw.iter()) {
                 *o = *r != 0;
             }
-        }
-        Ok(status)
+            Ok(status)
+        })
     }
 
+    /// One fmi2SetBoolean for all values, so the FMU takes all of them or none.
     pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> Result<u32, CallError> {
         assert_eq!(vrs.len(), values.len());
-        let mut raw = [0 as c_int; 16];
-        let mut status = OK;
-        for (vrs, values) in vrs.chunks(raw.len()).zip(values.chunks(raw.len())) {
-            let raw = &mut raw[..vrs.len()];
+        with_buffer(vrs.len(), |raw: &mut [c_int]| {
             for (r, &b) in raw.iter_mut().zip(values) {
                 *r = b as c_int;
             }
@@ -445,9 +438,8 @@ impl Instance {
                     raw.as_ptr(),
                 )
             };
-            status = self.check("fmi2SetBoolean", s)?.max(status);
-        }
-        Ok(status)
+            self.check("fmi2SetBoolean", s)
+        })
     }
 
     pub fn get_string(&self, vr: u32) -> Result<String, CallError> {
@@ -571,4 +563,19 @@ pub fn file_uri(dir: &Path) -> String {
         }
     }
     uri
+}
+
+/// Runs `f` on a buffer of `n` default values: on the stack up to 16 (the Booleans exchanged
+/// every step: no allocation), on the heap beyond.
+fn with_buffer<T: Copy + Default, R>(n: usize, f: impl FnOnce(&mut [T]) -> R) -> R {
+    let mut stack = [T::default(); 16];
+    let mut heap = Vec::new();
+    let buffer = match stack.get_mut(..n) {
+        Some(buffer) => buffer,
+        None => {
+            heap.resize(n, T::default());
+            &mut heap[..]
+        }
+    };
+    f(buffer)
 }

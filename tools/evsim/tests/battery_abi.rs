@@ -1807,3 +1807,31 @@ fn deserialize_over_an_existing_handle() {
         "fmi2DeSerializeFMUstate returned fmi2OK but logged errors: {spurious:?}"
     );
 }
+
+/// A Boolean set of more values than the stack buffers on either side of the ABI hold is
+/// still one call that takes all values or none: a refused last value leaves the first 19
+/// unapplied. And a long get reads them all.
+#[test]
+fn long_boolean_calls_are_all_or_nothing() {
+    let f = battery();
+    let inst = f.instantiate("long booleans");
+    inst.setup_experiment(0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    let before = f.boolean(&inst, "stop_on_depletion");
+    let mut vrs = vec![f.vr("stop_on_depletion"); 19];
+    vrs.push(f.vr("depleted")); // an output: refused
+    expect_error(
+        inst.set_boolean(&vrs, &[!before; 20]),
+        &["depleted", "cannot be set"],
+    );
+    assert_eq!(
+        f.boolean(&inst, "stop_on_depletion"),
+        before,
+        "nothing applied"
+    );
+    let vrs = vec![f.vr("stop_on_depletion"); 20];
+    inst.set_boolean(&vrs, &[!before; 20]).unwrap();
+    let mut out = [before; 20];
+    inst.get_boolean(&vrs, &mut out).unwrap();
+    assert_eq!(out, [!before; 20]);
+}

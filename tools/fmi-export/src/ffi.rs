@@ -95,6 +95,22 @@ unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> &'a [T] {
     }
 }
 
+/// Runs `f` on a buffer of `n` default values: on the stack up to BOOL_CHUNK (Booleans are
+/// exchanged every step: no allocation), on the heap beyond; one call either way, so a set
+/// stays all-or-nothing whatever its size.
+fn with_buffer<T: Copy + Default, R>(n: usize, f: impl FnOnce(&mut [T]) -> R) -> R {
+    let mut stack = [T::default(); BOOL_CHUNK];
+    let mut heap = Vec::new();
+    let buffer = match stack.get_mut(..n) {
+        Some(buffer) => buffer,
+        None => {
+            heap.resize(n, T::default());
+            &mut heap[..]
+        }
+    };
+    f(buffer)
+}
+
 unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize) -> &'a mut [T] {
     if n == 0 {
         &mut []
@@ -335,26 +351,16 @@ pub unsafe fn get_boolean<M: Model>(
         n,
         !vr.is_null() && !value.is_null(),
         |inst| {
-            // Through a stack buffer in chunks: masters read Booleans every step.
-            if n == 0 {
-                return inst.get_boolean(&[], &mut []); // still checks the state
-            }
-            let mut flags = [false; BOOL_CHUNK];
             let out = slice_mut(value, n);
-            for (vrs, out) in slice(vr, n)
-                .chunks(BOOL_CHUNK)
-                .zip(out.chunks_mut(BOOL_CHUNK))
-            {
-                let flags = &mut flags[..vrs.len()];
-                let status = inst.get_boolean(vrs, flags);
-                if status != Status::Ok {
-                    return status;
+            with_buffer(n, |flags: &mut [bool]| {
+                let status = inst.get_boolean(slice(vr, n), flags);
+                if status == Status::Ok {
+                    for (out, flag) in out.iter_mut().zip(flags.iter()) {
+                        *out = *flag as c_int;
+                    }
                 }
-                for (out, flag) in out.iter_mut().zip(flags.iter()) {
-                    *out = *flag as c_int;
-                }
-            }
-            Status::Ok
+                status
+            })
         },
     )
 }
@@ -424,16 +430,12 @@ pub unsafe fn set_boolean<M: Model>(
         n,
         !vr.is_null() && !value.is_null(),
         |inst| {
-            if n > BOOL_CHUNK {
-                // Rare: keep the call all-or-nothing (a refused value changes nothing).
-                let flags: Vec<bool> = slice(value, n).iter().map(|&b| b != 0).collect();
-                return inst.set_boolean(slice(vr, n), &flags);
-            }
-            let mut flags = [false; BOOL_CHUNK];
-            for (flag, &b) in flags.iter_mut().zip(slice(value, n)) {
-                *flag = b != 0;
-            }
-            inst.set_boolean(slice(vr, n), &flags[..n])
+            with_buffer(n, |flags: &mut [bool]| {
+                for (flag, &b) in flags.iter_mut().zip(slice(value, n)) {
+                    *flag = b != 0;
+                }
+                inst.set_boolean(slice(vr, n), flags)
+            })
         },
     )
 }
