@@ -69,7 +69,9 @@ const VARIABLES: &[V] = &[
     .display("deg"),
     V::real("v", "m/s", "Vehicle speed (never negative)", |m| m.y.v).display("km/h"),
     V::real("s", "m", "Distance driven", |m| m.y.s).display("km"),
-    V::real("a", "m/s2", "Acceleration", |m| m.y.a).depends_on(ALL_INPUTS),
+    V::real("a", "m/s2", "Acceleration", |m| m.y.a)
+        .depends_on(ALL_INPUTS)
+        .derived(),
     V::real("w_motor_1", "rad/s", "Rotor speed on path 1", |m| {
         m.y.w_motor_1
     })
@@ -81,35 +83,45 @@ const VARIABLES: &[V] = &[
         |m| m.y.w_motor_2,
     )
     .display("rpm"),
-    V::real("F_rr", "N", "Rolling resistance, both axles", |m| m.y.f_rr).depends_on(ALL_INPUTS),
-    V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero),
+    V::real("F_rr", "N", "Rolling resistance, both axles", |m| m.y.f_rr)
+        .depends_on(ALL_INPUTS)
+        .derived(),
+    V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero).derived(),
     V::real("F_grade", "N", "Grade force m g sin(grade)", |m| {
         m.y.f_grade
     })
-    .depends_on(&["grade"]),
-    V::real("F_zf", "N", "Normal load, front axle", |m| m.y.f_zf).depends_on(ALL_INPUTS),
-    V::real("F_zr", "N", "Normal load, rear axle", |m| m.y.f_zr).depends_on(ALL_INPUTS),
+    .depends_on(&["grade"])
+    .derived(),
+    V::real("F_zf", "N", "Normal load, front axle", |m| m.y.f_zf)
+        .depends_on(ALL_INPUTS)
+        .derived(),
+    V::real("F_zr", "N", "Normal load, rear axle", |m| m.y.f_zr)
+        .depends_on(ALL_INPUTS)
+        .derived(),
     V::real(
         "F_brake",
         "N",
         "Friction brake force applied (negative while holding against rolling back)",
         |m| m.y.f_brake,
     )
-    .depends_on(ALL_INPUTS),
+    .depends_on(ALL_INPUTS)
+    .derived(),
     V::real(
         "T_wheel",
         "N.m",
         "Wheel torque from the motors, sum over paths",
         |m| m.y.t_wheel,
     )
-    .depends_on(&["T_motor_1", "T_motor_2"]),
+    .depends_on(&["T_motor_1", "T_motor_2"])
+    .derived(),
     V::real(
         "P_wheel",
         "W",
         "Power at the wheels from the motors, T_wheel v / R_wheel",
         |m| m.y.t_wheel * m.y.v / m.p.r_wheel,
     )
-    .depends_on(&["T_motor_1", "T_motor_2"]),
+    .depends_on(&["T_motor_1", "T_motor_2"])
+    .derived(),
     V::real(
         "E_rr",
         "J",
@@ -355,7 +367,14 @@ impl Model for Vehicle {
         }
     }
 
+    /// The state's outputs only: a master reads v and the motor speeds every step, the forces
+    /// (a Newton solve) seldom.
     fn update_outputs(&mut self) -> Result<(), String> {
+        self.p.state_outputs_into(&self.s, &mut self.y);
+        Ok(())
+    }
+
+    fn update_derived_outputs(&mut self) -> Result<(), String> {
         self.y = self.p.outputs_cached(&mut self.loads, &self.s, &self.u)?;
         Ok(())
     }
@@ -389,6 +408,56 @@ fmi_export::export_fmu!(Vehicle);
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use fmi_export::{Access, Causality};
+
+    struct NoLog;
+    impl EventLog for NoLog {
+        fn event(&mut self, _: &str) {}
+    }
+
+    /// Only the outputs declared `derived` may wait for update_derived_outputs: every other
+    /// output reads the same after update_outputs alone as after both, bitwise, at moving
+    /// and standstill states with inputs changed after the step. (A force output left
+    /// undeclared would read stale here.)
+    #[test]
+    fn outputs_not_declared_derived_need_no_derived_update() {
+        let mut m = Vehicle::new();
+        let ctx = InitContext {
+            start_time: 0.0,
+            resource_dir: None,
+        };
+        m.initialize(&ctx, &mut NoLog).unwrap();
+        let mut checked = 0;
+        for k in 0..40 {
+            m.u.t_motor_1 = if k < 25 { 150.0 } else { -80.0 };
+            m.u.t_motor_2 = m.u.t_motor_1;
+            m.u.t_brake = if k > 30 { 900.0 } else { 0.0 };
+            assert_eq!(
+                m.step(k as f64 * 0.5, 0.5, &mut NoLog),
+                StepOutcome::Continue
+            );
+            m.u.grade = 0.01 * k as f64; // a change after the step, before the reads
+            let mut state_only = m.clone();
+            state_only.update_outputs().unwrap();
+            let mut full = m.clone();
+            full.update_outputs().unwrap();
+            full.update_derived_outputs().unwrap();
+            for var in Vehicle::variables() {
+                if var.causality != Causality::Output || var.derived {
+                    continue;
+                }
+                if let Access::Real { get, .. } = &var.access {
+                    let (a, b) = (get(&state_only), get(&full));
+                    assert_eq!(a.to_bits(), b.to_bits(), "{} at step {k}", var.name);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 300, "{checked} values compared");
+        assert_eq!(m.s.v, 0.0, "the run ends standing, braked");
+    }
+
     #[test]
     fn committed_docs_tables_are_current() {
         fmi_export::check_committed_docs::<super::Vehicle>(concat!(

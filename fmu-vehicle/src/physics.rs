@@ -810,17 +810,12 @@ impl Params {
         } else {
             self.standstill_forces_with(inputs, loads)?
         };
-        let w_motor = self.motor_speed(state.v);
-        Ok(Outputs {
-            v: state.v,
-            s: state.s,
+        let mut y = Outputs {
+            v: 0.0,
+            s: 0.0,
             a: forces.a,
-            w_motor_1: w_motor,
-            w_motor_2: if self.active_paths() == 2 {
-                w_motor
-            } else {
-                0.0
-            },
+            w_motor_1: 0.0,
+            w_motor_2: 0.0,
             f_rr: forces.f_rr,
             f_aero: forces.f_aero,
             f_grade: forces.f_grade,
@@ -828,14 +823,37 @@ impl Params {
             f_zr: forces.f_zr,
             f_brake: forces.f_brake,
             t_wheel: forces.t_wheel,
-            e_rr: state.e_rr,
-            e_aero: state.e_aero,
-            e_grade: state.e_grade,
-            e_brake: state.e_brake,
-            e_drivetrain: state.e_drivetrain,
-            e_shaft: state.e_shaft,
-            e_kinetic: self.kinetic_energy(state.v),
-        })
+            e_rr: 0.0,
+            e_aero: 0.0,
+            e_grade: 0.0,
+            e_brake: 0.0,
+            e_drivetrain: 0.0,
+            e_shaft: 0.0,
+            e_kinetic: 0.0,
+        };
+        self.state_outputs_into(state, &mut y);
+        Ok(y)
+    }
+
+    /// Sets the outputs that follow from the state alone (speed, distance, motor speeds,
+    /// energies) and leaves the force outputs (a, F_*, T_wheel) as they are.
+    pub fn state_outputs_into(&self, state: &State, y: &mut Outputs) {
+        let w_motor = self.motor_speed(state.v);
+        y.v = state.v;
+        y.s = state.s;
+        y.w_motor_1 = w_motor;
+        y.w_motor_2 = if self.active_paths() == 2 {
+            w_motor
+        } else {
+            0.0
+        };
+        y.e_rr = state.e_rr;
+        y.e_aero = state.e_aero;
+        y.e_grade = state.e_grade;
+        y.e_brake = state.e_brake;
+        y.e_drivetrain = state.e_drivetrain;
+        y.e_shaft = state.e_shaft;
+        y.e_kinetic = self.kinetic_energy(state.v);
     }
 
     /// 0.5 m_eq v^2, J.

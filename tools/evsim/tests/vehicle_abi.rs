@@ -146,6 +146,22 @@ fn life_cycle() {
     // Normal loads sum to the weight on the level.
     let fz = f.real(&inst, "F_zf") + f.real(&inst, "F_zr");
     assert!(close(fz, p("m") * 9.81, 1e-12, 0.0), "F_zf + F_zr = {fz}");
+    // The force outputs are computed on demand: after an input changes (and a read of the
+    // cheap outputs in between) they follow it, and m_eq a closes the force balance.
+    let forces = |inst: &Instance| {
+        let names = ["a", "T_wheel", "F_rr", "F_aero", "F_grade", "F_brake"];
+        let mut out = [0.0; 6];
+        inst.get_real(&f.vrs(&names), &mut out).unwrap();
+        out
+    };
+    let before = forces(&inst);
+    f.set_real(&inst, "T_motor_1", -60.0);
+    f.set_real(&inst, "T_motor_2", -60.0);
+    assert_eq!(f.real(&inst, "v"), v, "the state did not move");
+    let [a, t_wheel, f_rr, f_aero, f_grade, f_brake] = forces(&inst);
+    assert!(a < 0.0 && before[0] > 0.0, "a {} -> {a} after the torque reversed", before[0]);
+    let balance = t_wheel / p("R_wheel") - f_rr - f_aero - f_grade - f_brake;
+    assert!(close(m_eq * a, balance, 1e-12, 1e-9), "m_eq a = {} vs {balance}", m_eq * a);
     expect_error(
         inst.do_step(t, 0.1),
         &["fmi2DoStep", "past the stop time 30"],

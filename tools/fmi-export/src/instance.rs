@@ -227,6 +227,8 @@ pub struct Instance<M: Model> {
     s: Snapshot<M>,
     /// Outputs must be recomputed before the next read.
     outputs_stale: bool,
+    /// The same for the outputs declared `derived` (recomputed only when one is read).
+    derived_stale: bool,
     /// FMU states handed out by fmi2GetFMUstate / fmi2DeSerializeFMUstate, by address.
     states: HashMap<usize, Box<Snapshot<M>>>,
     /// Strings returned by fmi2GetString live until the next call that returns strings.
@@ -251,6 +253,7 @@ impl<M: Model> Instance<M> {
             index: VrIndex::new(M::variables()),
             s: Self::fresh_snapshot(),
             outputs_stale: true,
+            derived_stale: true,
             states: HashMap::new(),
             returned: Vec::new(),
             serialized: None,
@@ -393,7 +396,7 @@ impl<M: Model> Instance<M> {
         }
         self.s.phase = Phase::InitializationMode;
         self.s.needs_init = true;
-        self.outputs_stale = true;
+        self.invalidate_outputs();
         self.trace(|| "fmi2EnterInitializationMode".into());
         Status::Ok
     }
@@ -415,7 +418,7 @@ impl<M: Model> Instance<M> {
         match self.s.model.initialize(&ctx, &mut events) {
             Ok(()) => {
                 self.s.needs_init = false;
-                self.outputs_stale = true;
+                self.invalidate_outputs();
                 Ok(())
             }
             Err(msg) => Err(self.error(&format!("{call}: initialization failed: {msg}"))),
@@ -430,7 +433,7 @@ impl<M: Model> Instance<M> {
             self.s.phase = Phase::Error;
             return s;
         }
-        if let Err(s) = self.refresh_outputs("fmi2ExitInitializationMode") {
+        if let Err(s) = self.refresh_derived("fmi2ExitInitializationMode") {
             self.s.phase = Phase::Error;
             return s;
         }
@@ -453,7 +456,7 @@ impl<M: Model> Instance<M> {
             return s;
         }
         self.s = Self::fresh_snapshot();
-        self.outputs_stale = true;
+        self.invalidate_outputs();
         self.serialized = None;
         self.trace(|| "fmi2Reset".into());
         Status::Ok
@@ -475,6 +478,24 @@ impl<M: Model> Instance<M> {
             };
             self.error(&format!("{call}: unknown value reference {vr} ({range})"))
         })
+    }
+
+    /// An input, a parameter or the state changed: every output is recomputed before it is read.
+    fn invalidate_outputs(&mut self) {
+        self.outputs_stale = true;
+        self.derived_stale = true;
+    }
+
+    /// Recomputes the `derived` outputs if they are stale (after the others).
+    fn refresh_derived(&mut self, call: &str) -> Result<(), Status> {
+        self.refresh_outputs(call)?;
+        if self.derived_stale {
+            if let Err(msg) = self.s.model.update_derived_outputs() {
+                return Err(self.error(&format!("{call}: cannot compute the outputs: {msg}")));
+            }
+            self.derived_stale = false;
+        }
+        Ok(())
     }
 
     fn refresh_outputs(&mut self, call: &str) -> Result<(), Status> {
@@ -509,10 +530,16 @@ impl<M: Model> Instance<M> {
         }
         let vars = M::variables();
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            match self.lookup(call, base, *vr) {
-                Ok(i) => *slot = read(&vars[i].access, &self.s.model),
+            let i = match self.lookup(call, base, *vr) {
+                Ok(i) => i,
                 Err(s) => return s,
+            };
+            if vars[i].derived && self.derived_stale {
+                if let Err(s) = self.refresh_derived(call) {
+                    return s;
+                }
             }
+            *slot = read(&vars[i].access, &self.s.model);
         }
         Status::Ok
     }
@@ -627,7 +654,7 @@ impl<M: Model> Instance<M> {
         if parameter_changed {
             self.s.needs_init = true;
         }
-        self.outputs_stale = true;
+        self.invalidate_outputs();
         Status::Ok
     }
 
@@ -746,7 +773,7 @@ impl<M: Model> Instance<M> {
             ));
         }
         let n = substeps as u64;
-        self.outputs_stale = true;
+        self.invalidate_outputs();
         self.s.model.begin_communication_step(t, h);
         let on = self.category_on(Category::Events);
         let mut events = Events {
@@ -845,7 +872,7 @@ impl<M: Model> Instance<M> {
         match self.state_of("fmi2SetFMUstate", handle) {
             Ok(state) => {
                 self.s = state.clone();
-                self.outputs_stale = true;
+                self.invalidate_outputs();
                 Status::Ok
             }
             Err(s) => s,

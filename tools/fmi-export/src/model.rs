@@ -73,4 +73,11 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// Recomputes the outputs from the state and the inputs (the runtime calls it before a read
     /// when an input or the state has changed since the last computation).
     fn update_outputs(&mut self) -> Result<(), String>;
+
+    /// Recomputes the outputs declared `derived` (after `update_outputs`), called only before
+    /// one of them is read when an input or the state has changed since. Models that
+    /// declare none keep this default.
+    fn update_derived_outputs(&mut self) -> Result<(), String> {
+        Ok(())
+    }
 }

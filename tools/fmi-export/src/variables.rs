@@ -129,6 +129,9 @@ pub struct Variable<M> {
     /// For outputs: the names of the inputs it depends on directly (direct feedthrough).
     /// Empty means the output depends only on the state.
     pub depends_on: &'static [&'static str],
+    /// For outputs: computed by `Model::update_derived_outputs`, only when one of them is read
+    /// (outputs a master seldom reads and that cost a solve; the XML does not change).
+    pub derived: bool,
 }
 
 impl<M> Variable<M> {
@@ -153,6 +156,7 @@ impl<M> Variable<M> {
                 max: Bound::None,
             },
             depends_on: &[],
+            derived: false,
         }
     }
 
@@ -173,6 +177,7 @@ impl<M> Variable<M> {
                 max: None,
             },
             depends_on: &[],
+            derived: false,
         }
     }
 
@@ -188,6 +193,7 @@ impl<M> Variable<M> {
             variability: Variability::Discrete,
             access: Access::Boolean { get, set: None },
             depends_on: &[],
+            derived: false,
         }
     }
 
@@ -203,6 +209,7 @@ impl<M> Variable<M> {
             variability: Variability::Fixed,
             access: Access::String { get, set: None },
             depends_on: &[],
+            derived: false,
         }
     }
 
@@ -225,6 +232,7 @@ impl<M> Variable<M> {
                 set: None,
             },
             depends_on: &[],
+            derived: false,
         }
     }
 
@@ -307,6 +315,12 @@ impl<M> Variable<M> {
     }
 
     /// Inputs this output depends on directly.
+    /// Computed by `Model::update_derived_outputs`, on demand (see the field).
+    pub const fn derived(mut self) -> Self {
+        self.derived = true;
+        self
+    }
+
     pub const fn depends_on(mut self, inputs: &'static [&'static str]) -> Self {
         self.depends_on = inputs;
         self
