@@ -336,7 +336,7 @@ impl Model for Vehicle {
         let p = Params::default();
         let s = State::initial(&p);
         let u = Inputs::default();
-        let y = p.outputs(&s, &u).unwrap_or_else(|_| zero_outputs());
+        let y = p.outputs(&s, &u).unwrap_or_else(|_| Outputs::default());
         Vehicle {
             p,
             u,
@@ -377,30 +377,6 @@ impl Model for Vehicle {
     fn update_derived_outputs(&mut self) -> Result<(), String> {
         self.y = self.p.outputs_cached(&mut self.loads, &self.s, &self.u)?;
         Ok(())
-    }
-}
-
-fn zero_outputs() -> Outputs {
-    Outputs {
-        v: 0.0,
-        s: 0.0,
-        a: 0.0,
-        w_motor_1: 0.0,
-        w_motor_2: 0.0,
-        f_rr: 0.0,
-        f_aero: 0.0,
-        f_grade: 0.0,
-        f_zf: 0.0,
-        f_zr: 0.0,
-        f_brake: 0.0,
-        t_wheel: 0.0,
-        e_rr: 0.0,
-        e_aero: 0.0,
-        e_grade: 0.0,
-        e_brake: 0.0,
-        e_drivetrain: 0.0,
-        e_shaft: 0.0,
-        e_kinetic: 0.0,
     }
 }
 

@@ -288,7 +288,7 @@ pub struct State {
 /// Direct feedthrough: `a`, `f_rr`, `f_zf`, `f_zr`, `f_brake` depend on every input;
 /// `f_grade` on `grade`; `t_wheel` on the motor torques. `v`, `s`, `w_motor_*`, `f_aero`
 /// and the energies depend on the state only.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Outputs {
     /// `v`, m/s.
     pub v: f64,
@@ -811,11 +811,7 @@ impl Params {
             self.standstill_forces_with(inputs, loads)?
         };
         let mut y = Outputs {
-            v: 0.0,
-            s: 0.0,
             a: forces.a,
-            w_motor_1: 0.0,
-            w_motor_2: 0.0,
             f_rr: forces.f_rr,
             f_aero: forces.f_aero,
             f_grade: forces.f_grade,
@@ -823,13 +819,7 @@ impl Params {
             f_zr: forces.f_zr,
             f_brake: forces.f_brake,
             t_wheel: forces.t_wheel,
-            e_rr: 0.0,
-            e_aero: 0.0,
-            e_grade: 0.0,
-            e_brake: 0.0,
-            e_drivetrain: 0.0,
-            e_shaft: 0.0,
-            e_kinetic: 0.0,
+            ..Outputs::default()
         };
         self.state_outputs_into(state, &mut y);
         Ok(y)

@@ -159,9 +159,17 @@ fn life_cycle() {
     f.set_real(&inst, "T_motor_2", -60.0);
     assert_eq!(f.real(&inst, "v"), v, "the state did not move");
     let [a, t_wheel, f_rr, f_aero, f_grade, f_brake] = forces(&inst);
-    assert!(a < 0.0 && before[0] > 0.0, "a {} -> {a} after the torque reversed", before[0]);
+    assert!(
+        a < 0.0 && before[0] > 0.0,
+        "a {} -> {a} after the torque reversed",
+        before[0]
+    );
     let balance = t_wheel / p("R_wheel") - f_rr - f_aero - f_grade - f_brake;
-    assert!(close(m_eq * a, balance, 1e-12, 1e-9), "m_eq a = {} vs {balance}", m_eq * a);
+    assert!(
+        close(m_eq * a, balance, 1e-12, 1e-9),
+        "m_eq a = {} vs {balance}",
+        m_eq * a
+    );
     expect_error(
         inst.do_step(t, 0.1),
         &["fmi2DoStep", "past the stop time 30"],
