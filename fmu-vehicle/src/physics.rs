@@ -61,7 +61,7 @@ pub struct AxleLoads {
 
 impl AxleLoads {
     pub fn new(p: &Params, grade: f64) -> AxleLoads {
-        let (f0, r0) = p.normal_loads(grade, 0.0);
+        let (f0, r0) = p.static_loads(grade);
         let transfer = p.m * p.h / (p.f + p.r);
         let mut poly = [0.0; BINOMIAL_TERMS];
         let a_max = if f0 > 0.0 && r0 > 0.0 && transfer > 0.0 {
@@ -91,7 +91,7 @@ impl AxleLoads {
 
     /// [`Params::normal_loads`] at this grade, bitwise, without its sine and cosine.
     pub fn normal_loads(&self, p: &Params, a: f64) -> (f64, f64) {
-        let transfer = p.m * a * p.h / (p.f + p.r);
+        let transfer = p.weight_transfer(a);
         (
             self.static_loads.0 - transfer,
             self.static_loads.1 + transfer,
@@ -603,14 +603,25 @@ impl Params {
 
     /// Axle normal loads (F_zf, F_zr), N, with longitudinal weight transfer.
     pub fn normal_loads(&self, grade: f64, a: f64) -> (f64, f64) {
+        let (f0, r0) = self.static_loads(grade);
+        let transfer = self.weight_transfer(a);
+        (f0 - transfer, r0 + transfer)
+    }
+
+    /// Axle normal loads (F_zf, F_zr) without acceleration, N.
+    fn static_loads(&self, grade: f64) -> (f64, f64) {
         let l = self.f + self.r;
         let weight = self.m * GRAVITY;
         let (sin, cos) = grade.sin_cos();
-        let transfer = self.m * a * self.h / l;
         (
-            weight * (self.r * cos - self.h * sin) / l - transfer,
-            weight * (self.f * cos + self.h * sin) / l + transfer,
+            weight * (self.r * cos - self.h * sin) / l,
+            weight * (self.f * cos + self.h * sin) / l,
         )
+    }
+
+    /// Load moved from the front axle to the rear at acceleration a, m a h / (f + r), N.
+    fn weight_transfer(&self, a: f64) -> f64 {
+        self.m * a * self.h / (self.f + self.r)
     }
 
     /// Blend factor of rolling resistance: 0 at standstill, 1 from `rr.v_blend` up.
