@@ -7,7 +7,7 @@
 //! lengths, and a component is one this runtime returned from fmi2Instantiate.
 #![allow(clippy::missing_safety_doc)]
 
-use crate::instance::{Category, Instance, LogSink, Status, STATUS};
+use crate::instance::{Category, Instance, LogSink, Status, STACK_VALUES, STATUS};
 use crate::model::Model;
 use crate::{documentation, model_description, resource};
 use fmi_sys::fmi2::*;
@@ -95,11 +95,11 @@ unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> &'a [T] {
     }
 }
 
-/// Runs `f` on a buffer of `n` default values: on the stack up to BOOL_CHUNK (Booleans are
+/// Runs `f` on a buffer of `n` default values: on the stack up to STACK_VALUES (Booleans are
 /// exchanged every step: no allocation), on the heap beyond; one call either way, so a set
 /// stays all-or-nothing whatever its size.
 fn with_buffer<T: Copy + Default, R>(n: usize, f: impl FnOnce(&mut [T]) -> R) -> R {
-    let mut stack = [T::default(); BOOL_CHUNK];
+    let mut stack = [T::default(); STACK_VALUES];
     let mut heap = Vec::new();
     let buffer = match stack.get_mut(..n) {
         Some(buffer) => buffer,
@@ -335,9 +335,6 @@ pub unsafe fn get_integer<M: Model>(
         |inst| inst.get_integer(slice(vr, n), slice_mut(value, n)),
     )
 }
-
-/// Booleans are converted between fmi2Boolean and bool through a stack buffer of this size.
-const BOOL_CHUNK: usize = 16;
 
 pub unsafe fn get_boolean<M: Model>(
     c: fmi2Component,

@@ -12,8 +12,10 @@ use std::collections::HashMap;
 use std::ffi::CString;
 use std::path::PathBuf;
 
-/// Values per set call whose table index the first pass keeps for the second.
-const SET_CHUNK: usize = 16;
+/// Values per call that the runtime handles in stack buffers (masters exchange a few values
+/// per call every step; beyond this a call allocates): the table indices a set's first pass
+/// keeps for the second, the Boolean conversion buffers of the ABI.
+pub(crate) const STACK_VALUES: usize = 16;
 
 /// FMI status, in increasing severity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -608,9 +610,9 @@ impl<M: Model> Instance<M> {
         }
         let vars = M::variables();
         // Two passes, so that a refused value changes nothing: check all, then write all. The
-        // first pass keeps the table indices of the first SET_CHUNK references on the stack
+        // first pass keeps the table indices of the first STACK_VALUES references on the stack
         // (a set is made every step: no allocation; more values look up again).
-        let mut resolved = [0usize; SET_CHUNK];
+        let mut resolved = [0usize; STACK_VALUES];
         for (k, (vr, value)) in vrs.iter().zip(values).enumerate() {
             let i = match self.lookup(call, base, *vr) {
                 Ok(i) => i,
