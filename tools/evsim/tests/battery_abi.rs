@@ -741,6 +741,16 @@ fn bad_values_are_refused_with_the_variable_value_and_range() {
         inst.set_real(&vr("i_load_2"), &[f64::NEG_INFINITY]),
         &["i_load_2 = -inf"],
     );
+    // All or nothing after initialization too: the valid input before the refused one stays.
+    expect_error(
+        inst.set_real(&[f.vr("i_load_1"), f.vr("i_load_2")], &[60.0, f64::NAN]),
+        &["i_load_2 = NaN"],
+    );
+    // An input together with a parameter, which is fixed now: refused as a whole.
+    expect_error(
+        inst.set_real(&[f.vr("i_load_1"), f.vr("soc_0")], &[60.0, 0.5]),
+        &["soc_0", "fixed parameter"],
+    );
     assert_eq!(f.real(&inst, "i_load_1"), 50.0);
     assert_eq!(f.real(&inst, "i_load_2"), 0.0);
     inst.do_step(0.0, 1.0).unwrap();

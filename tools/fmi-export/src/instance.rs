@@ -5,7 +5,8 @@
 use crate::blob;
 use crate::model::{EventLog, InitContext, Model, StepOutcome};
 use crate::variables::{
-    check_integer_range, check_real_range, Access, BaseType, Causality, VrIndex,
+    check_integer_range, check_real_range, real_in_range, Access, BaseType, Causality, RealSlot,
+    VrIndex,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -226,6 +227,8 @@ pub struct Instance<M: Model> {
     enabled: u8,
     resource_dir: Option<PathBuf>,
     index: VrIndex,
+    /// The Reals by value reference, for the per-step get and set.
+    reals: Vec<RealSlot<M>>,
     s: Snapshot<M>,
     /// Outputs must be recomputed before the next read.
     outputs_stale: bool,
@@ -246,13 +249,17 @@ fn time_tolerance(t: f64, h: f64) -> f64 {
 
 impl<M: Model> Instance<M> {
     pub fn new(sink: Box<dyn LogSink>, logging_on: bool, resource_dir: Option<PathBuf>) -> Self {
+        let index = VrIndex::new(M::variables());
+        let reals = RealSlot::table(M::variables(), &index);
+        debug_assert_eq!(reals.len(), index.real.len());
         Instance {
             sink,
             logging_on,
             disabled: 0,
             enabled: 0,
             resource_dir,
-            index: VrIndex::new(M::variables()),
+            index,
+            reals,
             s: Self::fresh_snapshot(),
             outputs_stale: true,
             derived_stale: true,
@@ -547,6 +554,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
+        if self.get_real_fast(vrs, out) {
+            return Status::Ok;
+        }
         self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
             Access::Real { get, .. } => get(m),
             _ => f64::NAN,
@@ -660,7 +670,62 @@ impl<M: Model> Instance<M> {
         Status::Ok
     }
 
+    /// The per-step read (after initialization, every reference known, no output update
+    /// failing): straight from the slots. Returns false, having changed nothing a retry would
+    /// see, when the general path must decide and report.
+    fn get_real_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
+        if !matches!(
+            self.s.phase,
+            Phase::StepComplete | Phase::StepFailed | Phase::Terminated
+        ) || vrs.iter().any(|&vr| vr as usize >= self.reals.len())
+        {
+            return false;
+        }
+        if self.outputs_stale && self.s.model.update_outputs().is_err() {
+            return false;
+        }
+        self.outputs_stale = false;
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let real = &self.reals[vr as usize];
+            if real.derived && self.derived_stale {
+                if self.s.model.update_derived_outputs().is_err() {
+                    return false;
+                }
+                self.derived_stale = false;
+            }
+            *slot = (real.get)(&self.s.model);
+        }
+        true
+    }
+
+    /// The per-step set (inputs only, every value in range): straight into the slots, all
+    /// or nothing. Returns false, having changed nothing, when the general path must decide
+    /// and report (a parameter, an unknown reference, a refused value or phase).
+    fn set_real_fast(&mut self, vrs: &[u32], values: &[f64]) -> bool {
+        if SET.0 & self.s.phase.bit() == 0 {
+            return false;
+        }
+        let accepted = vrs.iter().zip(values).all(|(&vr, &v)| {
+            self.reals
+                .get(vr as usize)
+                .is_some_and(|r| r.set_input.is_some() && real_in_range(v, r.min, r.max))
+        });
+        if !accepted {
+            return false;
+        }
+        for (&vr, &v) in vrs.iter().zip(values) {
+            if let Some(set) = self.reals[vr as usize].set_input {
+                set(&mut self.s.model, v);
+            }
+        }
+        self.invalidate_outputs();
+        true
+    }
+
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        if self.set_real_fast(vrs, values) {
+            return Status::Ok;
+        }
         self.set_values(
             "fmi2SetReal",
             BaseType::Real,

@@ -404,6 +404,22 @@ impl<M> Variable<M> {
     }
 }
 
+/// Whether `value` is finite and within its bounds (the test every fmi2SetReal makes).
+#[inline]
+pub fn real_in_range(value: f64, min: Bound, max: Bound) -> bool {
+    let low_ok = match min {
+        Bound::None => true,
+        Bound::Inclusive(lo) => value >= lo,
+        Bound::Exclusive(lo) => value > lo,
+    };
+    let high_ok = match max {
+        Bound::None => true,
+        Bound::Inclusive(hi) => value <= hi,
+        Bound::Exclusive(hi) => value < hi,
+    };
+    value.is_finite() && low_ok && high_ok
+}
+
 /// Checks a Real against its declared range; the message names the variable, the value and
 /// the allowed range.
 /// Inlined into every fmi2SetReal: the test only; the message is built out of line.
@@ -415,17 +431,7 @@ pub fn check_real_range(
     max: Bound,
     unit: &str,
 ) -> Result<(), String> {
-    let low_ok = match min {
-        Bound::None => true,
-        Bound::Inclusive(lo) => value >= lo,
-        Bound::Exclusive(lo) => value > lo,
-    };
-    let high_ok = match max {
-        Bound::None => true,
-        Bound::Inclusive(hi) => value <= hi,
-        Bound::Exclusive(hi) => value < hi,
-    };
-    if value.is_finite() && low_ok && high_ok {
+    if real_in_range(value, min, max) {
         Ok(())
     } else {
         Err(real_range_message(name, value, min, max, unit))
@@ -523,6 +529,40 @@ impl VrIndex {
             BaseType::Boolean => &mut self.boolean,
             BaseType::String => &mut self.string,
         }
+    }
+}
+
+/// A Real value reference resolved once per instance: what the per-step fmi2GetReal and
+/// fmi2SetReal need, without going through the variable table. Anything these cannot
+/// decide alone (a parameter, a refused value, an unknown reference) takes the general path.
+pub struct RealSlot<M> {
+    pub get: fn(&M) -> f64,
+    /// Only for inputs: the one causality that can be set in every phase that allows a set.
+    pub set_input: Option<fn(&mut M, f64)>,
+    pub min: Bound,
+    pub max: Bound,
+    pub derived: bool,
+}
+
+impl<M> RealSlot<M> {
+    /// The slot of each Real, by value reference.
+    pub fn table(vars: &[Variable<M>], index: &VrIndex) -> Vec<RealSlot<M>> {
+        index
+            .real
+            .iter()
+            .filter_map(|&i| match vars[i].access {
+                Access::Real {
+                    get, set, min, max, ..
+                } => Some(RealSlot {
+                    get,
+                    set_input: set.filter(|_| vars[i].causality == Causality::Input),
+                    min,
+                    max,
+                    derived: vars[i].derived,
+                }),
+                _ => None,
+            })
+            .collect()
     }
 }
 
