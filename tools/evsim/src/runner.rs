@@ -106,6 +106,15 @@ pub struct BooleanProbe {
     name: String,
 }
 
+/// The trace's Real columns resolved once, grouped by component: a sample is one fmi2GetReal
+/// per component instead of a name lookup and a call per column. A column whose variable the
+/// component does not have (a vendor FMU without it) reads 0.
+pub struct TraceProbe {
+    /// (component, value references, their columns).
+    reads: Vec<(usize, Vec<u32>, Vec<usize>)>,
+    columns: usize,
+}
+
 /// A connection resolved to buffer slots: (from component, from slot, to component, to slot).
 #[derive(Clone, Copy)]
 struct Link {
@@ -567,6 +576,55 @@ impl System {
         })
     }
 
+    /// Resolves `instance.variable` names (Real) for [`Self::sample`].
+    pub fn trace_probe(&self, qualified: &[&str]) -> TraceProbe {
+        let mut reads: Vec<(usize, Vec<u32>, Vec<usize>)> = Vec::new();
+        for (column, q) in qualified.iter().enumerate() {
+            let Ok((inst, var)) = split_name(q) else {
+                continue;
+            };
+            let Some(i) = self.components.iter().position(|c| c.name == inst) else {
+                continue;
+            };
+            let Ok(vr) = self.components[i].md.vr(var) else {
+                continue;
+            };
+            match reads.iter_mut().find(|r| r.0 == i) {
+                Some(r) => {
+                    r.1.push(vr);
+                    r.2.push(column);
+                }
+                None => reads.push((i, vec![vr], vec![column])),
+            }
+        }
+        TraceProbe {
+            reads,
+            columns: qualified.len(),
+        }
+    }
+
+    /// The probe's values now, in its column order; 0 where a value cannot be read.
+    pub fn sample(&self, probe: &TraceProbe, row: &mut Vec<f64>) {
+        let start = row.len();
+        row.resize(start + probe.columns, 0.0);
+        let mut values = Vec::new();
+        for (i, vrs, columns) in &probe.reads {
+            values.clear();
+            values.resize(vrs.len(), 0.0);
+            let fmu = &self.components[*i].fmu;
+            if fmu.get_real(vrs, &mut values).is_err() {
+                // One by one, so that one unreadable variable costs only its own column.
+                for (vr, v) in vrs.iter().zip(values.iter_mut()) {
+                    let mut one = [0.0];
+                    *v = fmu.get_real(&[*vr], &mut one).map_or(0.0, |_| one[0]);
+                }
+            }
+            for (&column, &v) in columns.iter().zip(&values) {
+                row[start + column] = v;
+            }
+        }
+    }
+
     pub fn read_boolean(&self, probe: &BooleanProbe) -> Result<bool, String> {
         let mut out = [false];
         self.components[probe.component]
@@ -911,14 +969,15 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
     let mut last_progress = Instant::now();
     let terminal = opts.progress && std::io::stderr().is_terminal();
     let finished = system.boolean_probe("driver.finished")?;
+    let trace_names: Vec<&str> = TRACE_COLUMNS[1..].iter().map(|(_, q)| *q).collect();
+    let trace = system.trace_probe(&trace_names);
     let mut fmu_stop = None;
     let mut k: u64 = 0;
     loop {
         if system.time + 0.5 * h >= next_sample {
-            let mut row = vec![next_sample];
-            for (_, q) in &TRACE_COLUMNS[1..] {
-                row.push(system.real_or_zero(q));
-            }
+            let mut row = Vec::with_capacity(TRACE_COLUMNS.len());
+            row.push(next_sample);
+            system.sample(&trace, &mut row);
             rows.push(row);
             next_sample += 1.0;
         }
