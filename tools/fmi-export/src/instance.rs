@@ -5,8 +5,8 @@
 use crate::blob;
 use crate::model::{EventLog, InitContext, Model, StepOutcome};
 use crate::variables::{
-    check_integer_range, check_real_range, real_in_range, Access, BaseType, Causality, RealSlot,
-    VrIndex,
+    boolean_reads, check_integer_range, check_real_range, real_in_range, Access, BaseType,
+    Causality, Read, RealSlot, VrIndex,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -229,6 +229,8 @@ pub struct Instance<M: Model> {
     index: VrIndex,
     /// The Reals by value reference, for the per-step get and set.
     reals: Vec<RealSlot<M>>,
+    /// The Booleans by value reference, for the per-step get.
+    booleans: Vec<Read<M, bool>>,
     s: Snapshot<M>,
     /// Outputs must be recomputed before the next read.
     outputs_stale: bool,
@@ -251,7 +253,9 @@ impl<M: Model> Instance<M> {
     pub fn new(sink: Box<dyn LogSink>, logging_on: bool, resource_dir: Option<PathBuf>) -> Self {
         let index = VrIndex::new(M::variables());
         let reals = RealSlot::table(M::variables(), &index);
+        let booleans = boolean_reads(M::variables(), &index);
         debug_assert_eq!(reals.len(), index.real.len());
+        debug_assert_eq!(booleans.len(), index.boolean.len());
         Instance {
             sink,
             logging_on,
@@ -260,6 +264,7 @@ impl<M: Model> Instance<M> {
             resource_dir,
             index,
             reals,
+            booleans,
             s: Self::fresh_snapshot(),
             outputs_stale: true,
             derived_stale: true,
@@ -554,7 +559,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        if self.get_real_fast(vrs, out) {
+        if self.get_fast(vrs, out, |i, vr| i.reals.get(vr).map(|r| r.read)) {
             return Status::Ok;
         }
         self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
@@ -577,6 +582,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
+        if self.get_fast(vrs, out, |i, vr| i.booleans.get(vr).copied()) {
+            return Status::Ok;
+        }
         self.get_values(
             "fmi2GetBoolean",
             BaseType::Boolean,
@@ -671,13 +679,18 @@ impl<M: Model> Instance<M> {
     }
 
     /// The per-step read (after initialization, every reference known, no output update
-    /// failing): straight from the slots. Returns false, having changed nothing a retry would
-    /// see, when the general path must decide and report.
-    fn get_real_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
+    /// failing): straight from the slots that `slot` finds by value reference. Returns false,
+    /// having changed nothing a retry would see, when the general path must decide and report.
+    fn get_fast<T>(
+        &mut self,
+        vrs: &[u32],
+        out: &mut [T],
+        slot: impl Fn(&Self, usize) -> Option<Read<M, T>>,
+    ) -> bool {
         if !matches!(
             self.s.phase,
             Phase::StepComplete | Phase::StepFailed | Phase::Terminated
-        ) || vrs.iter().any(|&vr| vr as usize >= self.reals.len())
+        ) || vrs.iter().any(|&vr| slot(self, vr as usize).is_none())
         {
             return false;
         }
@@ -685,15 +698,17 @@ impl<M: Model> Instance<M> {
             return false;
         }
         self.outputs_stale = false;
-        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let real = &self.reals[vr as usize];
-            if real.derived && self.derived_stale {
+        for (&vr, value) in vrs.iter().zip(out.iter_mut()) {
+            let Some(read) = slot(self, vr as usize) else {
+                return false;
+            };
+            if read.derived && self.derived_stale {
                 if self.s.model.update_derived_outputs().is_err() {
                     return false;
                 }
                 self.derived_stale = false;
             }
-            *slot = (real.get)(&self.s.model);
+            *value = (read.get)(&self.s.model);
         }
         true
     }

@@ -532,16 +532,30 @@ impl VrIndex {
     }
 }
 
+/// How one value is read, resolved once per instance for the per-step gets.
+pub struct Read<M, T> {
+    pub get: fn(&M) -> T,
+    /// Computed by `Model::update_derived_outputs`.
+    pub derived: bool,
+}
+
+impl<M, T> Clone for Read<M, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M, T> Copy for Read<M, T> {}
+
 /// A Real value reference resolved once per instance: what the per-step fmi2GetReal and
 /// fmi2SetReal need, without going through the variable table. Anything these cannot
 /// decide alone (a parameter, a refused value, an unknown reference) takes the general path.
 pub struct RealSlot<M> {
-    pub get: fn(&M) -> f64,
+    pub read: Read<M, f64>,
     /// Only for inputs: the one causality that can be set in every phase that allows a set.
     pub set_input: Option<fn(&mut M, f64)>,
     pub min: Bound,
     pub max: Bound,
-    pub derived: bool,
 }
 
 impl<M> RealSlot<M> {
@@ -554,16 +568,33 @@ impl<M> RealSlot<M> {
                 Access::Real {
                     get, set, min, max, ..
                 } => Some(RealSlot {
-                    get,
+                    read: Read {
+                        get,
+                        derived: vars[i].derived,
+                    },
                     set_input: set.filter(|_| vars[i].causality == Causality::Input),
                     min,
                     max,
-                    derived: vars[i].derived,
                 }),
                 _ => None,
             })
             .collect()
     }
+}
+
+/// How each Boolean is read, by value reference.
+pub fn boolean_reads<M>(vars: &[Variable<M>], index: &VrIndex) -> Vec<Read<M, bool>> {
+    index
+        .boolean
+        .iter()
+        .filter_map(|&i| match vars[i].access {
+            Access::Boolean { get, .. } => Some(Read {
+                get,
+                derived: vars[i].derived,
+            }),
+            _ => None,
+        })
+        .collect()
 }
 
 /// The value reference of variable `table_index` (its position among variables of its base type).
