@@ -145,6 +145,10 @@ pub(crate) struct Traj {
     w: [[C; 4]; MAX_MODES],
     v0: [f64; 2],
     vw: [[C; 2]; MAX_MODES],
+    /// The Inside form: i = i_d + j i_q and v = v_d + j v_q are complex sums of the modes
+    /// (w[k] = [a_k, -j a_k, ..], vw[k] = [b_k, -j b_k]), so the power integrals need only
+    /// the e^{(s_k + conj s_l) t} terms.
+    complex: bool,
 }
 
 /// A modal scalar a(t) = a_c + sum_k Re(a_k e^{lam_k t}) (absolute form, for products).
@@ -259,6 +263,9 @@ impl Traj {
 
     /// (int |i|^2, int v.i, int i_q) over [0, p.t], in closed form.
     pub fn integrals(&self, p: &Pt) -> (f64, f64, f64) {
+        if self.complex {
+            return self.complex_integrals(p);
+        }
         let n = self.n;
         let ints = Integrals::new(&self.lam, n, p);
         let id = self.scalar_state(0);
@@ -268,6 +275,44 @@ impl Traj {
         let i2 = ints.product(n, &id, &id) + ints.product(n, &iq, &iq);
         let vi = ints.product(n, &vd, &id) + ints.product(n, &vq, &iq);
         (i2, vi, ints.single(n, &iq))
+    }
+}
+
+impl Traj {
+    /// [`Self::integrals`] of the Inside form, i(t) = alpha + sum a_k e^{s_k t} and
+    /// v(t) = beta + sum b_k e^{s_k t} (complex): |i|^2 = i conj(i), v.i = Re(v conj(i)), so
+    /// with I_k = int e^{s_k t} and J_kl = int e^{(s_k + conj s_l) t} (J_lk = conj J_kl)
+    ///     int |i|^2 = |alpha|^2 T + 2 Re(conj(alpha) sum a_k I_k) + sum_kl a_k conj(a_l) J_kl,
+    ///     int v.i   = Re(beta conj(alpha) T + beta conj(sum a_k I_k)
+    ///                    + conj(alpha) sum b_k I_k + sum_kl b_k conj(a_l) J_kl),
+    ///     int i_q   = Im(alpha T + sum a_k I_k).
+    /// Three exponents instead of the real form's eight, and no products of real sums.
+    fn complex_integrals(&self, p: &Pt) -> (f64, f64, f64) {
+        let t = p.t;
+        let a = [self.w[0][0], self.w[1][0]];
+        let b = [self.vw[0][0], self.vw[1][0]];
+        let alpha = C::new(self.x0[0], self.x0[1]) - a[0] - a[1];
+        let beta = C::new(self.v0[0], self.v0[1]) - b[0] - b[1];
+        let f = [p.f(0), p.f(1)];
+        let one = [int_exp(f[0], self.lam[0], t), int_exp(f[1], self.lam[1], t)];
+        let cross = |k: usize, l: usize| {
+            let fl = f[l].conj();
+            int_exp(f[k] + fl + f[k] * fl, self.lam[k] + self.lam[l].conj(), t)
+        };
+        let (j00, j11, j01) = (cross(0, 0), cross(1, 1), cross(0, 1));
+        let ai = a[0] * one[0] + a[1] * one[1];
+        let bi = b[0] * one[0] + b[1] * one[1];
+        let i2 = alpha.norm_sqr() * t
+            + 2.0 * (alpha.conj() * ai).re
+            + a[0].norm_sqr() * j00.re
+            + a[1].norm_sqr() * j11.re
+            + 2.0 * (a[0] * a[1].conj() * j01).re;
+        let pairs = b[0] * a[0].conj() * j00
+            + b[1] * a[1].conj() * j11
+            + b[0] * a[1].conj() * j01
+            + b[1] * a[0].conj() * j01.conj();
+        let vi = (beta * alpha.conj() * t + beta * ai.conj() + alpha.conj() * bi + pairs).re;
+        (i2, vi, (alpha * t + ai).im)
     }
 }
 
@@ -324,6 +369,7 @@ impl InsideEig {
         let mut t = Traj {
             n: 2,
             x0: [x[0], x[1], x[2], x[3]],
+            complex: true,
             ..Traj::default()
         };
         let i_ref = C::new(d.i_ref[0], d.i_ref[1]);
