@@ -309,15 +309,23 @@ impl Instance {
             .unwrap_or_default()
     }
 
+    /// Every call's status goes through here; the failure, with its log, is built out of line.
+    #[inline]
     fn check(&self, call: &'static str, status: u32) -> Result<u32, CallError> {
         if status <= WARNING {
             Ok(status)
         } else {
-            Err(CallError {
-                call,
-                status,
-                messages: self.take_log().into_iter().map(|l| l.message).collect(),
-            })
+            Err(self.failure(call, status))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn failure(&self, call: &'static str, status: u32) -> CallError {
+        CallError {
+            call,
+            status,
+            messages: self.take_log().into_iter().map(|l| l.message).collect(),
         }
     }
 
