@@ -39,6 +39,18 @@ const BINOMIAL_RANGE: f64 = 0.05;
 /// the value, under rounding.
 const BINOMIAL_TERMS: usize = 12;
 
+/// c[0] + c[1] a + ... + c[11] a^11 by Estrin's scheme: pairs c[2i] + c[2i+1] a, then pairs
+/// of those with a^2, then with a^4 and a^8. Four dependent multiply-adds where Horner's rule
+/// chains twelve; the load term is evaluated at every Newton iteration of every RK4 stage,
+/// and that chain's latency was the vehicle's largest single cost.
+fn estrin(c: &[f64; BINOMIAL_TERMS], a: f64) -> f64 {
+    let a2 = a * a;
+    let a4 = a2 * a2;
+    let pair = |i: usize| c[i] + c[i + 1] * a;
+    let quad = |i: usize| pair(i) + pair(i + 2) * a2;
+    (quad(0) + quad(4) * a4) + quad(8) * (a4 * a4)
+}
+
 /// The rolling resistance's load term F_zf^beta + F_zr^beta as a function of the
 /// acceleration at one grade: the axle loads are linear in a (weight transfer), so around
 /// the static loads F0 (a = 0) each term is F0^beta (1 + x)^beta with x = -/+ c a / F0, and
@@ -46,8 +58,11 @@ const BINOMIAL_TERMS: usize = 12;
 #[derive(Clone, Debug)]
 pub struct AxleLoads {
     grade: f64,
-    /// Coefficients of the load term in powers of a, and the |a| up to which they hold.
+    /// Coefficients of the load term in powers of a, of its derivative, and the |a| up to
+    /// which they hold.
     poly: [f64; BINOMIAL_TERMS],
+    /// (the derivative's, padded with a zero)
+    slope_poly: [f64; BINOMIAL_TERMS],
     a_max: f64,
     /// Weight transfer per unit acceleration, dF_zr/da = -dF_zf/da = m h / (f + r), kg.
     transfer: f64,
@@ -78,9 +93,14 @@ impl AxleLoads {
         } else {
             0.0 // wheel lift or no transfer: powf throughout
         };
+        let mut slope_poly = [0.0; BINOMIAL_TERMS];
+        for n in 0..BINOMIAL_TERMS - 1 {
+            slope_poly[n] = (n + 1) as f64 * poly[n + 1];
+        }
         AxleLoads {
             grade,
             poly,
+            slope_poly,
             a_max,
             transfer,
             pressure_factor: p.pressure_factor(),
@@ -110,12 +130,7 @@ impl AxleLoads {
     /// F_zf^beta + F_zr^beta at acceleration a, and its derivative with respect to a.
     pub fn load_terms(&self, p: &Params, a: f64) -> (f64, f64) {
         if a.abs() < self.a_max {
-            let (mut value, mut slope) = (0.0, 0.0);
-            for q in self.poly.iter().rev() {
-                slope = slope * a + value; // Horner for the derivative alongside the value
-                value = value * a + q;
-            }
-            return (value, slope);
+            return (estrin(&self.poly, a), estrin(&self.slope_poly, a));
         }
         let (f_zf, f_zr) = self.normal_loads(p, a);
         let (load_f, slope_f) = p.load_term_and_slope(f_zf);
