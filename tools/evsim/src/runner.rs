@@ -20,6 +20,7 @@ use crate::fmu::{self, Instance, Library};
 use crate::md::{Kind, ModelDescription};
 use crate::ssp::{self, Value};
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -1061,13 +1062,14 @@ pub fn write_outputs(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result
         .collect::<Vec<_>>()
         .join(",");
     csv.push('\n');
+    // Straight into one buffer: a city run is 56,000 rows of 13 numbers.
     for row in rows {
-        csv.push_str(
-            &row.iter()
-                .map(|v| format!("{v}"))
-                .collect::<Vec<_>>()
-                .join(","),
-        );
+        for (k, v) in row.iter().enumerate() {
+            if k > 0 {
+                csv.push(',');
+            }
+            let _ = write!(csv, "{v}");
+        }
         csv.push('\n');
     }
     std::fs::write(out.join("trace.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
