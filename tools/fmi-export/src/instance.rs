@@ -75,8 +75,17 @@ impl Category {
             .find(|c| c.0 == self)
             .map_or("logAll", |c| c.1)
     }
-    fn bit(self) -> u8 {
-        1 << (CATEGORIES.iter().position(|c| c.0 == self).unwrap_or(5) as u8)
+    /// The category's bit in the enabled/disabled masks: its position in CATEGORIES (a
+    /// test checks the two agree). A match, because every fmi2DoStep asks twice.
+    const fn bit(self) -> u8 {
+        1 << match self {
+            Category::Events => 0,
+            Category::Warning => 1,
+            Category::Discard => 2,
+            Category::Error => 3,
+            Category::Fatal => 4,
+            Category::All => 5,
+        }
     }
     /// Status categories are on unless disabled by name; debug ones need loggingOn.
     fn is_debug(self) -> bool {
@@ -297,6 +306,7 @@ impl<M: Model> Instance<M> {
 
     // ---- logging -------------------------------------------------------------------------
 
+    #[inline]
     fn category_on(&self, category: Category) -> bool {
         let bit = category.bit();
         if self.disabled & bit != 0 {
@@ -318,6 +328,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// Logs a successful call under logAll; the message is built only when someone listens.
+    #[inline]
     pub fn trace(&self, message: impl FnOnce() -> String) {
         if self.category_on(Category::All) {
             self.sink.emit(Status::Ok, Category::All, &message());
@@ -331,17 +342,24 @@ impl<M: Model> Instance<M> {
         Status::Fatal
     }
 
-    /// The state-machine check every call makes first.
+    /// The state-machine check every call makes first (the refusal built out of line).
+    #[inline]
     pub fn check(&self, call: &str, mask: Allowed) -> Result<(), Status> {
         if mask.0 & self.s.phase.bit() != 0 {
             Ok(())
         } else {
-            Err(self.error(&format!(
-                "{call}: not allowed in state '{}'; allowed in: {}",
-                self.s.phase.describe(),
-                describe_mask(mask)
-            )))
+            Err(self.refuse_in_state(call, mask))
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refuse_in_state(&self, call: &str, mask: Allowed) -> Status {
+        self.error(&format!(
+            "{call}: not allowed in state '{}'; allowed in: {}",
+            self.s.phase.describe(),
+            describe_mask(mask)
+        ))
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
@@ -848,7 +866,12 @@ impl<M: Model> Instance<M> {
             }
         }
         let max_step = self.s.model.max_step();
-        let substeps = (h / max_step).ceil().max(1.0);
+        // One internal step, the common case, without the ceil.
+        let substeps = if h <= max_step {
+            1.0
+        } else {
+            (h / max_step).ceil()
+        };
         if substeps.is_nan() || substeps > 1e9 {
             return self.error(&format!(
                 "fmi2DoStep: a step of {h} s needs {substeps} internal steps of solver.max_step = {max_step} s: too many"
@@ -1020,5 +1043,19 @@ impl<M: Model> Instance<M> {
             return Ok(into.unwrap_or_default());
         }
         Ok(self.adopt(Box::new(state)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mask bits the log filter uses are the categories' positions in CATEGORIES, the
+    /// order modelDescription.xml declares them in.
+    #[test]
+    fn category_bits_are_their_positions() {
+        for (k, (category, _, _)) in CATEGORIES.iter().enumerate() {
+            assert_eq!(category.bit(), 1 << k, "{}", category.name());
+        }
     }
 }
