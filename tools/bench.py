@@ -327,16 +327,16 @@ def build_revision(rev):
         tree.mkdir(parents=True, exist_ok=True)
         archive = subprocess.run(["git", "archive", sha], cwd=REPO, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
-    env = dict(os.environ, CARGO_TARGET_DIR=str(REPO / ".bench" / "target"))
+    # A target directory of its own: in a shared one, a revision whose build is fresh keeps
+    # target/release/* of whichever revision was built last (cargo does not copy fresh
+    # artifacts out again), and the comparison silently runs the wrong binaries.
+    env = dict(os.environ, CARGO_TARGET_DIR=str(tree / "target"))
     print(f"bench: building {rev} ({sha}) in {tree}", file=sys.stderr, flush=True)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "evsim"], cwd=tree, env=env, check=True)
-    evsim = REPO / ".bench" / "target" / "release" / "evsim"
+    evsim = tree / "target" / "release" / "evsim"
     subprocess.run([str(evsim), "package", "--out", str(tree / "dist")], cwd=tree, env=env, check=True,
                    stdout=subprocess.DEVNULL)
-    # The next revision built shares the target directory: keep this evsim apart.
-    kept = tree / "evsim"
-    shutil.copy2(evsim, kept)
-    return str(kept), str(tree / "dist" / "Mamba.ssp")
+    return str(evsim), str(tree / "dist" / "Mamba.ssp")
 
 
 def instructions(evsim, ssp):
