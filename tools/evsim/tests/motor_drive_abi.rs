@@ -204,66 +204,9 @@ fn two_instances_are_independent() {
 
 #[test]
 fn calls_in_the_wrong_state_are_refused_and_leave_the_state() {
-    let f = drive();
-    let inst = f.instantiate("sm");
-    let i_q = [f.vr("i_q")];
-    let mut out = [0.0];
-    expect_error(
-        inst.do_step(0.0, 0.1),
-        &["fmi2DoStep", "not allowed in state 'instantiated'"],
-    );
-    expect_error(
-        inst.get_real(&i_q, &mut out),
-        &["fmi2GetReal", "not allowed in state 'instantiated'"],
-    );
-    expect_error(
-        inst.exit_initialization_mode(),
-        &["fmi2ExitInitializationMode", "'instantiated'"],
-    );
-    expect_error(inst.terminate(), &["fmi2Terminate", "'instantiated'"]);
-    inst.setup_experiment(0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
-    expect_error(
-        inst.do_step(0.0, 0.1),
-        &["fmi2DoStep", "'initialization mode'"],
-    );
-    expect_error(
-        inst.set_real(&[f.vr("cable.resistance")], &[1.0]),
-        &["cable.resistance", "calculatedParameter", "cannot be set"],
-    );
-    inst.exit_initialization_mode().unwrap();
-    expect_error(
-        inst.set_real(&[f.vr("L")], &[1e-4]),
-        &["fmi2SetReal", "L (vr", "parameter", "'step complete'"],
-    );
-    expect_error(
-        inst.set_integer(&[f.vr("pole_pairs")], &[4]),
-        &["fmi2SetInteger", "pole_pairs", "parameter"],
-    );
-    expect_error(
-        inst.set_boolean(&[f.vr("anti_windup")], &[false]),
-        &["fmi2SetBoolean", "anti_windup", "parameter"],
-    );
-    expect_error(
-        inst.set_real(&[f.vr("T_shaft")], &[1.0]),
-        &["fmi2SetReal", "T_shaft", "causality 'output'"],
-    );
-    assert_eq!(f.real(&inst, "L"), 87.5e-6);
-    assert_eq!(f.integer(&inst, "pole_pairs"), 12);
-    f.set_real(&inst, "T_ref", 50.0);
-    f.set_real(&inst, "v_dc", 150.0);
-    assert_status(inst.do_step(0.0, 0.1).unwrap(), OK, "after refusals");
-    assert!(f.real(&inst, "i_q") > 0.0);
-    inst.terminate().unwrap();
-    expect_error(inst.do_step(0.1, 0.1), &["fmi2DoStep", "'terminated'"]);
-    expect_error(
-        inst.set_real(&[f.vr("T_ref")], &[1.0]),
-        &["fmi2SetReal", "'terminated'"],
-    );
-    assert_status(inst.reset().unwrap(), OK, "fmi2Reset from terminated");
-    expect_error(
-        inst.get_real(&i_q, &mut out),
-        &["fmi2GetReal", "'instantiated'"],
+    check_wrong_state_refusals(
+        drive(),
+        &[("T_ref", Value::Real(50.0)), ("v_dc", Value::Real(150.0))],
     );
 }
 

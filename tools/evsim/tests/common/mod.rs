@@ -489,3 +489,171 @@ pub fn check_instances_independent(
         "instance b differs on a thread"
     );
 }
+
+/// The FMI 2.0 co-simulation state machine of one FMU, through its C ABI: every call made in
+/// a state that does not allow it returns fmi2Error with a message naming the call and the
+/// state, and leaves the instance as it was, so the normal sequence then goes through. In
+/// step complete every parameter (each base type), every output and every calculated
+/// parameter is refused by name and value reference, and all values are bitwise unchanged
+/// after the refusals. The variables come from the model description, so every FMU gets the
+/// same sequence; `inputs` are set before the step that follows the refusals.
+pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
+    let output = f.names("output", Some(Kind::Real))[0];
+    let input = f.names("input", Some(Kind::Real))[0];
+    let strings = f.names("parameter", Some(Kind::String));
+    let inst = f.instantiate("sm");
+    let output_vr = [f.vr(output)];
+    let mut out = [0.0];
+
+    // Instantiated.
+    expect_error(
+        inst.do_step(0.0, 0.1),
+        &[
+            "fmi2DoStep",
+            "not allowed in state 'instantiated'",
+            "step complete",
+        ],
+    );
+    expect_error(
+        inst.get_real(&output_vr, &mut out),
+        &[
+            "fmi2GetReal",
+            "not allowed in state 'instantiated'",
+            "initialization mode",
+        ],
+    );
+    for s in &strings {
+        expect_error(
+            inst.get_string(f.vr(s)),
+            &["fmi2GetString", "'instantiated'"],
+        );
+    }
+    expect_error(
+        inst.exit_initialization_mode(),
+        &["fmi2ExitInitializationMode", "'instantiated'"],
+    );
+    expect_error(inst.terminate(), &["fmi2Terminate", "'instantiated'"]);
+    expect_error(
+        inst.terminated(),
+        &["fmi2GetBooleanStatus", "'instantiated'"],
+    );
+    assert_status(
+        inst.setup_experiment(0.0, None).unwrap(),
+        fmu::OK,
+        "fmi2SetupExperiment after refusals",
+    );
+    assert_status(
+        inst.enter_initialization_mode().unwrap(),
+        fmu::OK,
+        "fmi2EnterInitializationMode",
+    );
+
+    // Initialization mode.
+    expect_error(
+        inst.enter_initialization_mode(),
+        &["fmi2EnterInitializationMode", "'initialization mode'"],
+    );
+    expect_error(
+        inst.setup_experiment(0.0, None),
+        &["fmi2SetupExperiment", "'initialization mode'"],
+    );
+    expect_error(
+        inst.do_step(0.0, 0.1),
+        &["fmi2DoStep", "'initialization mode'"],
+    );
+    assert!(
+        f.real(&inst, output).is_finite(),
+        "{}: get is allowed in initialization mode",
+        f.id
+    );
+    assert_status(
+        inst.exit_initialization_mode().unwrap(),
+        fmu::OK,
+        "fmi2ExitInitializationMode",
+    );
+
+    // Step complete.
+    expect_error(
+        inst.exit_initialization_mode(),
+        &[
+            "fmi2ExitInitializationMode",
+            "not allowed in state 'step complete'",
+            "initialization mode",
+        ],
+    );
+    let before = f.all_values(&inst);
+    for name in f.names("parameter", None) {
+        let vr = f.vr(name);
+        let (call, result) = match f.var(name).kind {
+            Kind::Real => ("fmi2SetReal", inst.set_real(&[vr], &[f.start_real(name)])),
+            Kind::Integer | Kind::Enumeration => (
+                "fmi2SetInteger",
+                inst.set_integer(&[vr], &[f.integer(&inst, name)]),
+            ),
+            Kind::Boolean => (
+                "fmi2SetBoolean",
+                inst.set_boolean(&[vr], &[f.boolean(&inst, name)]),
+            ),
+            Kind::String => ("fmi2SetString", inst.set_string(vr, "x.csv")),
+        };
+        let vr_text = format!("{name} (vr {vr})");
+        expect_error(
+            result,
+            &[call, &vr_text, "fixed parameter", "'step complete'"],
+        );
+    }
+    for causality in ["output", "calculatedParameter"] {
+        for name in f.names(causality, None) {
+            let vr = f.vr(name);
+            let result = match f.var(name).kind {
+                Kind::Real => inst.set_real(&[vr], &[1.0]),
+                Kind::Integer | Kind::Enumeration => inst.set_integer(&[vr], &[1]),
+                Kind::Boolean => inst.set_boolean(&[vr], &[true]),
+                Kind::String => inst.set_string(vr, "x"),
+            };
+            let what = format!("causality '{causality}'");
+            expect_error(result, &[name, &what, "cannot be set"]);
+        }
+    }
+    expect_error(
+        inst.setup_experiment(0.0, None),
+        &["fmi2SetupExperiment", "'step complete'"],
+    );
+    assert_eq!(
+        f.all_values(&inst),
+        before,
+        "{}: a refused call changed a value",
+        f.id
+    );
+    for (name, value) in inputs {
+        f.set(&inst, name, *value);
+    }
+    assert_status(
+        inst.do_step(0.0, 1.0).unwrap(),
+        fmu::OK,
+        "fmi2DoStep after refusals",
+    );
+
+    // Terminated.
+    assert_status(inst.terminate().unwrap(), fmu::OK, "fmi2Terminate");
+    expect_error(inst.do_step(1.0, 1.0), &["fmi2DoStep", "'terminated'"]);
+    expect_error(
+        inst.set_real(&[f.vr(input)], &[0.0]),
+        &["fmi2SetReal", "'terminated'"],
+    );
+    expect_error(inst.terminate(), &["fmi2Terminate", "'terminated'"]);
+    assert!(
+        f.real(&inst, output).is_finite(),
+        "{}: get works after fmi2Terminate",
+        f.id
+    );
+    assert!(
+        !inst.terminated().unwrap(),
+        "fmi2Terminated is false without an early stop"
+    );
+    assert_status(inst.reset().unwrap(), fmu::OK, "fmi2Reset from terminated");
+    expect_error(
+        inst.get_real(&output_vr, &mut out),
+        &["fmi2GetReal", "'instantiated'"],
+    );
+}
