@@ -870,7 +870,7 @@ impl<M: Model> Instance<M> {
         let substeps = if h <= max_step {
             1.0
         } else {
-            (h / max_step).ceil()
+            (h / max_step).ceil().max(1.0)
         };
         if substeps.is_nan() || substeps > 1e9 {
             return self.error(&format!(
