@@ -72,6 +72,8 @@ pub struct AxleLoads {
     static_loads: (f64, f64),
     /// m g sin(grade), N.
     f_grade: f64,
+    /// [`Params::m_eq`], kg (a division and the reflected inertias, per Newton solve else).
+    m_eq: f64,
 }
 
 impl AxleLoads {
@@ -106,6 +108,7 @@ impl AxleLoads {
             pressure_factor: p.pressure_factor(),
             static_loads: (f0, r0),
             f_grade: p.grade_force(grade),
+            m_eq: p.m_eq(),
         }
     }
 
@@ -716,7 +719,7 @@ impl Params {
         loads: &AxleLoads,
         f_ext: f64,
     ) -> Result<(f64, f64), String> {
-        let m_eq = self.m_eq();
+        let m_eq = loads.m_eq;
         let k = self.rr_speed_factor_at(v, loads.pressure_factor);
         if k == 0.0 {
             return Ok((f_ext / m_eq, 0.0));
