@@ -678,29 +678,64 @@ fn advance(
     )
     .map_err(|e| format!("at t = {} s: {e}", state.time))?;
     let held = HeldCurrent::new(params, pack, state, bus.i_batt, i_load, bus.i_aux);
+    let decays = held.decays(h);
     if !state.depleted {
-        if let Some(t_cross) = held.crossing_time(h) {
+        if let Some(t_cross) = held.crossing_time(h, &decays) {
             let time = state.time + t_cross;
             state.depleted = true;
             state.t_depleted = Some(time);
             if params.stop_on_depletion {
-                held.integrate(state, t_cross);
+                held.integrate(state, t_cross, &held.decays(t_cross));
                 return Ok(Some(time));
             }
         }
     }
-    held.integrate(state, h);
+    held.integrate(state, h, &decays);
     Ok(None)
 }
 
-/// `(1 - exp(-z)) / z`, the mean of `exp(-s)` over `[0, z]`: exact at 0 and free of
-/// cancellation for tiny `|z|` thanks to `exp_m1`.
-fn mean_exp_decay(z: f64) -> f64 {
-    if z == 0.0 {
-        1.0
-    } else {
-        -(-z).exp_m1() / z
+/// One exponential decay over a step, `exp(-z) - 1` for `z = h / tau`: the end value, the
+/// integral and the loss of a piece all come from this one `exp_m1` (a battery step needed
+/// ten of them before).
+#[derive(Clone, Copy)]
+struct Decay {
+    z: f64,
+    em1: f64,
+}
+
+impl Decay {
+    fn new(z: f64) -> Decay {
+        Decay {
+            z,
+            em1: (-z).exp_m1(),
+        }
     }
+
+    /// `(1 - exp(-z)) / z`, the mean of `exp(-s)` over `[0, z]`: exact at 0 and free of
+    /// cancellation for tiny `|z|` thanks to `exp_m1`.
+    fn mean(&self) -> f64 {
+        if self.z == 0.0 {
+            1.0
+        } else {
+            -self.em1 / self.z
+        }
+    }
+
+    /// The same for `2 z`, from the same exponential: `1 - exp(-2z) = -em1 (2 + em1)`.
+    fn mean_of_double(&self) -> f64 {
+        if self.z == 0.0 {
+            1.0
+        } else {
+            -self.em1 * (2.0 + self.em1) / (2.0 * self.z)
+        }
+    }
+}
+
+/// The decays of every piece of the pack over one step length.
+struct StepDecays {
+    ts: Decay,
+    tl: Decay,
+    ocv: [Decay; 2],
 }
 
 /// One RC voltage under a held current: `v(t) = v_inf + d exp(-t / tau)`, `d = v0 - v_inf`.
@@ -726,20 +761,28 @@ impl RcResponse {
 
     /// Written as v0 plus the change so that short steps do not cancel (v0 = 0, v_inf != 0).
     fn at(&self, t: f64) -> f64 {
-        self.v0 + self.d * (-t / self.tau).exp_m1()
+        self.at_end(&self.decay(t))
+    }
+
+    fn decay(&self, h: f64) -> Decay {
+        Decay::new(h / self.tau)
+    }
+
+    /// v at the end of the step of `decay`.
+    fn at_end(&self, decay: &Decay) -> f64 {
+        self.v0 + self.d * decay.em1
     }
 
     /// Integral of v over [0, h].
-    fn integral(&self, h: f64) -> f64 {
-        h * (self.v_inf + self.d * mean_exp_decay(h / self.tau))
+    fn integral(&self, h: f64, decay: &Decay) -> f64 {
+        h * (self.v_inf + self.d * decay.mean())
     }
 
     /// Integral of v^2 / R over [0, h]: the resistor's loss.
-    fn loss(&self, h: f64) -> f64 {
-        let z = h / self.tau;
+    fn loss(&self, h: f64, decay: &Decay) -> f64 {
         let mean_sq = self.v_inf * self.v_inf
-            + 2.0 * self.v_inf * self.d * mean_exp_decay(z)
-            + self.d * self.d * mean_exp_decay(2.0 * z);
+            + 2.0 * self.v_inf * self.d * decay.mean()
+            + self.d * self.d * decay.mean_of_double();
         h * mean_sq / self.r
     }
 }
@@ -796,20 +839,35 @@ impl<'a> HeldCurrent<'a> {
             - self.tl.at(t)
     }
 
-    /// A lower bound of the terminal voltage over [0, h]: the sum of each piece's smaller end.
-    fn v_terminal_lower_bound(&self, h: f64) -> f64 {
+    /// The decays of the pieces over a step of length h (shared by the crossing check and
+    /// the integration).
+    fn decays(&self, h: f64) -> StepDecays {
+        let [(_, r0), (_, r1)] = self.ocv_terms;
+        StepDecays {
+            ts: self.ts.decay(h),
+            tl: self.tl.decay(h),
+            ocv: [Decay::new(r0 * h), Decay::new(r1 * h)],
+        }
+    }
+
+    /// A lower bound of the terminal voltage over the step of `decays`: the sum of each
+    /// piece's smaller end.
+    fn v_terminal_lower_bound(&self, decays: &StepDecays) -> f64 {
         let ocv: f64 = self
             .ocv_terms
             .iter()
-            .map(|&(amplitude, rate)| amplitude.min(amplitude * (-rate * h).exp()))
+            .zip(&decays.ocv)
+            .map(|(&(amplitude, _), decay)| amplitude.min(amplitude * (1.0 + decay.em1)))
             .sum();
-        let rc_max = |rc: &RcResponse| rc.v0.max(rc.at(h));
-        ocv - self.i * self.pack.r_series - rc_max(&self.ts) - rc_max(&self.tl)
+        let rc_max = |rc: &RcResponse, decay: &Decay| rc.v0.max(rc.at_end(decay));
+        ocv - self.i * self.pack.r_series
+            - rc_max(&self.ts, &decays.ts)
+            - rc_max(&self.tl, &decays.tl)
     }
 
     /// First time in [0, h] at which the terminal voltage is below N_s V_min, located by
     /// bisection to CROSSING_TOLERANCE; 0 if it already is at the start.
-    fn crossing_time(&self, h: f64) -> Option<f64> {
+    fn crossing_time(&self, h: f64, decays: &StepDecays) -> Option<f64> {
         let below = |t: f64| self.v_terminal(t) < self.pack.v_min;
         if below(0.0) {
             return Some(0.0);
@@ -819,7 +877,7 @@ impl<'a> HeldCurrent<'a> {
         // is monotone in t, so each is smallest at an end of the step. The margin covers the
         // rounding between this form and `v_terminal`'s.
         let margin = 1e-9 * self.pack.v_min.abs();
-        if self.v_terminal_lower_bound(h) >= self.pack.v_min + margin {
+        if self.v_terminal_lower_bound(decays) >= self.pack.v_min + margin {
             return None;
         }
         // Sample the step before bracketing: for a held current the terminal voltage is the sum
@@ -838,26 +896,32 @@ impl<'a> HeldCurrent<'a> {
         None
     }
 
-    /// Adds the exact integrals over [0, h] to the energies and moves the states to t = h.
-    fn integrate(&self, state: &mut State, h: f64) {
+    /// Adds the exact integrals over [0, h] (the step of `decays`) to the energies and moves
+    /// the states to t = h.
+    fn integrate(&self, state: &mut State, h: f64, decays: &StepDecays) {
         let i = self.i;
         let ocv_integral: f64 = self
             .ocv_terms
             .iter()
-            .map(|&(amplitude, rate)| amplitude * h * mean_exp_decay(rate * h))
+            .zip(&decays.ocv)
+            .map(|(&(amplitude, _), decay)| amplitude * h * decay.mean())
             .sum();
-        let v_terminal_integral =
-            ocv_integral - i * self.pack.r_series * h - self.ts.integral(h) - self.tl.integral(h);
+        let (ts, tl) = (&decays.ts, &decays.tl);
+        let v_terminal_integral = ocv_integral
+            - i * self.pack.r_series * h
+            - self.ts.integral(h, ts)
+            - self.tl.integral(h, tl);
         let v_bus_integral = v_terminal_integral - i * self.pack.r_cable * h;
 
         state.e_ocv += i * ocv_integral;
-        state.e_loss_internal += i * i * self.pack.r_series * h + self.ts.loss(h) + self.tl.loss(h);
+        state.e_loss_internal +=
+            i * i * self.pack.r_series * h + self.ts.loss(h, ts) + self.tl.loss(h, tl);
         state.e_loss_cable += i * i * self.pack.r_cable * h;
         state.e_aux += self.i_aux * v_bus_integral;
         state.e_load += self.i_load * v_bus_integral;
         state.soc = self.soc(h);
-        state.v_ts = self.ts.at(h);
-        state.v_tl = self.tl.at(h);
+        state.v_ts = self.ts.at_end(ts);
+        state.v_tl = self.tl.at_end(tl);
     }
 }
 
@@ -904,7 +968,7 @@ mod bound_tests {
                             ..State::initial(&params, 0.0)
                         };
                         let held = HeldCurrent::new(&params, &pack, &state, i, i, 0.0);
-                        let bound = held.v_terminal_lower_bound(h);
+                        let bound = held.v_terminal_lower_bound(&held.decays(h));
                         let min = (0..=2000)
                             .map(|j| held.v_terminal(h * j as f64 / 2000.0))
                             .fold(f64::INFINITY, f64::min);
