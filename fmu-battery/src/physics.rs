@@ -668,16 +668,19 @@ fn advance(
     h: f64,
 ) -> Result<Option<f64>, String> {
     let i_load = inputs.i_load();
+    let ocv_start = params.ocv_pack(state.soc);
     let bus = solve_bus_at(
         pack,
-        params.ocv_pack(state.soc),
+        ocv_start,
         state.v_ts,
         state.v_tl,
         params.aux_power(state.time),
         i_load,
     )
     .map_err(|e| format!("at t = {} s: {e}", state.time))?;
-    let held = HeldCurrent::new(params, pack, state, bus.i_batt, i_load, bus.i_aux);
+    let held = HeldCurrent::new(
+        params, pack, state, bus.i_batt, i_load, bus.i_aux, ocv_start,
+    );
     let decays = held.decays(h);
     if !state.depleted {
         if let Some(t_cross) = held.crossing_time(h, &decays) {
@@ -795,6 +798,8 @@ struct HeldCurrent<'a> {
     i_load: f64,
     i_aux: f64,
     soc0: f64,
+    /// OCV_pack at the start (the value the bus was solved with).
+    ocv_start: f64,
     ts: RcResponse,
     tl: RcResponse,
     /// OCV_pack(SOC(t)) = sum of amplitude * exp(-rate t) along the linear SOC.
@@ -809,6 +814,7 @@ impl<'a> HeldCurrent<'a> {
         i: f64,
         i_load: f64,
         i_aux: f64,
+        ocv_start: f64,
     ) -> Self {
         let o = &params.ocv;
         let x0 = (state.soc - o.x_mean) / o.x_scale;
@@ -822,6 +828,7 @@ impl<'a> HeldCurrent<'a> {
             i_load,
             i_aux,
             soc0: state.soc,
+            ocv_start,
             ts: RcResponse::new(&pack.ts, state.v_ts, i),
             tl: RcResponse::new(&pack.tl, state.v_tl, i),
             ocv_terms: [term(o.a0, o.a1), term(o.a2, o.a3)],
@@ -869,7 +876,9 @@ impl<'a> HeldCurrent<'a> {
     /// bisection to CROSSING_TOLERANCE; 0 if it already is at the start.
     fn crossing_time(&self, h: f64, decays: &StepDecays) -> Option<f64> {
         let below = |t: f64| self.v_terminal(t) < self.pack.v_min;
-        if below(0.0) {
+        // v_terminal(0), bitwise, from the OCV already computed for the bus.
+        let v_start = self.ocv_start - self.i * self.pack.r_series - self.ts.v0 - self.tl.v0;
+        if v_start < self.pack.v_min {
             return Some(0.0);
         }
         // Far from V_min (all but the last steps of a run) a bound decides at once: every piece
@@ -967,7 +976,15 @@ mod bound_tests {
                             v_tl,
                             ..State::initial(&params, 0.0)
                         };
-                        let held = HeldCurrent::new(&params, &pack, &state, i, i, 0.0);
+                        let held = HeldCurrent::new(
+                            &params,
+                            &pack,
+                            &state,
+                            i,
+                            i,
+                            0.0,
+                            params.ocv_pack(state.soc),
+                        );
                         let bound = held.v_terminal_lower_bound(&held.decays(h));
                         let min = (0..=2000)
                             .map(|j| held.v_terminal(h * j as f64 / 2000.0))
