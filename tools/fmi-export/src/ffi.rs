@@ -7,7 +7,7 @@
 //! lengths, and a component is one this runtime returned from fmi2Instantiate.
 #![allow(clippy::missing_safety_doc)]
 
-use crate::instance::{Category, Instance, LogSink, Status, STACK_VALUES, STATUS};
+use crate::instance::{Category, Instance, LogSink, Status, STATUS};
 use crate::model::Model;
 use crate::{documentation, model_description, resource};
 use fmi_sys::fmi2::*;
@@ -94,6 +94,10 @@ unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> &'a [T] {
         std::slice::from_raw_parts(ptr, n)
     }
 }
+
+/// Booleans per call that the ABI converts in a stack buffer (masters exchange a few every
+/// step; beyond this a call allocates).
+const STACK_VALUES: usize = 16;
 
 /// Runs `f` on a buffer of `n` default values: on the stack up to STACK_VALUES (Booleans are
 /// exchanged every step: no allocation), on the heap beyond; one call either way, so a set

@@ -13,11 +13,6 @@ use std::collections::HashMap;
 use std::ffi::CString;
 use std::path::PathBuf;
 
-/// Values per call that the runtime handles in stack buffers (masters exchange a few values
-/// per call every step; beyond this a call allocates): the table indices a set's first pass
-/// keeps for the second, the Boolean conversion buffers of the ABI.
-pub(crate) const STACK_VALUES: usize = 16;
-
 /// FMI status, in increasing severity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Status {
@@ -645,18 +640,13 @@ impl<M: Model> Instance<M> {
             return s;
         }
         let vars = M::variables();
-        // Two passes, so that a refused value changes nothing: check all, then write all. The
-        // first pass keeps the table indices of the first STACK_VALUES references on the stack
-        // (a set is made every step: no allocation; more values look up again).
-        let mut resolved = [0usize; STACK_VALUES];
-        for (k, (vr, value)) in vrs.iter().zip(values).enumerate() {
+        // Two passes, so that a refused value changes nothing: check all, then write all.
+        // (The per-step sets of inputs take `set_real_fast` instead.)
+        for (vr, value) in vrs.iter().zip(values) {
             let i = match self.lookup(call, base, *vr) {
                 Ok(i) => i,
                 Err(s) => return s,
             };
-            if let Some(slot) = resolved.get_mut(k) {
-                *slot = i;
-            }
             let var = &vars[i];
             let phase_ok = match var.causality {
                 Causality::Input => true,
@@ -678,13 +668,9 @@ impl<M: Model> Instance<M> {
             }
         }
         let mut parameter_changed = false;
-        for (k, (vr, value)) in vrs.iter().zip(values).enumerate() {
+        for (vr, value) in vrs.iter().zip(values) {
             // Every reference was found in the first pass.
-            let index = match resolved.get(k) {
-                Some(&i) => Some(i),
-                None => self.index.of(base).get(*vr as usize).copied(),
-            };
-            if let Some(i) = index {
+            if let Some(&i) = self.index.of(base).get(*vr as usize) {
                 write(&vars[i].access, &mut self.s.model, *value);
                 parameter_changed |= vars[i].causality == Causality::Parameter;
             }
