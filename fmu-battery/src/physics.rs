@@ -840,10 +840,16 @@ impl<'a> HeldCurrent<'a> {
     }
 
     fn v_terminal(&self, t: f64) -> f64 {
-        self.params.ocv_pack(self.soc(t))
-            - self.i * self.pack.r_series
-            - self.ts.at(t)
-            - self.tl.at(t)
+        self.terminal_from(
+            self.params.ocv_pack(self.soc(t)),
+            self.ts.at(t),
+            self.tl.at(t),
+        )
+    }
+
+    /// The terminal voltage from the OCV and the two RC voltages.
+    fn terminal_from(&self, ocv: f64, v_ts: f64, v_tl: f64) -> f64 {
+        ocv - self.i * self.pack.r_series - v_ts - v_tl
     }
 
     /// The decays of the pieces over a step of length h (shared by the crossing check and
@@ -867,9 +873,11 @@ impl<'a> HeldCurrent<'a> {
             .map(|(&(amplitude, _), decay)| amplitude.min(amplitude * (1.0 + decay.em1)))
             .sum();
         let rc_max = |rc: &RcResponse, decay: &Decay| rc.v0.max(rc.at_end(decay));
-        ocv - self.i * self.pack.r_series
-            - rc_max(&self.ts, &decays.ts)
-            - rc_max(&self.tl, &decays.tl)
+        self.terminal_from(
+            ocv,
+            rc_max(&self.ts, &decays.ts),
+            rc_max(&self.tl, &decays.tl),
+        )
     }
 
     /// First time in [0, h] at which the terminal voltage is below N_s V_min, located by
@@ -877,7 +885,7 @@ impl<'a> HeldCurrent<'a> {
     fn crossing_time(&self, h: f64, decays: &StepDecays) -> Option<f64> {
         let below = |t: f64| self.v_terminal(t) < self.pack.v_min;
         // v_terminal(0), bitwise, from the OCV already computed for the bus.
-        let v_start = self.ocv_start - self.i * self.pack.r_series - self.ts.v0 - self.tl.v0;
+        let v_start = self.terminal_from(self.ocv_start, self.ts.v0, self.tl.v0);
         if v_start < self.pack.v_min {
             return Some(0.0);
         }
