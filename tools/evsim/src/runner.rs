@@ -220,6 +220,11 @@ impl Component {
     }
 }
 
+/// The position of the instance `name` among the components.
+fn index_of(components: &[Component], name: &str) -> Option<usize> {
+    components.iter().position(|c| c.name == name)
+}
+
 /// Splits `instance.variable` at the first dot.
 fn split_name(qualified: &str) -> Result<(&str, &str), String> {
     qualified
@@ -304,16 +309,15 @@ impl System {
                 bool_in_sent: None,
             });
         }
-        let find =
-            |components: &[Component], name: &str| components.iter().position(|c| c.name == name);
 
         // Connections, checked against the model descriptions.
         let mut links = Vec::new();
         for (from, out, to, inp) in &ssd.connections {
             let what = format!("connection {from}.{out} -> {to}.{inp}");
-            let fi =
-                find(&components, from).ok_or_else(|| format!("{what}: no instance '{from}'"))?;
-            let ti = find(&components, to).ok_or_else(|| format!("{what}: no instance '{to}'"))?;
+            let fi = index_of(&components, from)
+                .ok_or_else(|| format!("{what}: no instance '{from}'"))?;
+            let ti =
+                index_of(&components, to).ok_or_else(|| format!("{what}: no instance '{to}'"))?;
             let source = components[fi].md.variable(out).cloned().ok_or_else(|| {
                 format!(
                     "{what}: {from} ({}.fmu) has no variable '{out}'",
@@ -392,7 +396,7 @@ impl System {
         for (qualified, text) in &opts.sets {
             let (inst, var) =
                 split_name(qualified).map_err(|e| format!("--set {qualified}={text}: {e}"))?;
-            let ci = find(&components, inst).ok_or_else(|| {
+            let ci = index_of(&components, inst).ok_or_else(|| {
                 let names: Vec<&str> = components.iter().map(|c| c.name.as_str()).collect();
                 format!(
                     "--set {qualified}={text}: no instance '{inst}' (instances: {})",
@@ -422,7 +426,7 @@ impl System {
         }
         for (qualified, value) in &assignments {
             let (inst, var) = split_name(qualified)?;
-            let ci = find(&components, inst).ok_or_else(|| {
+            let ci = index_of(&components, inst).ok_or_else(|| {
                 format!(
                     "parameter {qualified} of set '{}': no instance '{inst}'",
                     set.name
@@ -528,11 +532,13 @@ impl System {
         Ok(stop)
     }
 
-    fn component(&self, name: &str) -> Result<&Component, String> {
-        self.components
-            .iter()
-            .find(|c| c.name == name)
+    fn component_index(&self, name: &str) -> Result<usize, String> {
+        index_of(&self.components, name)
             .ok_or_else(|| format!("the system has no instance '{name}'"))
+    }
+
+    fn component(&self, name: &str) -> Result<&Component, String> {
+        Ok(&self.components[self.component_index(name)?])
     }
 
     /// Reads `instance.variable` (Real).
@@ -564,11 +570,7 @@ impl System {
     /// Resolves `instance.variable` (Boolean) once, for a value read at every step.
     pub fn boolean_probe(&self, qualified: &str) -> Result<BooleanProbe, String> {
         let (inst, var) = split_name(qualified)?;
-        let component = self
-            .components
-            .iter()
-            .position(|c| c.name == inst)
-            .ok_or_else(|| format!("the system has no instance '{inst}'"))?;
+        let component = self.component_index(inst)?;
         let vr = self.components[component].md.vr(var)?;
         Ok(BooleanProbe {
             component,
@@ -584,7 +586,7 @@ impl System {
             let Ok((inst, var)) = split_name(q) else {
                 continue;
             };
-            let Some(i) = self.components.iter().position(|c| c.name == inst) else {
+            let Some(i) = index_of(&self.components, inst) else {
                 continue;
             };
             let Ok(vr) = self.components[i].md.vr(var) else {
