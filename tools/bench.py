@@ -273,6 +273,7 @@ def profile(evsim, ssp, procedure, frequency):
             def report(*extra):
                 return subprocess.run(["perf", "report", "-i", data, "--stdio", "-g", "none", *extra],
                                       capture_output=True, text=True).stdout
+            summary = json.loads(Path(work, "out", "summary.json").read_text())
             by_sym = report("--no-children", "--sort", "dso,sym")
             script = subprocess.run(["perf", "script", "-i", data, "-F", "ip,sym,dso"],
                                     capture_output=True, text=True).stdout
@@ -283,7 +284,7 @@ def profile(evsim, ssp, procedure, frequency):
     # FMU binaries or evsim itself (so libm's hypot called by MotorDrive.so counts for it).
     system = ("libm.so", "libc.so", "ld-linux", "libgcc_s", "[kernel", "[unknown]", "[vdso]")
     own, owner_of, calls = {}, {}, {}
-    total = 0
+    total = model = 0
     for block in script.split("\n\n"):
         frames = []
         for line in block.splitlines():
@@ -295,6 +296,11 @@ def profile(evsim, ssp, procedure, frequency):
         if not frames:
             continue
         total += 1
+        # In a model's own code (its step, its outputs, and the libm they call) when some frame
+        # is one of the FMU crates' functions; the fmi_export wrappers, monomorphised into the
+        # same objects, are named fmi_export::... or fmi2...
+        if any(sym.lstrip("<").startswith("fmu_") for _, sym in frames):
+            model += 1
         own[frames[0][0]] = own.get(frames[0][0], 0) + 1
         owner = next((f for f, _ in frames if not f.startswith(system)), "(libc/libm/kernel only)")
         owner_of[owner] = owner_of.get(owner, 0) + 1
@@ -306,6 +312,13 @@ def profile(evsim, ssp, procedure, frequency):
     print(f"{'object':<26} {'self':>7} {'with the libm/libc/kernel time it calls':>40}")
     for name in sorted(set(own) | set(owner_of), key=lambda n: -owner_of.get(n, 0) - own.get(n, 0) / 1e6):
         print(f"{name:<26} {100 * own.get(name, 0) / total:>6.1f}% {100 * owner_of.get(name, 0) / total:>39.1f}%")
+    steps = round(summary["simulated_time_s"] / summary["macro_step_s"])
+    per_step = model / frequency / steps
+    print(f"\nin the models' own code (step and output functions, with the libm they call): "
+          f"{100 * model / total:.1f}%; FMI wrappers, master and the rest: {100 * (total - model) / total:.1f}%")
+    print(f"the models alone: {per_step * 1e6:.2f} us per communication step ({steps} steps of "
+          f"{summary['macro_step_s']} s), so at most {summary['macro_step_s'] / per_step:,.0f} simulated s "
+          f"per wall s with a master and an FMI interface that cost nothing")
     print("\nlibm/libc time by caller:")
     for (owner, sym), n in sorted(calls.items(), key=lambda kv: -kv[1])[:6]:
         print(f"  {100 * n / total:5.1f}%  {sym} from {owner}")
