@@ -22,6 +22,9 @@ pub struct ScalarVariable {
     pub declared_type: Option<String>,
     pub unit: Option<String>,
     pub start: Option<String>,
+    /// The type element's `min` and `max` (inclusive, as FMI defines them).
+    pub min: Option<String>,
+    pub max: Option<String>,
     pub description: String,
 }
 
@@ -132,6 +135,8 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                     declared_type: None,
                     unit: None,
                     start: None,
+                    min: None,
+                    max: None,
                     description: get(&a, "description").unwrap_or_default(),
                 };
                 if is_empty {
@@ -151,6 +156,8 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                     };
                     sv.unit = get(&a, "unit");
                     sv.start = get(&a, "start");
+                    sv.min = get(&a, "min");
+                    sv.max = get(&a, "max");
                     sv.declared_type = get(&a, "declaredType");
                 }
             }

@@ -1,0 +1,235 @@
+//! Every range a modelDescription.xml declares is the range the FMU enforces, through the C
+//! ABI of the packaged FMUs, for every Real, Integer and Enumeration parameter and input:
+//! - the nearest value outside a declared `min` or `max` (an enumeration: outside its items)
+//!   is refused with fmi2Error, a message that names the variable and says "out of range"
+//!   ("is not an item of" for an enumeration), and no change;
+//! - the bound itself is accepted, or, where the FMU's rule is strict, refused with a message
+//!   that states the strict rule. FMI's min and max are inclusive, so a rule "> 0" is declared
+//!   as min = 0: the XML is the closure of what the FMU accepts, never narrower.
+//!
+//! Parameters and inputs are checked in initialization mode; inputs again after
+//! initialization, where fmi2SetReal takes its per-step path. The declaration that writes the
+//! XML is the one the runtime checks against (fmi-export); this proves they agree end to end,
+//! read back by an independent parser.
+
+mod common;
+
+use common::{expect_error, fmu, Fmu};
+use evsim::fmu::Instance;
+use evsim::md::{Kind, ScalarVariable};
+
+const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
+
+/// A value of a ranged variable as fmi2SetReal or fmi2SetInteger takes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Num {
+    Real(f64),
+    Integer(i32),
+}
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Num::Real(v) => write!(f, "{v:e}"),
+            Num::Integer(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+/// One end of a declared range: the bound, the nearest value beyond it, and the strict rule
+/// the FMU's message gives when it refuses the bound itself.
+struct End {
+    bound: Num,
+    beyond: Num,
+    /// As written in the XML.
+    text: String,
+    strict: &'static str,
+    /// What the refusal of `beyond` says.
+    refusal: &'static str,
+}
+
+fn parse_real(v: &ScalarVariable, text: &str) -> f64 {
+    text.parse()
+        .unwrap_or_else(|e| panic!("{}: bound '{text}': {e}", v.name))
+}
+
+fn parse_int(v: &ScalarVariable, text: &str) -> i32 {
+    text.parse()
+        .unwrap_or_else(|e| panic!("{}: bound '{text}': {e}", v.name))
+}
+
+/// The declared ends of `v`'s range (none for Booleans and Strings).
+fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
+    let mut ends = Vec::new();
+    match v.kind {
+        Kind::Real => {
+            if let Some(t) = &v.min {
+                let lo = parse_real(v, t);
+                ends.push(End {
+                    bound: Num::Real(lo),
+                    beyond: Num::Real(lo.next_down()),
+                    text: t.clone(),
+                    strict: ">",
+                    refusal: "out of range",
+                });
+            }
+            if let Some(t) = &v.max {
+                let hi = parse_real(v, t);
+                ends.push(End {
+                    bound: Num::Real(hi),
+                    beyond: Num::Real(hi.next_up()),
+                    text: t.clone(),
+                    strict: "<",
+                    refusal: "out of range",
+                });
+            }
+        }
+        Kind::Integer | Kind::Enumeration => {
+            // An enumeration's range is its items (values 1..n) unless the XML narrows it.
+            let items = match v.kind {
+                Kind::Enumeration => {
+                    let ty = v.declared_type.as_deref().unwrap_or_else(|| {
+                        panic!("{}: an Enumeration without a declaredType", v.name)
+                    });
+                    let n = f.md.enumeration_items(ty).map_or(0, <[String]>::len);
+                    assert!(n > 0, "{}: enumeration type {ty} has no items", v.name);
+                    Some(n as i32)
+                }
+                _ => None,
+            };
+            let refusal = match v.kind {
+                Kind::Enumeration => "is not an item of",
+                _ => "out of range",
+            };
+            let lo = v
+                .min
+                .as_deref()
+                .map(|t| parse_int(v, t))
+                .or(items.map(|_| 1));
+            let hi = v.max.as_deref().map(|t| parse_int(v, t)).or(items);
+            if let Some(lo) = lo {
+                ends.push(End {
+                    bound: Num::Integer(lo),
+                    beyond: Num::Integer(lo - 1),
+                    text: lo.to_string(),
+                    strict: ">",
+                    refusal,
+                });
+            }
+            if let Some(hi) = hi {
+                ends.push(End {
+                    bound: Num::Integer(hi),
+                    beyond: Num::Integer(hi + 1),
+                    text: hi.to_string(),
+                    strict: "<",
+                    refusal,
+                });
+            }
+        }
+        Kind::Boolean | Kind::String => {}
+    }
+    ends
+}
+
+fn set(inst: &Instance, vr: u32, value: Num) -> Result<u32, evsim::fmu::CallError> {
+    match value {
+        Num::Real(x) => inst.set_real(&[vr], &[x]),
+        Num::Integer(x) => inst.set_integer(&[vr], &[x]),
+    }
+}
+
+fn get(f: &Fmu, inst: &Instance, v: &ScalarVariable) -> Num {
+    match v.kind {
+        Kind::Real => Num::Real(f.real(inst, &v.name)),
+        _ => Num::Integer(f.integer(inst, &v.name)),
+    }
+}
+
+/// Bitwise equality, so that a Real's -0.0 and NaN compare as what they are.
+fn same(a: Num, b: Num) -> bool {
+    match (a, b) {
+        (Num::Real(x), Num::Real(y)) => x.to_bits() == y.to_bits(),
+        _ => a == b,
+    }
+}
+
+/// Checks both ends of `v` on `inst`; returns how many ends it checked.
+fn check_variable(f: &Fmu, inst: &Instance, v: &ScalarVariable, phase: &str) -> usize {
+    let vr = v.value_reference;
+    let ends = ends(f, v);
+    if ends.is_empty() {
+        return 0;
+    }
+    let before = get(f, inst, v);
+    for end in &ends {
+        let what = format!("{} {}: {} = {}", f.id, phase, v.name, end.beyond);
+        let refused = set(inst, vr, end.beyond);
+        assert!(
+            refused.is_err(),
+            "{what}: beyond the declared bound {}, and accepted",
+            end.text
+        );
+        let message = expect_error(refused, &[&v.name, end.refusal]);
+        assert!(
+            same(get(f, inst, v), before),
+            "{what}: refused, but the value changed ({message})"
+        );
+        match set(inst, vr, end.bound) {
+            // Not read back: an input at its bound may be one the outputs cannot be computed
+            // for (a battery load of 100 kA), which fmi2GetReal then reports.
+            Ok(_) => {
+                set(inst, vr, before).unwrap_or_else(|e| {
+                    panic!("{} {phase}: restoring {} = {before}: {e}", f.id, v.name)
+                });
+            }
+            Err(e) => {
+                let rule = format!("{} {}", end.strict, end.text);
+                assert!(
+                    e.messages
+                        .iter()
+                        .any(|m| m.contains(&v.name) && m.contains(&rule)),
+                    "{} {phase}: the declared bound {} = {} is refused, and no message states \
+                     the strict rule '{rule}' that would explain it: {e}",
+                    f.id,
+                    v.name,
+                    end.text
+                );
+                assert!(
+                    same(get(f, inst, v), before),
+                    "{} {phase}: {}",
+                    f.id,
+                    v.name
+                );
+            }
+        }
+    }
+    ends.len()
+}
+
+#[test]
+fn declared_ranges_are_the_enforced_ranges() {
+    for id in FMUS {
+        let f = fmu(id);
+        let settable = |v: &&ScalarVariable| v.causality == "parameter" || v.causality == "input";
+        let inst = f.instantiate("ranges");
+        inst.setup_experiment(0.0, None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        inst.enter_initialization_mode()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut checked = 0;
+        for v in f.md.variables.iter().filter(settable) {
+            checked += check_variable(f, &inst, v, "initialization mode");
+        }
+        // Every FMU declares ranges (physical parameters are positive, fractions lie in
+        // [0, 1]); none found would mean the parser or the XML lost them.
+        assert!(checked >= 4, "{id}: only {checked} declared bounds");
+        inst.exit_initialization_mode()
+            .unwrap_or_else(|e| panic!("{id}: the start values after the checks: {e}"));
+        for v in f.md.variables.iter().filter(|v| v.causality == "input") {
+            check_variable(f, &inst, v, "step complete");
+        }
+        // The checks left a working instance.
+        inst.do_step(0.0, 0.1)
+            .unwrap_or_else(|e| panic!("{id}: a step after the checks: {e}"));
+    }
+}
