@@ -48,6 +48,17 @@ struct End {
     refusal: &'static str,
 }
 
+/// The float next to finite `x`, above (`up`) or below (f64::next_up needs Rust 1.86; the
+/// workspace declares 1.81).
+fn adjacent(x: f64, up: bool) -> f64 {
+    if x == 0.0 {
+        let tiny = f64::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    let bits = x.to_bits();
+    f64::from_bits(if (x > 0.0) == up { bits + 1 } else { bits - 1 })
+}
+
 fn parse_real(v: &ScalarVariable, text: &str) -> f64 {
     text.parse()
         .unwrap_or_else(|e| panic!("{}: bound '{text}': {e}", v.name))
@@ -67,7 +78,7 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
                 let lo = parse_real(v, t);
                 ends.push(End {
                     bound: Num::Real(lo),
-                    beyond: Num::Real(lo.next_down()),
+                    beyond: Num::Real(adjacent(lo, false)),
                     text: t.clone(),
                     strict: ">",
                     refusal: "out of range",
@@ -77,7 +88,7 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
                 let hi = parse_real(v, t);
                 ends.push(End {
                     bound: Num::Real(hi),
-                    beyond: Num::Real(hi.next_up()),
+                    beyond: Num::Real(adjacent(hi, true)),
                     text: t.clone(),
                     strict: "<",
                     refusal: "out of range",
