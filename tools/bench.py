@@ -285,6 +285,7 @@ def profile(evsim, ssp, procedure, frequency):
     system = ("libm.so", "libc.so", "ld-linux", "libgcc_s", "[kernel", "[unknown]", "[vdso]")
     own, owner_of, calls = {}, {}, {}
     total = model = 0
+    by_model = {}
     for block in script.split("\n\n"):
         frames = []
         for line in block.splitlines():
@@ -299,8 +300,11 @@ def profile(evsim, ssp, procedure, frequency):
         # In a model's own code (its step, its outputs, and the libm they call) when some frame
         # is one of the FMU crates' functions; the fmi_export wrappers, monomorphised into the
         # same objects, are named fmi_export::... or fmi2...
-        if any(sym.lstrip("<").startswith("fmu_") for _, sym in frames):
+        crate = next((sym.lstrip("<").split("::", 1)[0] for _, sym in frames
+                      if sym.lstrip("<").startswith("fmu_")), None)
+        if crate is not None:
             model += 1
+            by_model[crate] = by_model.get(crate, 0) + 1
         own[frames[0][0]] = own.get(frames[0][0], 0) + 1
         owner = next((f for f, _ in frames if not f.startswith(system)), "(libc/libm/kernel only)")
         owner_of[owner] = owner_of.get(owner, 0) + 1
@@ -319,6 +323,8 @@ def profile(evsim, ssp, procedure, frequency):
     print(f"the models alone: {per_step * 1e6:.2f} us per communication step ({steps} steps of "
           f"{summary['macro_step_s']} s), so at most {summary['macro_step_s'] / per_step:,.0f} simulated s "
           f"per wall s with a master and an FMI interface that cost nothing")
+    for crate, n in sorted(by_model.items(), key=lambda kv: -kv[1]):
+        print(f"  {crate:<18} {100 * n / total:5.1f}%  {n / frequency / steps * 1e6:.2f} us per step")
     print("\nlibm/libc time by caller:")
     for (owner, sym), n in sorted(calls.items(), key=lambda kv: -kv[1])[:6]:
         print(f"  {100 * n / total:5.1f}%  {sym} from {owner}")
