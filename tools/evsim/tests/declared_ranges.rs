@@ -71,75 +71,55 @@ fn parse_int(v: &ScalarVariable, text: &str) -> i32 {
 
 /// The declared ends of `v`'s range (none for Booleans and Strings).
 fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
-    let mut ends = Vec::new();
-    match v.kind {
+    // Each end as (bound, the value beyond it, the bound as the XML and the messages write it).
+    let (lo, hi, refusal) = match v.kind {
         Kind::Real => {
-            if let Some(t) = &v.min {
-                let lo = parse_real(v, t);
-                ends.push(End {
-                    bound: Num::Real(lo),
-                    beyond: Num::Real(adjacent(lo, false)),
-                    text: t.clone(),
-                    strict: ">",
-                    refusal: "out of range",
-                });
-            }
-            if let Some(t) = &v.max {
-                let hi = parse_real(v, t);
-                ends.push(End {
-                    bound: Num::Real(hi),
-                    beyond: Num::Real(adjacent(hi, true)),
-                    text: t.clone(),
-                    strict: "<",
-                    refusal: "out of range",
-                });
-            }
+            let end = |t: &String, up: bool| {
+                let x = parse_real(v, t);
+                (Num::Real(x), Num::Real(adjacent(x, up)), t.clone())
+            };
+            let lo = v.min.as_ref().map(|t| end(t, false));
+            (lo, v.max.as_ref().map(|t| end(t, true)), "out of range")
         }
         Kind::Integer | Kind::Enumeration => {
             // An enumeration's range is its items (values 1..n) unless the XML narrows it.
-            let items = match v.kind {
-                Kind::Enumeration => {
-                    let ty = v.declared_type.as_deref().unwrap_or_else(|| {
-                        panic!("{}: an Enumeration without a declaredType", v.name)
-                    });
-                    let n = f.md.enumeration_items(ty).map_or(0, <[String]>::len);
-                    assert!(n > 0, "{}: enumeration type {ty} has no items", v.name);
-                    Some(n as i32)
-                }
-                _ => None,
+            let items = (v.kind == Kind::Enumeration).then(|| {
+                let ty = v
+                    .declared_type
+                    .as_deref()
+                    .unwrap_or_else(|| panic!("{}: an Enumeration without a declaredType", v.name));
+                let n = f.md.enumeration_items(ty).map_or(0, <[String]>::len);
+                assert!(n > 0, "{}: enumeration type {ty} has no items", v.name);
+                n as i32
+            });
+            let end = |x: i32, up: bool| {
+                let beyond = if up { x + 1 } else { x - 1 };
+                (Num::Integer(x), Num::Integer(beyond), x.to_string())
             };
-            let refusal = match v.kind {
-                Kind::Enumeration => "is not an item of",
-                _ => "out of range",
+            let parsed = |t: &Option<String>| t.as_deref().map(|t| parse_int(v, t));
+            let lo = parsed(&v.min).or(items.map(|_| 1)).map(|x| end(x, false));
+            let hi = parsed(&v.max).or(items).map(|x| end(x, true));
+            let refusal = if items.is_some() {
+                "is not an item of"
+            } else {
+                "out of range"
             };
-            let lo = v
-                .min
-                .as_deref()
-                .map(|t| parse_int(v, t))
-                .or(items.map(|_| 1));
-            let hi = v.max.as_deref().map(|t| parse_int(v, t)).or(items);
-            if let Some(lo) = lo {
-                ends.push(End {
-                    bound: Num::Integer(lo),
-                    beyond: Num::Integer(lo - 1),
-                    text: lo.to_string(),
-                    strict: ">",
-                    refusal,
-                });
-            }
-            if let Some(hi) = hi {
-                ends.push(End {
-                    bound: Num::Integer(hi),
-                    beyond: Num::Integer(hi + 1),
-                    text: hi.to_string(),
-                    strict: "<",
-                    refusal,
-                });
-            }
+            (lo, hi, refusal)
         }
-        Kind::Boolean | Kind::String => {}
-    }
-    ends
+        Kind::Boolean | Kind::String => (None, None, ""),
+    };
+    [(lo, ">"), (hi, "<")]
+        .into_iter()
+        .filter_map(|(end, strict)| {
+            end.map(|(bound, beyond, text)| End {
+                bound,
+                beyond,
+                text,
+                strict,
+                refusal,
+            })
+        })
+        .collect()
 }
 
 fn set(inst: &Instance, vr: u32, value: Num) -> Result<u32, evsim::fmu::CallError> {
