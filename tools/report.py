@@ -338,7 +338,8 @@ def main(argv=None):
           "accounted term (stored RC/inductor energy included).", "", energy_table(runs), ""]
     # Each run's plots on a core of their own (the plots are most of the report's time).
     jobs = [(name, summary, run_dir, args.out) for name, summary, run_dir in runs]
-    workers = min(len(jobs), os.cpu_count() or 1)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    workers = min(len(jobs), cores)
     if workers > 1:
         with ProcessPoolExecutor(workers) as pool:
             sections = list(pool.map(section_of, jobs))
