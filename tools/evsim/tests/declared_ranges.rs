@@ -14,33 +14,17 @@
 
 mod common;
 
-use common::{expect_error, fmu, Fmu};
+use common::{expect_error, fmu, Fmu, Value};
 use evsim::fmu::Instance;
 use evsim::md::{Kind, ScalarVariable};
 
 const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
 
-/// A value of a ranged variable as fmi2SetReal or fmi2SetInteger takes it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Num {
-    Real(f64),
-    Integer(i32),
-}
-
-impl std::fmt::Display for Num {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        match self {
-            Num::Real(v) => write!(f, "{v:e}"),
-            Num::Integer(v) => write!(f, "{v}"),
-        }
-    }
-}
-
 /// One end of a declared range: the bound, the nearest value beyond it, and the strict rule
 /// the FMU's message gives when it refuses the bound itself.
 struct End {
-    bound: Num,
-    beyond: Num,
+    bound: Value,
+    beyond: Value,
     /// As written in the XML.
     text: String,
     strict: &'static str,
@@ -76,7 +60,7 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
         Kind::Real => {
             let end = |t: &String, up: bool| {
                 let x = parse_real(v, t);
-                (Num::Real(x), Num::Real(adjacent(x, up)), t.clone())
+                (Value::Real(x), Value::Real(adjacent(x, up)), t.clone())
             };
             let lo = v.min.as_ref().map(|t| end(t, false));
             (lo, v.max.as_ref().map(|t| end(t, true)), "out of range")
@@ -94,7 +78,7 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
             });
             let end = |x: i32, up: bool| {
                 let beyond = if up { x + 1 } else { x - 1 };
-                (Num::Integer(x), Num::Integer(beyond), x.to_string())
+                (Value::Integer(x), Value::Integer(beyond), x.to_string())
             };
             let parsed = |t: &Option<String>| t.as_deref().map(|t| parse_int(v, t));
             let lo = parsed(&v.min).or(items.map(|_| 1)).map(|x| end(x, false));
@@ -122,39 +106,17 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
         .collect()
 }
 
-fn set(inst: &Instance, vr: u32, value: Num) -> Result<u32, evsim::fmu::CallError> {
-    match value {
-        Num::Real(x) => inst.set_real(&[vr], &[x]),
-        Num::Integer(x) => inst.set_integer(&[vr], &[x]),
-    }
-}
-
-fn get(f: &Fmu, inst: &Instance, v: &ScalarVariable) -> Num {
-    match v.kind {
-        Kind::Real => Num::Real(f.real(inst, &v.name)),
-        _ => Num::Integer(f.integer(inst, &v.name)),
-    }
-}
-
-/// Bitwise equality, so that a Real's -0.0 and NaN compare as what they are.
-fn same(a: Num, b: Num) -> bool {
-    match (a, b) {
-        (Num::Real(x), Num::Real(y)) => x.to_bits() == y.to_bits(),
-        _ => a == b,
-    }
-}
-
 /// Checks both ends of `v` on `inst`; returns how many ends it checked.
 fn check_variable(f: &Fmu, inst: &Instance, v: &ScalarVariable, phase: &str) -> usize {
-    let vr = v.value_reference;
+    let name = v.name.as_str();
     let ends = ends(f, v);
     if ends.is_empty() {
         return 0;
     }
-    let before = get(f, inst, v);
+    let before = f.value(inst, name);
     for end in &ends {
-        let what = format!("{} {}: {} = {}", f.id, phase, v.name, end.beyond);
-        let refused = set(inst, vr, end.beyond);
+        let what = format!("{} {}: {} = {:?}", f.id, phase, v.name, end.beyond);
+        let refused = f.try_set(inst, name, end.beyond);
         assert!(
             refused.is_err(),
             "{what}: beyond the declared bound {}, and accepted",
@@ -162,15 +124,15 @@ fn check_variable(f: &Fmu, inst: &Instance, v: &ScalarVariable, phase: &str) -> 
         );
         let message = expect_error(refused, &[&v.name, end.refusal]);
         assert!(
-            same(get(f, inst, v), before),
+            f.value(inst, name).bits() == before.bits(),
             "{what}: refused, but the value changed ({message})"
         );
-        match set(inst, vr, end.bound) {
+        match f.try_set(inst, name, end.bound) {
             // Not read back: an input at its bound may be one the outputs cannot be computed
             // for (a battery load of 100 kA), which fmi2GetReal then reports.
             Ok(_) => {
-                set(inst, vr, before).unwrap_or_else(|e| {
-                    panic!("{} {phase}: restoring {} = {before}: {e}", f.id, v.name)
+                f.try_set(inst, name, before).unwrap_or_else(|e| {
+                    panic!("{} {phase}: restoring {} = {before:?}: {e}", f.id, v.name)
                 });
             }
             Err(e) => {
@@ -186,7 +148,7 @@ fn check_variable(f: &Fmu, inst: &Instance, v: &ScalarVariable, phase: &str) -> 
                     end.text
                 );
                 assert!(
-                    same(get(f, inst, v), before),
+                    f.value(inst, name).bits() == before.bits(),
                     "{} {phase}: {}",
                     f.id,
                     v.name

@@ -166,6 +166,17 @@ pub enum Value {
     Boolean(bool),
 }
 
+impl Value {
+    /// The bit pattern, for bitwise comparisons (a Real's -0.0 and NaN as they are).
+    pub fn bits(self) -> u64 {
+        match self {
+            Value::Real(v) => v.to_bits(),
+            Value::Integer(v) => v as u32 as u64,
+            Value::Boolean(v) => u64::from(v),
+        }
+    }
+}
+
 impl Fmu {
     pub fn var(&self, name: &str) -> &ScalarVariable {
         self.md
@@ -259,13 +270,33 @@ impl Fmu {
 
     /// Sets one variable, panicking with the FMU's messages on a refusal.
     pub fn set(&self, inst: &Instance, name: &str, value: Value) {
+        self.try_set(inst, name, value)
+            .unwrap_or_else(|e| panic!("setting {name} = {value:?}: {e}"));
+    }
+
+    /// Sets one variable; a refusal is returned with the FMU's messages.
+    pub fn try_set(
+        &self,
+        inst: &Instance,
+        name: &str,
+        value: Value,
+    ) -> Result<u32, fmu::CallError> {
         let vr = [self.vr(name)];
-        let r = match value {
+        match value {
             Value::Real(v) => inst.set_real(&vr, &[v]),
             Value::Integer(v) => inst.set_integer(&vr, &[v]),
             Value::Boolean(v) => inst.set_boolean(&vr, &[v]),
-        };
-        r.unwrap_or_else(|e| panic!("setting {name} = {value:?}: {e}"));
+        }
+    }
+
+    /// The current value of a Real, Integer (or Enumeration) or Boolean variable.
+    pub fn value(&self, inst: &Instance, name: &str) -> Value {
+        match self.var(name).kind {
+            Kind::Real => Value::Real(self.real(inst, name)),
+            Kind::Integer | Kind::Enumeration => Value::Integer(self.integer(inst, name)),
+            Kind::Boolean => Value::Boolean(self.boolean(inst, name)),
+            Kind::String => panic!("{name}: String values are not a Value"),
+        }
     }
 
     pub fn set_real(&self, inst: &Instance, name: &str, value: f64) {
@@ -305,15 +336,8 @@ impl Fmu {
         self.md
             .variables
             .iter()
-            .filter_map(|v| {
-                let bits = match v.kind {
-                    Kind::Real => self.real(inst, &v.name).to_bits(),
-                    Kind::Integer | Kind::Enumeration => self.integer(inst, &v.name) as u32 as u64,
-                    Kind::Boolean => u64::from(self.boolean(inst, &v.name)),
-                    Kind::String => return None,
-                };
-                Some((v.name.clone(), bits))
-            })
+            .filter(|v| v.kind != Kind::String)
+            .map(|v| (v.name.clone(), self.value(inst, &v.name).bits()))
             .collect()
     }
 }
