@@ -99,6 +99,20 @@ class SystemStructure:
     parameter_sets: dict  # name -> [(instance.parameter, type, text)]
 
 
+def _add_binding(sets: dict, binding_values, element: str | None, prefix: str):
+    """Adds one binding's values to the sets by name, as evsim does (tools/evsim/src/ssp.rs,
+    named_parameter_sets): qualified names, a later binding replacing an earlier value."""
+    for name, values in binding_values:
+        entries = sets.setdefault(name, {})
+        for pname, typ, text in values:
+            qualified = f"{element}.{prefix}{pname}" if element else f"{prefix}{pname}"
+            entries[qualified] = (typ, text)
+
+
+def _as_lists(sets: dict) -> dict:
+    return {name: [(q, typ, text) for q, (typ, text) in entries.items()] for name, entries in sets.items()}
+
+
 def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
     from fmpy.ssp.ssd import read_ssd, Component
 
@@ -107,7 +121,8 @@ def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
     except Exception:  # an SSD that the XSD refuses is still worth running
         ssd = read_ssd(ssp_path, validate=False)
     system = ssd.system
-    components = [(e.name, e.source) for e in system.elements if isinstance(e, Component)]
+    elements = [e for e in system.elements if isinstance(e, Component)]
+    components = [(e.name, e.source) for e in elements]
     connections = [
         (c.startElement, c.startConnector, c.endElement, c.endConnector)
         for c in system.connections
@@ -116,11 +131,12 @@ def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
         if getattr(c, "linearTransformation", None) is not None:
             raise HarnessError("connections with a LinearTransformation are not supported")
     sets = {}
-    for binding in system.parameterBindings:
-        prefix = binding.prefix or ""
-        for ps in binding.parameterValues:
-            sets[ps.name] = [(prefix + p.name, p.type, p.value) for p in ps.parameters]
-    return SystemStructure(components, connections, sets)
+    # Component-level bindings first, then the system's (which SSP 1.0 gives precedence).
+    for element, bindings in [(e.name, e.parameterBindings) for e in elements] + [(None, system.parameterBindings)]:
+        for binding in bindings:
+            values = [(ps.name, [(p.name, p.type, p.value) for p in ps.parameters]) for ps in binding.parameterValues]
+            _add_binding(sets, values, element, binding.prefix or "")
+    return SystemStructure(components, connections, _as_lists(sets))
 
 
 _NS = {
@@ -134,23 +150,22 @@ def _read_ssp_etree(ssp_path: str) -> SystemStructure:
     with zipfile.ZipFile(ssp_path) as z:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
         system = root.find("ssd:System", _NS)
-        components = [
-            (c.get("name"), c.get("source"))
-            for c in system.findall("ssd:Elements/ssd:Component", _NS)
-        ]
+        elements = system.findall("ssd:Elements/ssd:Component", _NS)
+        components = [(c.get("name"), c.get("source")) for c in elements]
         connections = [
             (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
             for c in system.findall("ssd:Connections/ssd:Connection", _NS)
         ]
         sets = {}
-        for b in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS):
-            ps = ET.fromstring(z.read(b.get("source")))
-            values = []
-            for p in ps.findall("ssv:Parameters/ssv:Parameter", _NS):
-                for child in p:
-                    values.append((p.get("name"), child.tag.split("}")[1], child.get("value")))
-            sets[ps.get("name")] = values
-    return SystemStructure(components, connections, sets)
+        for element, node in [(c.get("name"), c) for c in elements] + [(None, system)]:
+            for b in node.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS):
+                ps = ET.fromstring(z.read(b.get("source")))
+                values = []
+                for p in ps.findall("ssv:Parameters/ssv:Parameter", _NS):
+                    for child in p:
+                        values.append((p.get("name"), child.tag.split("}")[1], child.get("value")))
+                _add_binding(sets, [(ps.get("name"), values)], element, b.get("prefix") or "")
+    return SystemStructure(components, connections, _as_lists(sets))
 
 
 def read_ssp(ssp_path: str) -> SystemStructure:

@@ -37,6 +37,8 @@ pub struct ModelDescription {
     pub variables: Vec<ScalarVariable>,
     /// Enumeration types: name -> item names in value order (values 1..).
     pub enumerations: Vec<(String, Vec<String>)>,
+    /// UnitDefinitions: name -> the BaseUnit's attributes (exponents, factor, offset).
+    pub units: Vec<(String, Vec<(String, String)>)>,
 }
 
 impl ModelDescription {
@@ -83,6 +85,7 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
         default_step: None,
         variables: Vec::new(),
         enumerations: Vec::new(),
+        units: Vec::new(),
     };
     let mut current: Option<ScalarVariable> = None;
     let mut current_enum: Option<(String, Vec<String>)> = None;
@@ -113,6 +116,15 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
             b"CoSimulation" => md.model_identifier = get(&a, "modelIdentifier").unwrap_or_default(),
             b"DefaultExperiment" => {
                 md.default_step = get(&a, "stepSize").and_then(|s| s.parse().ok())
+            }
+            // Unit directly under UnitDefinitions (DisplayUnit is another element).
+            b"Unit" if current.is_none() => md
+                .units
+                .push((get(&a, "name").unwrap_or_default(), Vec::new())),
+            b"BaseUnit" => {
+                if let Some((_, base)) = md.units.last_mut() {
+                    *base = a.clone();
+                }
             }
             b"SimpleType" => current_enum = Some((get(&a, "name").unwrap_or_default(), Vec::new())),
             b"Item" => {

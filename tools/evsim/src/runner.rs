@@ -243,14 +243,10 @@ impl System {
             .map_err(|e| format!("{}: no SystemStructure.ssd: {e}", opts.ssp.display()))?;
         let ssd = ssp::parse_ssd(&ssd_text)?;
 
-        // Parameter set by name, among the SSD's bindings.
-        let mut sets = Vec::new();
-        for source in &ssd.parameter_bindings {
-            let path = dir.0.join(source);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| format!("parameter binding {source}: {e}"))?;
-            sets.push(ssp::parse_ssv(&text, source)?);
-        }
+        // Parameter set by name, among the SSD's bindings (see ssp::named_parameter_sets).
+        let sets = ssp::named_parameter_sets(&ssd, |source| {
+            std::fs::read_to_string(dir.0.join(source)).map_err(|e| e.to_string())
+        })?;
         let set = sets
             .iter()
             .find(|s| s.name == opts.parameter_set)

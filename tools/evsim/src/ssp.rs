@@ -94,23 +94,242 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-fn kind_element(kind: Kind) -> &'static str {
-    match kind {
-        Kind::Real => "ssc:Real",
-        Kind::Integer => "ssc:Integer",
-        Kind::Boolean => "ssc:Boolean",
-        Kind::String => "ssc:String",
-        Kind::Enumeration => "ssc:Enumeration",
+const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+
+/// The archive's file of the variant that applies `set` (the first set is the default variant,
+/// SystemStructure.ssd; SSP 1.0 treats every other .ssd at the archive root as a variant).
+pub fn variant_file(set: &str) -> String {
+    match parameter_sets().first() {
+        Some((first, _, _)) if *first == set => "SystemStructure.ssd".into(),
+        _ => format!("{set}.ssd"),
     }
 }
 
-/// SystemStructure.ssd for the given model descriptions (by modelIdentifier).
-pub fn system_structure(models: &BTreeMap<String, ModelDescription>) -> Result<String, String> {
+/// The .ssv of `set`'s values for one instance (bare variable names, component-level binding).
+pub fn component_ssv(set: &str, instance: &str) -> String {
+    format!("resources/{set}/{instance}.ssv")
+}
+
+/// The .ssv of `set`'s Enumeration values (qualified names, system-level binding).
+pub fn enumerations_ssv(set: &str) -> String {
+    format!("resources/{set}/enumerations.ssv")
+}
+
+/// The order in which a variant binds the sets: its own first (libcosim takes a component's
+/// first set as the default), the other sets by name (Ecos and evsim choose a set by name),
+/// and its own again last (SSP 1.0 applies every binding in order, later ones winning, and
+/// every set binds the same parameters, so a conforming tool ends with exactly its own).
+fn binding_order(own: &str) -> Vec<&'static str> {
+    let sets: Vec<&'static str> = parameter_sets().iter().map(|(n, _, _)| *n).collect();
+    let own = *sets.iter().find(|n| **n == own).expect("a shipped set");
+    let mut order = vec![own];
+    order.extend(sets.iter().filter(|n| **n != own));
+    if order.len() > 1 {
+        order.push(own);
+    }
+    order
+}
+
+/// The Enumeration values of a set go to a system-level binding: libcosim aborts on an
+/// ssv:Enumeration it reads and Ecos refuses one, and both read only component-level bindings.
+fn is_enumeration(value: &Value) -> bool {
+    matches!(value, Value::Enumeration(_))
+}
+
+/// The set's values bound to one instance (bare names), in the table's order.
+fn component_values<'a>(
+    values: &'a [(&'static str, Value)],
+    instance: &str,
+) -> Vec<(&'a str, &'a Value)> {
+    values
+        .iter()
+        .filter(|(_, v)| !is_enumeration(v))
+        .filter_map(|(q, v)| {
+            let (i, name) = q.split_once('.')?;
+            (i == instance).then_some((name, v))
+        })
+        .collect()
+}
+
+/// Checks that every set binds the same parameters with the same types: the variants rely on
+/// it (a later binding replaces an earlier one only where both name a parameter).
+fn check_sets_alike(sets: &[ParameterSetSpec]) -> Result<(), String> {
+    let shape = |values: &[(&str, Value)]| -> Vec<(String, std::mem::Discriminant<Value>)> {
+        let mut s: Vec<_> = values
+            .iter()
+            .map(|(q, v)| (q.to_string(), std::mem::discriminant(v)))
+            .collect();
+        s.sort_by(|a, b| a.0.cmp(&b.0));
+        s
+    };
+    let first = &sets[0];
+    for other in &sets[1..] {
+        if shape(&first.2) != shape(&other.2) {
+            return Err(format!(
+                "parameter sets {} and {} do not bind the same parameters with the same types",
+                first.0, other.0
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The connector element for a variable, or None for the variables that get no connector:
+/// Enumeration (libcosim aborts on ssc:Enumeration connectors) and String (OMSimulator cannot
+/// import String connectors). Those are parameters set only through bindings.
+fn connector_type(v: &md::ScalarVariable) -> Option<String> {
+    Some(match v.kind {
+        Kind::Real => match &v.unit {
+            Some(u) => format!("<ssc:Real unit=\"{}\"/>", esc(u)),
+            None => "<ssc:Real/>".into(),
+        },
+        Kind::Integer => "<ssc:Integer/>".into(),
+        Kind::Boolean => "<ssc:Boolean/>".into(),
+        Kind::String | Kind::Enumeration => return None,
+    })
+}
+
+/// The variables of an FMU that are connectors of its component.
+pub fn connector_variables(
+    md: &ModelDescription,
+) -> impl Iterator<Item = (&md::ScalarVariable, String)> {
+    md.variables.iter().filter_map(|v| {
+        match v.causality.as_str() {
+            "input" | "output" | "parameter" | "calculatedParameter" => {}
+            _ => return None,
+        }
+        connector_type(v).map(|t| (v, t))
+    })
+}
+
+fn base_unit_element(attributes: &[(String, String)]) -> String {
+    let mut x = String::from("<ssc:BaseUnit");
+    for (k, v) in attributes {
+        x.push_str(&format!(" {k}=\"{}\"", esc(v)));
+    }
+    x.push_str("/>");
+    x
+}
+
+/// The ssc:Unit definitions of `names`, from the FMUs' UnitDefinitions.
+fn unit_definitions(
+    models: &BTreeMap<String, ModelDescription>,
+    names: &[String],
+    indent: &str,
+) -> Result<String, String> {
+    let mut x = String::new();
+    for name in names {
+        let mut found: Option<&Vec<(String, String)>> = None;
+        for md in models.values() {
+            if let Some((_, base)) = md.units.iter().find(|(n, _)| n == name) {
+                if found.is_some_and(|f| f != base) {
+                    return Err(format!("unit {name} is defined differently in two FMUs"));
+                }
+                found = Some(base);
+            }
+        }
+        let base =
+            found.ok_or_else(|| format!("unit {name} is not in any FMU's UnitDefinitions"))?;
+        x.push_str(&format!(
+            "{indent}<ssc:Unit name=\"{}\">{}</ssc:Unit>\n",
+            esc(name),
+            base_unit_element(base)
+        ));
+    }
+    Ok(x)
+}
+
+/// The ssc:Enumeration definitions of `names` (items numbered from 1, as md.rs reads them).
+fn enumeration_definitions(
+    models: &BTreeMap<String, ModelDescription>,
+    names: &[String],
+    indent: &str,
+) -> Result<String, String> {
+    let mut x = String::new();
+    for name in names {
+        let items = models
+            .values()
+            .find_map(|md| md.enumeration_items(name))
+            .ok_or_else(|| format!("enumeration type {name} is not in any FMU"))?;
+        x.push_str(&format!("{indent}<ssc:Enumeration name=\"{}\">", esc(name)));
+        for (i, item) in items.iter().enumerate() {
+            x.push_str(&format!(
+                "<ssc:Item name=\"{}\" value=\"{}\"/>",
+                esc(item),
+                i + 1
+            ));
+        }
+        x.push_str("</ssc:Enumeration>\n");
+    }
+    Ok(x)
+}
+
+/// The declared type of each Enumeration value a set binds: (qualified name, type name).
+fn enumeration_types(
+    models: &BTreeMap<String, ModelDescription>,
+    values: &[(&str, Value)],
+) -> Result<Vec<(String, String)>, String> {
+    let mut out = Vec::new();
+    for (qualified, value) in values {
+        if !is_enumeration(value) {
+            continue;
+        }
+        let (instance, name) = qualified
+            .split_once('.')
+            .ok_or_else(|| format!("{qualified}: not instance.variable"))?;
+        let id = INSTANCES
+            .iter()
+            .find(|(i, _)| *i == instance)
+            .map(|(_, id)| *id)
+            .ok_or_else(|| format!("{qualified}: no instance {instance}"))?;
+        let v = models
+            .get(id)
+            .and_then(|md| md.variable(name))
+            .ok_or_else(|| format!("{qualified}: {id} has no variable {name}"))?;
+        let ty = v.declared_type.clone().ok_or_else(|| {
+            format!("{qualified}: an Enumeration value for a variable without a declared type")
+        })?;
+        out.push((qualified.to_string(), ty));
+    }
+    Ok(out)
+}
+
+/// A variant of the system (SystemStructure.ssd for the default set, `<set>.ssd` for another):
+/// the five instances with their connectors, the connections, and the parameter bindings in
+/// binding_order(set). Element order is the SSP 1.0 XSD's.
+pub fn system_structure(
+    models: &BTreeMap<String, ModelDescription>,
+    set: &str,
+) -> Result<String, String> {
+    let sets = parameter_sets();
+    check_sets_alike(&sets)?;
+    let spec = |name: &str| {
+        sets.iter()
+            .find(|(n, _, _)| *n == name)
+            .expect("a shipped set")
+    };
+    let (_, description, _) = spec(set);
+    let order = binding_order(set);
+    let mut units: Vec<String> = Vec::new();
+
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    x.push_str("<ssd:SystemStructureDescription xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\" xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\" version=\"1.0\" name=\"Mamba\">\n");
+    x.push_str(&format!(
+        "<ssd:SystemStructureDescription xmlns:ssc=\"{NS_SSC}\" xmlns:ssd=\"{NS_SSD}\" xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\" xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\" version=\"1.0\" name=\"Mamba\" description=\"Parameter set {}: {}\">\n",
+        esc(set),
+        esc(description)
+    ));
     x.push_str("  <ssd:System name=\"Mamba\" description=\"Mamba battery-electric car: driver, two motor drives, vehicle, battery\">\n");
-    x.push_str("    <ssd:Elements>\n");
+    x.push_str("    <ssd:ParameterBindings>\n");
+    for name in &order {
+        x.push_str(&format!(
+            "      <ssd:ParameterBinding source=\"{}\"/>\n",
+            enumerations_ssv(name)
+        ));
+    }
+    x.push_str("    </ssd:ParameterBindings>\n    <ssd:Elements>\n");
     for (instance, id) in INSTANCES {
         let md = models
             .get(*id)
@@ -118,25 +337,30 @@ pub fn system_structure(models: &BTreeMap<String, ModelDescription>) -> Result<S
         x.push_str(&format!(
             "      <ssd:Component name=\"{instance}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{id}.fmu\">\n        <ssd:Connectors>\n"
         ));
-        for v in &md.variables {
-            let kind = match v.causality.as_str() {
-                "input" | "output" | "parameter" | "calculatedParameter" => v.causality.as_str(),
-                _ => continue,
-            };
-            let ty = match (&v.kind, &v.declared_type) {
-                (Kind::Enumeration, Some(t)) => format!("<ssc:Enumeration name=\"{}\"/>", esc(t)),
-                (Kind::Real, _) => match &v.unit {
-                    Some(u) => format!("<ssc:Real unit=\"{}\"/>", esc(u)),
-                    None => "<ssc:Real/>".into(),
-                },
-                (k, _) => format!("<{}/>", kind_element(*k)),
-            };
+        for (v, ty) in connector_variables(md) {
+            if let Some(u) = &v.unit {
+                if !units.contains(u) {
+                    units.push(u.clone());
+                }
+            }
             x.push_str(&format!(
-                "          <ssd:Connector name=\"{}\" kind=\"{kind}\">{ty}</ssd:Connector>\n",
-                esc(&v.name)
+                "          <ssd:Connector name=\"{}\" kind=\"{}\">{ty}</ssd:Connector>\n",
+                esc(&v.name),
+                v.causality
             ));
         }
-        x.push_str("        </ssd:Connectors>\n      </ssd:Component>\n");
+        x.push_str("        </ssd:Connectors>\n");
+        if !component_values(&spec(set).2, instance).is_empty() {
+            x.push_str("        <ssd:ParameterBindings>\n");
+            for name in &order {
+                x.push_str(&format!(
+                    "          <ssd:ParameterBinding source=\"{}\"/>\n",
+                    component_ssv(name, instance)
+                ));
+            }
+            x.push_str("        </ssd:ParameterBindings>\n");
+        }
+        x.push_str("      </ssd:Component>\n");
     }
     x.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
     for (from, out, to, inp) in CONNECTIONS {
@@ -144,41 +368,127 @@ pub fn system_structure(models: &BTreeMap<String, ModelDescription>) -> Result<S
             "      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" endElement=\"{to}\" endConnector=\"{inp}\"/>\n"
         ));
     }
-    x.push_str("    </ssd:Connections>\n    <ssd:ParameterBindings>\n");
-    for (name, _, _) in parameter_sets() {
-        x.push_str(&format!(
-            "      <ssd:ParameterBinding source=\"resources/{name}.ssv\"/>\n"
-        ));
+    let step = crate::runner::DEFAULT_STEP;
+    x.push_str("    </ssd:Connections>\n");
+    // OMSimulator needs its annotation to choose a system type (weakly coupled, fixed step).
+    x.push_str(&format!(
+        "    <ssd:Annotations>\n      <ssc:Annotation type=\"org.openmodelica\"><oms:Annotations><oms:SimulationInformation><oms:FixedStepMaster description=\"oms-ma\" stepSize=\"{step}\"/></oms:SimulationInformation></oms:Annotations></ssc:Annotation>\n    </ssd:Annotations>\n"
+    ));
+    x.push_str("  </ssd:System>\n");
+    let mut enums: Vec<String> = enumeration_types(models, &spec(set).2)?
+        .into_iter()
+        .map(|(_, t)| t)
+        .collect();
+    enums.sort();
+    enums.dedup();
+    if !enums.is_empty() {
+        x.push_str("  <ssd:Enumerations>\n");
+        x.push_str(&enumeration_definitions(models, &enums, "    ")?);
+        x.push_str("  </ssd:Enumerations>\n");
     }
-    x.push_str("    </ssd:ParameterBindings>\n  </ssd:System>\n");
-    x.push_str("  <ssd:DefaultExperiment startTime=\"0\"/>\n</ssd:SystemStructureDescription>\n");
+    if !units.is_empty() {
+        x.push_str("  <ssd:Units>\n");
+        x.push_str(&unit_definitions(models, &units, "    ")?);
+        x.push_str("  </ssd:Units>\n");
+    }
+    // libcosim takes its fixed step from this annotation when the user gives none.
+    x.push_str(&format!(
+        "  <ssd:DefaultExperiment startTime=\"0\">\n    <ssd:Annotations>\n      <ssc:Annotation type=\"com.opensimulationplatform\"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"{step}\"/></osp:Algorithm></ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n"
+    ));
+    x.push_str("</ssd:SystemStructureDescription>\n");
     Ok(x)
 }
 
-/// One .ssv parameter set.
-pub fn parameter_values(name: &str, description: &str, values: &[(&str, Value)]) -> String {
+fn value_element(value: &Value, enumeration: Option<&str>) -> String {
+    match value {
+        Value::Real(r) => format!("<ssv:Real value=\"{}\"/>", fmt_real(*r)),
+        Value::Integer(i) => format!("<ssv:Integer value=\"{i}\"/>"),
+        Value::Boolean(b) => format!("<ssv:Boolean value=\"{b}\"/>"),
+        Value::String(s) => format!("<ssv:String value=\"{}\"/>", esc(s)),
+        Value::Enumeration(s) => match enumeration {
+            Some(t) => format!(
+                "<ssv:Enumeration value=\"{}\" name=\"{}\"/>",
+                esc(s),
+                esc(t)
+            ),
+            None => format!("<ssv:Enumeration value=\"{}\"/>", esc(s)),
+        },
+    }
+}
+
+/// One .ssv parameter set: (parameter name, value, its enumeration type if any), and the
+/// ssv:Enumerations block its Enumeration values refer to.
+fn parameter_values(
+    name: &str,
+    description: &str,
+    values: &[(&str, &Value, Option<&str>)],
+    enumerations: &str,
+) -> String {
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     x.push_str(&format!(
-        "<ssv:ParameterSet xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\" xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" version=\"1.0\" name=\"{}\" description=\"{}\">\n  <ssv:Parameters>\n",
+        "<ssv:ParameterSet xmlns:ssc=\"{NS_SSC}\" xmlns:ssv=\"{NS_SSV}\" version=\"1.0\" name=\"{}\" description=\"{}\">\n  <ssv:Parameters>\n",
         esc(name),
         esc(description)
     ));
-    for (pname, value) in values {
-        let v = match value {
-            Value::Real(r) => format!("<ssv:Real value=\"{}\"/>", fmt_real(*r)),
-            Value::Integer(i) => format!("<ssv:Integer value=\"{i}\"/>"),
-            Value::Boolean(b) => format!("<ssv:Boolean value=\"{b}\"/>"),
-            Value::String(s) => format!("<ssv:String value=\"{}\"/>", esc(s)),
-            Value::Enumeration(s) => format!("<ssv:Enumeration value=\"{}\"/>", esc(s)),
-        };
+    for (pname, value, enumeration) in values {
         x.push_str(&format!(
-            "    <ssv:Parameter name=\"{}\">{v}</ssv:Parameter>\n",
-            esc(pname)
+            "    <ssv:Parameter name=\"{}\">{}</ssv:Parameter>\n",
+            esc(pname),
+            value_element(value, *enumeration)
         ));
     }
-    x.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
+    x.push_str("  </ssv:Parameters>\n");
+    if !enumerations.is_empty() {
+        x.push_str("  <ssv:Enumerations>\n");
+        x.push_str(enumerations);
+        x.push_str("  </ssv:Enumerations>\n");
+    }
+    x.push_str("</ssv:ParameterSet>\n");
     x
+}
+
+/// The .ssv files of every set: (path in the archive, text).
+fn parameter_files(
+    models: &BTreeMap<String, ModelDescription>,
+) -> Result<Vec<(String, String)>, String> {
+    let mut files = Vec::new();
+    for (name, description, values) in parameter_sets() {
+        for (instance, _) in INSTANCES {
+            let own: Vec<_> = component_values(&values, instance)
+                .into_iter()
+                .map(|(n, v)| (n, v, None))
+                .collect();
+            if !own.is_empty() {
+                let d = format!("{description} ({instance})");
+                files.push((
+                    component_ssv(name, instance),
+                    parameter_values(name, &d, &own, ""),
+                ));
+            }
+        }
+        let types = enumeration_types(models, &values)?;
+        let enums: Vec<_> = values
+            .iter()
+            .filter(|(_, v)| is_enumeration(v))
+            .zip(&types)
+            .map(|((q, v), (_, t))| (*q, v, Some(t.as_str())))
+            .collect();
+        let mut type_names: Vec<String> = types.iter().map(|(_, t)| t.clone()).collect();
+        type_names.sort();
+        type_names.dedup();
+        let d = format!("{description} (the Enumeration values, bound at system level)");
+        files.push((
+            enumerations_ssv(name),
+            parameter_values(
+                name,
+                &d,
+                &enums,
+                &enumeration_definitions(models, &type_names, "    ")?,
+            ),
+        ));
+    }
+    Ok(files)
 }
 
 fn fmt_real(v: f64) -> String {
@@ -200,15 +510,14 @@ pub fn ssp_entries(dist: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
         models.insert(id.to_string(), md::parse(&String::from_utf8_lossy(&xml))?);
         entries.push((format!("resources/{id}.fmu"), bytes));
     }
-    entries.push((
-        "SystemStructure.ssd".into(),
-        system_structure(&models)?.into_bytes(),
-    ));
-    for (name, description, values) in parameter_sets() {
+    for (name, _, _) in parameter_sets() {
         entries.push((
-            format!("resources/{name}.ssv"),
-            parameter_values(name, description, &values).into_bytes(),
+            variant_file(name),
+            system_structure(&models, name)?.into_bytes(),
         ));
+    }
+    for (path, text) in parameter_files(&models)? {
+        entries.push((path, text.into_bytes()));
     }
     entries.sort_by(|a, b| a.0.cmp(&b.0));
     Ok(entries)
@@ -260,8 +569,20 @@ pub struct SystemStructure {
     pub components: Vec<(String, String)>,
     /// (from instance, output, to instance, input)
     pub connections: Vec<(String, String, String, String)>,
-    /// .ssv paths inside the SSP
-    pub parameter_bindings: Vec<String>,
+    /// The parameter bindings in document order.
+    pub parameter_bindings: Vec<ParameterBinding>,
+}
+
+/// An ssd:ParameterBinding with an .ssv source.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterBinding {
+    /// The component it is bound to (its names are bare), or None at system level (its
+    /// names are instance.variable).
+    pub component: Option<String>,
+    /// The .ssv path inside the SSP.
+    pub source: String,
+    /// The binding's prefix, prepended to every name of the source.
+    pub prefix: String,
 }
 
 fn attributes(e: &quick_xml::events::BytesStart) -> BTreeMap<String, String> {
@@ -282,7 +603,7 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
     use quick_xml::events::Event;
     let mut reader = quick_xml::Reader::from_str(xml);
     let mut ssd = SystemStructure::default();
-    let mut depth_in_component = 0usize;
+    let mut component: Option<String> = None;
     loop {
         let event = reader
             .read_event()
@@ -292,7 +613,7 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
             Event::Empty(e) => (e, true),
             Event::End(e) => {
                 if e.local_name().as_ref() == b"Component" {
-                    depth_in_component = depth_in_component.saturating_sub(1);
+                    component = None;
                 }
                 continue;
             }
@@ -312,7 +633,7 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
             b"Component" => {
                 ssd.components.push((need("name")?, need("source")?));
                 if !empty {
-                    depth_in_component += 1;
+                    component = Some(need("name")?);
                 }
             }
             b"Connection" => ssd.connections.push((
@@ -321,10 +642,15 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
                 need("endElement")?,
                 need("endConnector")?,
             )),
-            b"ParameterBinding" if depth_in_component == 0 => {
-                if let Some(source) = a.get("source") {
-                    ssd.parameter_bindings.push(source.clone());
-                }
+            b"ParameterBinding" => {
+                let source = a.get("source").filter(|s| !s.is_empty()).ok_or_else(|| {
+                    "SystemStructure.ssd: a ParameterBinding without a source (inline ParameterValues are not supported)".to_string()
+                })?;
+                ssd.parameter_bindings.push(ParameterBinding {
+                    component: component.clone(),
+                    source: source.clone(),
+                    prefix: a.get("prefix").cloned().unwrap_or_default(),
+                });
             }
             _ => {}
         }
@@ -347,13 +673,28 @@ pub fn parse_ssv(xml: &str, file: &str) -> Result<ParameterSet, String> {
         values: Vec::new(),
     };
     let mut current: Option<String> = None;
+    // Values are read only inside ssv:Parameters (ssv:Enumerations holds ssc:Enumeration types).
+    let mut in_parameters = false;
     loop {
         let event = reader.read_event().map_err(|e| format!("{file}: {e}"))?;
         let e = match &event {
             Event::Start(e) | Event::Empty(e) => e,
+            Event::End(e) => {
+                if e.local_name().as_ref() == b"Parameters" {
+                    in_parameters = false;
+                }
+                continue;
+            }
             Event::Eof => break,
             _ => continue,
         };
+        if e.local_name().as_ref() == b"Parameters" {
+            in_parameters = matches!(event, Event::Start(_));
+            continue;
+        }
+        if !in_parameters && e.local_name().as_ref() != b"ParameterSet" {
+            continue;
+        }
         let a = attributes(e);
         let value = || {
             a.get("value")
@@ -395,4 +736,52 @@ pub fn parse_ssv(xml: &str, file: &str) -> Result<ParameterSet, String> {
         return Err(format!("{file}: ParameterSet has no name"));
     }
     Ok(set)
+}
+
+/// The parameter sets a system structure binds, by name: each set's values from every binding
+/// whose .ssv carries that name, with qualified names (instance.variable), later bindings
+/// replacing earlier values of the same parameter (SSP 1.0's order; system-level bindings come
+/// last). `read` returns the text of an .ssv by its path in the SSP. This is how Ecos chooses a
+/// set by name (`init(parameter_set=...)`), and each variant's own set is what SSP 1.0's
+/// apply-all-in-order gives for that variant.
+pub fn named_parameter_sets(
+    ssd: &SystemStructure,
+    mut read: impl FnMut(&str) -> Result<String, String>,
+) -> Result<Vec<ParameterSet>, String> {
+    let mut sets: Vec<ParameterSet> = Vec::new();
+    let component_level = ssd
+        .parameter_bindings
+        .iter()
+        .filter(|b| b.component.is_some());
+    let system_level = ssd
+        .parameter_bindings
+        .iter()
+        .filter(|b| b.component.is_none());
+    for binding in component_level.chain(system_level) {
+        let text = read(&binding.source)
+            .map_err(|e| format!("parameter binding {}: {e}", binding.source))?;
+        let parsed = parse_ssv(&text, &binding.source)?;
+        let index = match sets.iter().position(|s| s.name == parsed.name) {
+            Some(i) => i,
+            None => {
+                sets.push(ParameterSet {
+                    name: parsed.name.clone(),
+                    values: Vec::new(),
+                });
+                sets.len() - 1
+            }
+        };
+        for (name, value) in parsed.values {
+            let qualified = match &binding.component {
+                Some(c) => format!("{c}.{}{name}", binding.prefix),
+                None => format!("{}{name}", binding.prefix),
+            };
+            let values = &mut sets[index].values;
+            match values.iter_mut().find(|(q, _)| *q == qualified) {
+                Some(slot) => slot.1 = value,
+                None => values.push((qualified, value)),
+            }
+        }
+    }
+    Ok(sets)
 }
