@@ -1,10 +1,10 @@
-"""System tests of dist/Mamba.ssp: the native runner (`evsim range`), the FMPy harness
-(tests/harness.py) and Ecos run the same SSP.
+"""System tests of dist/Mamba.ssp: the native runner (`evsim range`) and the FMPy harness
+(tests/harness.py) run the same SSP (the other masters: tests/test_other_tools.py).
 
 Nothing is packaged here: CI runs `evsim package` first. The native runner is
 $EVSIM_BIN, else <repo>/target/release/evsim, else `cargo run --release -q -p evsim --`.
 The long native runs (to depletion) are started in the background, two at a time, as soon
-as the first test needs one, so that they overlap with the FMPy and Ecos runs.
+as the first test needs one, so that they overlap with the FMPy runs.
 
 Run: python -m pytest tests/test_system.py -q -s   (-s prints the convergence table and
 the wall times).
@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import harness  # noqa: E402
@@ -250,104 +249,6 @@ def test_stp_leaves_at_most_10_percent_at_css_e(native, ssp):
     assert tr["soc"][k] <= 0.10 + 1e-3
     assert left > 0.02, "CSS_E must still have something to drive on"
     assert run.summary["driving_time_s"] > t_start + 60
-
-
-# ---------------------------------------------------------------------------------------
-# Ecos
-
-
-def ecos_parameters(ssp: Path, parameter_set: str):
-    """The set's values for Ecos: (identifier, kind, value) for what Ecos can set, and the
-    enumerations (which Ecos 0.7.2 does not expose) checked against the FMUs' start values."""
-    structure = harness.read_ssp(str(ssp))
-    sources = dict(structure.components)
-    import tempfile
-    import zipfile
-    settable, problems = [], []
-    with tempfile.TemporaryDirectory() as d, zipfile.ZipFile(ssp) as z:
-        mds = {}
-        for inst, source in structure.components:
-            if source not in mds:
-                z.extract(source, d)
-                mds[source] = read_model_description(os.path.join(d, source), validate=False)
-        for qualified, typ, text in structure.parameter_sets[parameter_set]:
-            inst, var = qualified.split(".", 1)
-            v = {x.name: x for x in mds[sources[inst]].modelVariables}[var]
-            if v.type == "Enumeration":
-                start = next((i.name for i in v.declaredType.items if str(i.value) == str(v.start)), v.start)
-                if start != text:
-                    problems.append(f"{qualified} = {text} (an Enumeration, start value {start})")
-            elif v.type == "Real":
-                settable.append((f"{inst}::{var}", "real", float(text)))
-            elif v.type == "Boolean":
-                settable.append((f"{inst}::{var}", "bool", text.strip() in ("true", "1")))
-            elif v.type == "Integer":
-                settable.append((f"{inst}::{var}", "integer", int(text)))
-            else:
-                settable.append((f"{inst}::{var}", "string", text))
-        driver = {x.name: x for x in mds[sources["driver"]].modelVariables}["procedure"]
-        default_procedure = next(i.name for i in driver.declaredType.items if str(i.value) == str(driver.start))
-    return settable, problems, default_procedure
-
-
-def test_ecos_runs_the_ssp_and_agrees(native, ssp):
-    """Ecos (ecospy 0.7.2) runs the same SSP at the same step; distance and OCV energy after
-    one three-phase WLTC's duration agree with the native runner within 0.5 %.
-
-    Ecos 0.7.2 reads parameter sets only from ssd:Component bindings and does not expose FMI
-    Enumeration variables at all (so neither driver.procedure nor the .ssv's enumerations
-    can be set): the set's Real/Boolean values are set through its API, its enumerations
-    must equal the FMUs' start values, and the driver runs its default procedure (city:
-    low + medium repeated). The native reference is the same procedure (city, to depletion),
-    read at the same time. Ecos's fixed-step algorithm is Jacobi, the native runner's
-    Gauss-Seidel: they agree to the coupling error, not to round-off.
-    """
-    try:
-        from ecospy import EcosSimulation
-    except OSError as e:  # the wheel's libecosc.so needs Debian's libtbb12
-        pytest.fail(f"ecospy does not load ({e}): install libtbb12 (tools/setup.sh)", pytrace=False)
-    settable, problems, procedure = ecos_parameters(ssp, SEED)
-    assert not problems, "Ecos cannot set these Enumeration parameters: " + "; ".join(problems)
-    t_end = 1477.0  # one three-phase WLTC
-    n = round(t_end / H)
-    started = time.perf_counter()
-    sim = EcosSimulation(ssp_path=str(ssp), step_size=H)
-    try:
-        setter = {"real": sim.set_real, "bool": sim.set_bool, "integer": sim.set_integer, "string": sim.set_string}
-        for identifier, kind, value in settable:
-            setter[kind](identifier, value)
-        assert sim.init() is not False
-        getter = {"real": sim.get_real, "bool": sim.get_bool, "integer": sim.get_integer, "string": sim.get_string}
-        for identifier, kind, value in settable:  # applied in initialization mode
-            assert getter[kind](identifier) == value, identifier
-        sim.step(n)
-        ecos = {"s": sim.get_real("vehicle::s"), "E_ocv": sim.get_real("battery::E_ocv"),
-                "soc": sim.get_real("battery::soc"), "time": sim.get_time()}
-        assert not sim.get_bool("driver::finished")
-        sim.terminate()
-    finally:
-        sim.free()
-    ecos_wall = time.perf_counter() - started
-
-    ref = native.get(procedure)
-    tr = ref.trace
-    k = int(np.argmin(np.abs(tr["time"] - t_end)))
-    assert tr["time"][k] == pytest.approx(t_end)
-    ref_label = "native"
-    if "E_ocv" in tr:
-        e_ocv_ref = float(tr["E_ocv"][k])
-    else:  # the harness (same master as the runner, checked above) for the OCV energy
-        ref_label = "harness"
-        f = harness.run(ssp, SEED, procedure, H, max_time=n * H - 0.5 * H)
-        assert f["simulated_time_s"] == pytest.approx(t_end)
-        e_ocv_ref = f["ocv_energy_kwh"] * 3.6e6
-    print(f"\nEcos {procedure} to {ecos['time']:.3f} s at h = {H} s ({ecos_wall:.1f} s wall): "
-          f"s = {ecos['s']:.2f} m (native {tr['s'][k]:.2f}, {100 * (ecos['s'] / tr['s'][k] - 1):+.4f} %), "
-          f"E_ocv = {ecos['E_ocv']:.1f} J ({ref_label} {e_ocv_ref:.1f}, {100 * (ecos['E_ocv'] / e_ocv_ref - 1):+.4f} %), "
-          f"soc {ecos['soc']:.6f} (native {tr['soc'][k]:.6f})")
-    assert ecos["time"] == pytest.approx(t_end, abs=1e-6)
-    assert rel(ecos["s"], tr["s"][k]) <= 5e-3
-    assert rel(ecos["E_ocv"], e_ocv_ref) <= 5e-3
 
 
 # ---------------------------------------------------------------------------------------
