@@ -84,7 +84,7 @@
     <ScalarVariable name="w_rotor" valueReference="1" description="Rotor speed" causality="input" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm" min="-100000" max="100000" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="v_dc" valueReference="2" description="DC bus voltage (&gt; 0 while stepping)" causality="input" variability="continuous">
+    <ScalarVariable name="v_dc" valueReference="2" description="DC bus voltage (at 0 the inverter is disabled: no torque, no DC current)" causality="input" variability="continuous">
       <Real unit="V" min="0" max="100000" start="151.2"/>
     </ScalarVariable>
     <ScalarVariable name="T_shaft" valueReference="3" description="Shaft torque to the drivetrain (electromagnetic minus viscous friction)" causality="output" variability="continuous" initial="calculated">

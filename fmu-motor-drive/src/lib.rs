@@ -31,6 +31,8 @@ pub struct MotorDrive {
     w_sample: Option<(f64, f64)>,
     /// The rotor speed the drive integrates with over the current communication step.
     w_step: f64,
+    /// Stepping without bus voltage since the last warning (warn once per outage).
+    bus_lost: bool,
 }
 
 const VOLTAGE_LIMITS: &[(&str, &str)] = &[
@@ -63,7 +65,7 @@ const VARIABLES: &[V] = &[
         // Plausibility bounds: beyond them a finite input still overflows the physics.
         .min(-1e5)
         .max(1e5).display("rpm"),
-    V::real("v_dc", "V", "DC bus voltage (> 0 while stepping)", |m| m.u.v_dc).input(|m, v| m.u.v_dc = v)
+    V::real("v_dc", "V", "DC bus voltage (at 0 the inverter is disabled: no torque, no DC current)", |m| m.u.v_dc).input(|m, v| m.u.v_dc = v)
         // Plausibility bounds: beyond them a finite input still overflows the physics.
         .min(0.0)
         .max(1e5),
@@ -150,6 +152,11 @@ L di_q/dt = v_q - R i_q - w_e (L i_d + psi_f),   R = R_s + R_cable,  w_e = N w_r
 T_shaft = 1.5 N psi_f i_q - B_m w_rotor
 P_dc = 1.5 (v_d i_d + v_q i_q) + 1.5 R_on |i|^2 + P_sw,   i_dc = P_dc / v_dc
 </pre>
+<p>Without bus voltage (<code>v_dc</code> = 0) the inverter is disabled: it applies no voltage and
+draws no current (P_dc = i_dc = 0), the controller is held reset, and the stator currents die out at
+the start of the step (their stored energy is dissipated in the windings, cables and switches); the
+shaft then carries only the friction, T_shaft = -B_m w_rotor. The first such step logs a warning and
+returns fmi2Warning; the drive works as before once the voltage is back.</p>
 <p>Voltage limit <code>seed</code>: |v_q| &lt;= v_dc, v_d free (the original); <code>svpwm</code>: |v| &lt;= v_dc/sqrt(3).
 With anti-windup the integrators stop while limited. The switching loss is always a loss (the original
 subtracted it while regenerating); with sw.V_rated, sw.I_rated &gt; 0 it scales as
@@ -205,6 +212,7 @@ impl Model for MotorDrive {
             extrapolate: true,
             w_sample: None,
             w_step: 0.0,
+            bus_lost: false,
         }
     }
 
@@ -217,6 +225,7 @@ impl Model for MotorDrive {
         self.cache = StepCache::new();
         self.w_sample = None;
         self.w_step = self.u.w_rotor;
+        self.bus_lost = false;
         Ok(())
     }
 
@@ -240,7 +249,25 @@ impl Model for MotorDrive {
         self.p.max_step
     }
 
-    fn step(&mut self, _t: f64, dt: f64, _log: &mut dyn EventLog) -> StepOutcome {
+    fn step(&mut self, t: f64, dt: f64, log: &mut dyn EventLog) -> StepOutcome {
+        // Masters that start every input at 0 step once before the bus voltage reaches the
+        // drive: ride through it (physics::Params::disabled_step), say so once per outage.
+        let bus_lost = self.u.v_dc <= 0.0;
+        if bus_lost != self.bus_lost {
+            self.bus_lost = bus_lost;
+            if bus_lost {
+                log.warning(&format!(
+                    "motor drive: v_dc = {} V at t = {t} s: no bus voltage, the inverter is \
+                     disabled (no torque, no DC current) until it returns",
+                    self.u.v_dc
+                ));
+            } else {
+                log.event(&format!(
+                    "motor drive: bus voltage back at t = {t} s (v_dc = {} V), the inverter drives again",
+                    self.u.v_dc
+                ));
+            }
+        }
         let inputs = Inputs {
             w_rotor: self.w_step,
             ..self.u.clone()

@@ -131,7 +131,8 @@ pub struct Inputs {
     pub t_ref: f64,
     /// `w_rotor`: rotor speed (rad/s).
     pub w_rotor: f64,
-    /// `v_dc`: DC bus voltage (V), must be > 0 to step.
+    /// `v_dc`: DC bus voltage (V); at or below 0 the inverter is disabled (see
+    /// [`Params::disabled_step`]).
     pub v_dc: f64,
 }
 
@@ -331,14 +332,20 @@ impl Params {
 
     /// Outputs at a state for the given inputs (direct feedthrough from the inputs:
     /// v_d, v_q, P_dc, i_dc from T_ref and v_dc; T_shaft from w_rotor).
+    /// Without bus voltage the inverter is disabled: no voltage applied, no power drawn.
     pub fn outputs(&self, state: &State, inputs: &Inputs) -> Outputs {
         let x = V4::new(state.i_d, state.i_q, state.z_d, state.z_q);
         let d = Drive::new(self, inputs, &x);
-        let v = d.applied_voltage(&x);
+        let enabled = inputs.v_dc > 0.0;
+        let v = if enabled {
+            d.applied_voltage(&x)
+        } else {
+            [0.0; 2]
+        };
         let i2 = state.i_d * state.i_d + state.i_q * state.i_q;
         let p_ac = 1.5 * (v[0] * state.i_d + v[1] * state.i_q);
-        let p_cond = 1.5 * self.r_on * i2;
-        let p_sw = if d.modulating(&x) {
+        let p_cond = if enabled { 1.5 * self.r_on * i2 } else { 0.0 };
+        let p_sw = if enabled && d.modulating(&x) {
             match d.sw_per_amp {
                 Some(k) => k * i2.sqrt(),
                 None => d.p_sw,
@@ -351,11 +358,7 @@ impl Params {
         Outputs {
             t_shaft: t_em - self.b_m * inputs.w_rotor,
             t_em,
-            i_dc: if inputs.v_dc > 0.0 {
-                p_dc / inputs.v_dc
-            } else {
-                0.0
-            },
+            i_dc: if enabled { p_dc / inputs.v_dc } else { 0.0 },
             p_dc,
             p_ac,
             p_cond,
@@ -413,13 +416,11 @@ impl Params {
         if !(inputs.t_ref.is_finite() && inputs.w_rotor.is_finite() && inputs.v_dc.is_finite()) {
             return Err("motor drive: non-finite input".to_string());
         }
-        if inputs.v_dc <= 0.0 {
-            return Err(format!(
-                "motor drive: v_dc = {} V, the inverter needs a positive bus voltage",
-                inputs.v_dc
-            ));
-        }
         if dt == 0.0 {
+            return Ok(());
+        }
+        if inputs.v_dc <= 0.0 {
+            self.disabled_step(state, inputs.w_rotor, dt);
             return Ok(());
         }
         cache.check_params(self)?;
@@ -451,6 +452,36 @@ impl Params {
         acc.add_to(state);
         state.time += dt;
         Ok(())
+    }
+
+    /// A step without bus voltage (`v_dc <= 0`): the inverter is disabled (all switches
+    /// off), so it applies no voltage and draws no current, and the controller is held reset.
+    /// The stator currents the step starts with die out within L/R (about 1.6 ms, far
+    /// below any step) through the windings, the cables and the switches' freewheeling
+    /// path; their stored energy 0.75 L |i|^2 is dissipated there in proportion to
+    /// R_s : R_cable : R_on, as in a decaying series R-L circuit (back-EMF is taken as
+    /// blocked: the drive does not brake the rotor as a short-circuited machine would).
+    /// From then on T_em = 0, and only the viscous friction acts on the shaft: it is
+    /// mechanical and does not need the bus, so T_shaft = -B_m w and the friction loss is
+    /// paid out of the shaft energy. The balance E_dc = E_shaft + losses + E_magnetic
+    /// still closes: E_dc does not move.
+    fn disabled_step(&self, state: &mut State, w: f64, dt: f64) {
+        let magnetic = state.magnetic_energy(self);
+        if magnetic > 0.0 {
+            let r_cable = self.cable_resistance_phase();
+            let r_total = self.r_s + r_cable + self.r_on;
+            state.e_loss_copper += magnetic * (self.r_s / r_total);
+            state.e_loss_cable += magnetic * (r_cable / r_total);
+            state.e_loss_conduction += magnetic * (self.r_on / r_total);
+        }
+        state.i_d = 0.0;
+        state.i_q = 0.0;
+        state.z_d = 0.0;
+        state.z_q = 0.0;
+        let friction = self.b_m * w * w * dt;
+        state.e_loss_friction += friction;
+        state.e_shaft -= friction;
+        state.time += dt;
     }
 
     /// Whether the closed-form path covers these parameters: the Seed limit (all its modes

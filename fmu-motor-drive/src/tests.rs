@@ -986,3 +986,62 @@ fn a_sub_microsecond_dip_of_the_idle_current_is_located() {
     );
     assert!(rel(s.i_q, current(0.2), 1.0) < 1e-12);
 }
+
+/// Without bus voltage (v_dc <= 0) the inverter is disabled: a drive carrying current at
+/// the MTPA point loses it within the step, its stored 0.75 L |i|^2 split over the
+/// resistances in series (R_s : R_cable : R_on), draws nothing from the bus, and the shaft
+/// carries only the friction, B_m w^2 h exactly. Once the voltage returns the drive starts
+/// from rest and follows bitwise the trajectory of a drive that never had an outage.
+#[test]
+fn no_bus_voltage_disables_the_inverter_and_the_drive_restarts_from_rest() {
+    for voltage_limit in [VoltageLimit::Seed, VoltageLimit::Svpwm] {
+        let p = Params {
+            voltage_limit,
+            ..mamba()
+        };
+        let (t_ref, w, h) = (100.0, 50.0, 0.1);
+        for v_dc in [0.0, -5.0] {
+            let mut s = steady_state(&p, t_ref, w);
+            run(&p, &mut s, &inputs(t_ref, w, 300.0), h, 3);
+            let s0 = s.clone();
+            let magnetic = s0.magnetic_energy(&p);
+            assert!(magnetic > 0.0);
+            run(&p, &mut s, &inputs(t_ref, w, v_dc), h, 1);
+            let o = p.outputs(&s, &inputs(t_ref, w, v_dc));
+            assert_eq!([s.i_d, s.i_q, s.z_d, s.z_q], [0.0; 4]);
+            assert_eq!([o.t_em, o.i_dc, o.p_dc, o.p_ac, o.v_d, o.v_q], [0.0; 6]);
+            assert_eq!(o.t_shaft, -p.b_m * w);
+            assert_eq!(s.e_dc, s0.e_dc, "nothing drawn from the bus");
+            assert_eq!(s.e_loss_switching, s0.e_loss_switching);
+            let friction = p.b_m * w * w * h;
+            assert!(rel(s.e_loss_friction - s0.e_loss_friction, friction, friction) < 1e-12);
+            assert!(rel(s0.e_shaft - s.e_shaft, friction, friction) < 1e-12);
+            let r_cable = p.cable_resistance_phase();
+            let r_total = p.r_s + r_cable + p.r_on;
+            for (got, r) in [
+                (s.e_loss_copper - s0.e_loss_copper, p.r_s),
+                (s.e_loss_cable - s0.e_loss_cable, r_cable),
+                (s.e_loss_conduction - s0.e_loss_conduction, p.r_on),
+            ] {
+                let want = magnetic * r / r_total;
+                assert!(rel(got, want, magnetic) < 1e-9, "{got} vs {want}");
+            }
+            let (residual, scale) = balance(&p, &s0, &s);
+            assert!(residual.abs() <= 1e-12 * scale, "{residual} of {scale}");
+
+            // Back on the bus: the same steps as a drive starting from rest.
+            let mut fresh = State::default();
+            for k in 0..20 {
+                let inp = inputs(t_ref, w + (k as f64).min(5.0), 300.0);
+                run(&p, &mut s, &inp, h, 1);
+                run(&p, &mut fresh, &inp, h, 1);
+                assert_eq!(
+                    [s.i_d, s.i_q, s.z_d, s.z_q],
+                    [fresh.i_d, fresh.i_q, fresh.z_d, fresh.z_q]
+                );
+            }
+            let i_q = t_ref / p.torque_constant();
+            assert!(rel(s.i_q, i_q, i_q) < 1e-6, "{} vs MTPA {i_q}", s.i_q);
+        }
+    }
+}

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use evsim::fmu::{Instance, OK};
+use evsim::fmu::{Instance, OK, WARNING};
 use evsim::md::Kind;
 
 fn drive() -> &'static Fmu {
@@ -288,13 +288,144 @@ fn nan_and_infinite_inputs_are_refused() {
     for name in f.names("output", Some(Kind::Real)) {
         assert!(f.real(&inst, name).is_finite(), "{name}");
     }
-    // A bus without voltage cannot feed the inverter: the step fails with a message.
-    let state = inst.get_fmu_state().unwrap();
-    f.set_real(&inst, "v_dc", 0.0);
-    expect_error(inst.do_step(0.1, 0.1), &["fmi2DoStep", "v_dc = 0"]);
-    assert_status(inst.set_fmu_state(&state).unwrap(), OK, "rollback");
-    assert_status(inst.do_step(0.1, 0.1).unwrap(), OK, "after the rollback");
-    inst.free_fmu_state(state).unwrap();
+    // A negative bus voltage is a reversed connection, not an outage: refused, unchanged.
+    expect_error(
+        inst.set_real(&vr("v_dc"), &[-1.0]),
+        &["fmi2SetReal", "v_dc = -1 V", "out of range"],
+    );
+    assert_eq!(f.real(&inst, "v_dc"), 140.0);
+}
+
+/// Without bus voltage (v_dc = 0, as masters that start every input at 0 send before the
+/// first exchange) the drive rides through: no torque, no DC current, friction only on the
+/// shaft, one warning per outage with fmi2Warning; once the voltage is back it drives to
+/// the MTPA point as before. The energy balance closes throughout.
+#[test]
+fn no_bus_voltage_disables_the_inverter_and_the_drive_recovers() {
+    let f = drive();
+    let inst = f.instantiate_with("outage", true);
+    inst.setup_experiment(0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let input_vrs = f.vrs(&INPUTS);
+    let energies = f.vrs(&[
+        "E_dc",
+        "E_shaft",
+        "E_magnetic",
+        "E_loss_copper",
+        "E_loss_friction",
+        "E_loss_conduction",
+        "E_loss_switching",
+        "E_loss_cable",
+    ]);
+    let balance = |when: &str| {
+        let e = f.reals(&inst, &energies);
+        let sum: f64 = e[1..].iter().sum();
+        let scale = e.iter().map(|x| x.abs()).fold(1.0, f64::max);
+        assert!(
+            (e[0] - sum).abs() <= 1e-12 * scale,
+            "{when}: E_dc {} vs sum {sum} {e:?}",
+            e[0]
+        );
+    };
+    let b_m = f.start_real("B_m");
+    let t_ref = 100.0;
+    let i_q_mtpa = t_ref / (1.5 * f.start_real("pole_pairs") * f.start_real("psi_f"));
+    let h = 0.1;
+    let mut k = 0;
+    let mut step = |inputs: [f64; 3], want: u32, what: &str| {
+        inst.set_real(&input_vrs, &inputs).unwrap();
+        let status = inst
+            .do_step(k as f64 * h, h)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert_status(status, want, what);
+        k += 1;
+    };
+    let warnings = |lines: &[evsim::fmu::LogLine]| {
+        lines
+            .iter()
+            .filter(|l| l.status == WARNING)
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+
+    // The first exchange of such a master: every input 0 at t = 0.
+    step([0.0, 0.0, 0.0], WARNING, "first step without bus voltage");
+    let lines = inst.take_log();
+    let line = find_log(
+        &lines,
+        WARNING,
+        &["v_dc = 0 V at t = 0 s", "no bus voltage", "disabled"],
+    );
+    assert_eq!(line.category, "logStatusWarning");
+    assert_eq!(warnings(&lines).len(), 1);
+    // Still no voltage, now with a request and a turning rotor: no torque, no current.
+    for k in 0..5 {
+        step([t_ref, 40.0, 0.0], OK, &format!("outage step {k}"));
+        for name in ["T_em", "i_dc", "P_dc", "i_d", "i_q", "v_d", "v_q", "E_dc"] {
+            assert_eq!(f.real(&inst, name), 0.0, "{name} during the outage");
+        }
+        assert_eq!(f.real(&inst, "T_shaft"), -b_m * 40.0, "friction only");
+        balance("outage");
+    }
+    assert!(
+        warnings(&inst.take_log()).is_empty(),
+        "one warning per outage"
+    );
+    let friction = f.real(&inst, "E_loss_friction");
+    assert!(friction > 0.0 && f.real(&inst, "E_shaft") == -friction);
+
+    // The bus is back: the drive reaches the MTPA point as it does from a cold start.
+    for _ in 0..20 {
+        step([t_ref, 50.0, 150.0], OK, "bus back");
+        balance("bus back");
+    }
+    let lines = inst.take_log();
+    find_log(&lines, OK, &["bus voltage back at t = 0.6", "drives again"]);
+    assert!(warnings(&lines).is_empty());
+    let i_q = f.real(&inst, "i_q");
+    assert!(
+        close(i_q, i_q_mtpa, 1e-6, 0.0),
+        "i_q {i_q} vs MTPA {i_q_mtpa}"
+    );
+    assert!(close(
+        f.real(&inst, "T_shaft"),
+        t_ref - b_m * 50.0,
+        1e-6,
+        0.0
+    ));
+    assert!(f.real(&inst, "i_dc") > 0.0);
+    let magnetic = f.real(&inst, "E_magnetic");
+    assert!(magnetic > 0.0);
+
+    // A second outage while driving: warned again; the stored energy goes into the losses.
+    let losses = |inst: &Instance| {
+        ["E_loss_copper", "E_loss_conduction", "E_loss_cable"]
+            .map(|n| f.real(inst, n))
+            .iter()
+            .sum::<f64>()
+    };
+    let before = losses(&inst);
+    let e_dc = f.real(&inst, "E_dc");
+    step([t_ref, 50.0, 0.0], WARNING, "second outage");
+    find_log(
+        &inst.take_log(),
+        WARNING,
+        &["v_dc = 0 V at t = 2.6", "no bus voltage"],
+    );
+    assert_eq!(
+        f.real(&inst, "E_dc"),
+        e_dc,
+        "no energy from a bus without voltage"
+    );
+    assert_eq!(f.real(&inst, "E_magnetic"), 0.0);
+    let dissipated = losses(&inst) - before;
+    assert!(
+        close(dissipated, magnetic, 1e-12, 0.0),
+        "stored {magnetic} J, dissipated {dissipated} J"
+    );
+    assert_eq!(f.real(&inst, "T_em"), 0.0);
+    balance("second outage");
 }
 
 #[test]

@@ -212,12 +212,22 @@ pub struct Snapshot<M: Model> {
 struct Events<'a> {
     sink: &'a dyn LogSink,
     on: bool,
+    warnings_on: bool,
+    /// A warning was reported: the call returns fmi2Warning.
+    warned: bool,
 }
 
 impl EventLog for Events<'_> {
     fn event(&mut self, message: &str) {
         if self.on {
             self.sink.emit(Status::Ok, Category::Events, message);
+        }
+    }
+
+    fn warning(&mut self, message: &str) {
+        self.warned = true;
+        if self.warnings_on {
+            self.sink.emit(Status::Warning, Category::Warning, message);
         }
     }
 }
@@ -438,9 +448,12 @@ impl<M: Model> Instance<M> {
             resource_dir: self.resource_dir.as_deref(),
         };
         let on = self.category_on(Category::Events);
+        let warnings_on = self.category_on(Category::Warning);
         let mut events = Events {
             sink: &*self.sink,
             on,
+            warnings_on,
+            warned: false,
         };
         match self.s.model.initialize(&ctx, &mut events) {
             Ok(()) => {
@@ -867,9 +880,12 @@ impl<M: Model> Instance<M> {
         self.invalidate_outputs();
         self.s.model.begin_communication_step(t, h);
         let on = self.category_on(Category::Events);
+        let warnings_on = self.category_on(Category::Warning);
         let mut events = Events {
             sink: &*self.sink,
             on,
+            warnings_on,
+            warned: false,
         };
         let mut t_k = t;
         for k in 1..=n {
@@ -902,10 +918,15 @@ impl<M: Model> Instance<M> {
             }
             t_k = t_next;
         }
+        let warned = events.warned;
         self.s.time = t + h;
         self.s.last_successful_time = t + h;
         self.trace(|| format!("fmi2DoStep(t = {t}, h = {h}): {n} internal steps"));
-        Status::Ok
+        if warned {
+            Status::Warning
+        } else {
+            Status::Ok
+        }
     }
 
     pub fn terminated(&self) -> Result<bool, Status> {

@@ -36,6 +36,13 @@ pub enum StepOutcome {
 /// under the logEvents category.
 pub trait EventLog {
     fn event(&mut self, message: &str);
+
+    /// Something is not quite right but the simulation goes on (FMI's fmi2Warning): the
+    /// runtime logs it under logStatusWarning and the fmi2DoStep returns fmi2Warning. A
+    /// model says it once per occurrence, not at every step.
+    fn warning(&mut self, message: &str) {
+        self.event(message);
+    }
 }
 
 /// What initialization may use from the environment.
