@@ -189,6 +189,9 @@
     <ScalarVariable name="solver.max_step" valueReference="29" description="Longest internal step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.1"/>
     </ScalarVariable>
+    <ScalarVariable name="a_trace_max" valueReference="30" description="Largest acceleration between the points of the trace the procedure plays (0 before initialization)" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <Real unit="m/s2"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -224,6 +227,7 @@
       <Unknown index="16"/>
       <Unknown index="17"/>
       <Unknown index="18"/>
+      <Unknown index="41"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

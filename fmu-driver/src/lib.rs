@@ -317,6 +317,14 @@ const VARIABLES: &[V] = &[
     )
     .parameter_boolean(|m, v| m.p.stop_on_finish = v),
     param!("solver.max_step", "s", "Longest internal step", max_step).above(0.0),
+    // Last: the value references of the others stay what they were.
+    V::real(
+        "a_trace_max",
+        "m/s2",
+        "Largest acceleration between the points of the trace the procedure plays (0 before initialization)",
+        |m| m.driver.as_ref().map_or(0.0, |d| d.trace_acceleration_max()),
+    )
+    .calculated_parameter(),
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Drive cycle</h2>

@@ -449,6 +449,15 @@ impl Driver {
     /// Validates the parameters and checks that the traces cover the procedure: `wltc` is
     /// the shipped `wltc_class3b.csv`, `custom` the trace of `cycle_file` (needed only for
     /// the custom procedure).
+    /// The largest acceleration of the trace the procedure plays, m/s^2 (for the master's
+    /// check that the step can resolve it).
+    pub fn trace_acceleration_max(&self) -> f64 {
+        match (&self.params.procedure, &self.custom) {
+            (Procedure::Custom, Some(custom)) => custom.max_acceleration(),
+            _ => self.wltc.max_acceleration(),
+        }
+    }
+
     pub fn new(params: Params, wltc: Trace, custom: Option<Trace>) -> Result<Self, String> {
         params.validate()?;
         let needed = match params.procedure {

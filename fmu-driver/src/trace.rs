@@ -4,14 +4,17 @@
 //! UTF-8 text, one record per line, fields separated by commas (spaces around a field are
 //! ignored, `\r\n` line ends and a leading byte-order mark are accepted). Blank lines and
 //! lines starting with `#` are skipped (they still count for line numbers).
-//! The first other line is the header; its column names carry the units:
+//! The first other line is the header; the columns are found by name, in any order, and
+//! their names carry the units:
 //!
 //! | column | accepted names | unit |
 //! |---|---|---|
-//! | 1, time | `time_s` or `time` | s |
-//! | 2, speed | `speed_kmh` or `speed_mps` | km/h or m/s |
-//! | 3, grade (optional) | `grade_percent` or `grade_rad` | % (100 * rise/run) or rad |
+//! | time | `time_s` or `time` | s |
+//! | speed | `speed_kmh` or `speed_mps` | km/h or m/s |
+//! | grade (optional) | `grade_percent` or `grade_rad` | % (100 * rise/run) or rad |
 //!
+//! Any other column is ignored (a logger's export can be used as it is; its other fields
+//! need not be numbers), but each of the three may appear only once.
 //! Names are case-insensitive. Every data row has as many fields as the header; times are
 //! finite and strictly increasing (the first time need not be 0: the trace is played from
 //! its first point), speeds finite and >= 0, grades finite. At least two rows are needed.
@@ -90,6 +93,15 @@ impl Trace {
     /// Grades, rad.
     pub fn grades(&self) -> &[f64] {
         &self.grade
+    }
+
+    /// The largest |speed change / time| between consecutive points, m/s^2.
+    pub fn max_acceleration(&self) -> f64 {
+        self.time
+            .windows(2)
+            .zip(self.speed.windows(2))
+            .map(|(t, v)| ((v[1] - v[0]) / (t[1] - t[0])).abs())
+            .fold(0.0, f64::max)
     }
 
     /// Last time minus first time, s.
@@ -206,8 +218,9 @@ impl fmt::Display for TraceErrorKind {
             ),
             Self::BadHeader { header } => write!(
                 f,
-                "bad header \"{header}\": expected time_s or time, then speed_kmh or \
-                 speed_mps, then optionally grade_percent or grade_rad"
+                "bad header \"{header}\": expected a time_s or time column, a speed_kmh or \
+                 speed_mps column, optionally a grade_percent or grade_rad column (each \
+                 once; other columns are ignored)"
             ),
             Self::ColumnCount { found, expected } => {
                 write!(f, "{found} columns where the header has {expected}")
@@ -250,21 +263,36 @@ enum GradeUnit {
     Rad,
 }
 
-fn parse_header(fields: &[&str]) -> Option<(SpeedUnit, Option<GradeUnit>)> {
-    let names: Vec<String> = fields.iter().map(|s| s.to_ascii_lowercase()).collect();
-    let time_ok = matches!(names.first().map(String::as_str), Some("time_s" | "time"));
-    let speed = match names.get(1).map(String::as_str) {
-        Some("speed_kmh") => SpeedUnit::Kmh,
-        Some("speed_mps") => SpeedUnit::Mps,
-        _ => return None,
-    };
-    let grade = match names.get(2).map(String::as_str) {
-        None => None,
-        Some("grade_percent") => Some(GradeUnit::Percent),
-        Some("grade_rad") => Some(GradeUnit::Rad),
-        Some(_) => return None,
-    };
-    (time_ok && names.len() <= 3).then_some((speed, grade))
+/// Where the used columns are: (time, (speed, unit), (grade, unit)).
+struct Columns {
+    time: usize,
+    speed: (usize, SpeedUnit),
+    grade: Option<(usize, GradeUnit)>,
+}
+
+fn parse_header(fields: &[&str]) -> Option<Columns> {
+    let mut time = None;
+    let mut speed = None;
+    let mut grade = None;
+    // Each used column once: two speed columns would leave the choice to chance.
+    fn once<T>(slot: &mut Option<T>, value: T) -> Option<()> {
+        slot.replace(value).is_none().then_some(())
+    }
+    for (i, name) in fields.iter().enumerate() {
+        match name.to_ascii_lowercase().as_str() {
+            "time_s" | "time" => once(&mut time, i)?,
+            "speed_kmh" => once(&mut speed, (i, SpeedUnit::Kmh))?,
+            "speed_mps" => once(&mut speed, (i, SpeedUnit::Mps))?,
+            "grade_percent" => once(&mut grade, (i, GradeUnit::Percent))?,
+            "grade_rad" => once(&mut grade, (i, GradeUnit::Rad))?,
+            _ => {}
+        }
+    }
+    Some(Columns {
+        time: time?,
+        speed: speed?,
+        grade,
+    })
 }
 
 /// Parses a trace file's text (format in the module documentation). `file_name` only
@@ -286,7 +314,7 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
         return Err(error(text.lines().count().max(1), TraceErrorKind::Empty));
     };
     let header_fields: Vec<&str> = header.split(',').map(str::trim).collect();
-    let (speed_unit, grade_unit) = parse_header(&header_fields).ok_or_else(|| {
+    let used = parse_header(&header_fields).ok_or_else(|| {
         error(
             header_line,
             TraceErrorKind::BadHeader {
@@ -295,7 +323,10 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
         )
     })?;
     let columns = header_fields.len();
+    let speed_unit = used.speed.1;
+    let grade_unit = used.grade.map(|g| g.1);
     let column_names = ["time", "speed", "grade"];
+    let positions = [Some(used.time), Some(used.speed.0), used.grade.map(|g| g.0)];
 
     let mut trace = Trace {
         time: Vec::new(),
@@ -317,7 +348,10 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
             ));
         }
         let mut values = [0.0_f64; 3];
-        for ((value, text), name) in values.iter_mut().zip(&fields).zip(column_names) {
+        for ((value, position), name) in values.iter_mut().zip(positions).zip(column_names) {
+            let Some(text) = position.map(|i| fields[i]) else {
+                continue;
+            };
             let parsed: f64 = text.parse().map_err(|_| {
                 error(
                     line_no,
@@ -355,7 +389,7 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
             return Err(error(
                 line_no,
                 TraceErrorKind::NegativeSpeed {
-                    text: fields.get(1).copied().unwrap_or_default().to_string(),
+                    text: fields[used.speed.0].to_string(),
                     unit: unit.to_string(),
                 },
             ));
@@ -510,6 +544,21 @@ mod tests {
         assert_eq!(rad.grades(), &[0.1, 0.2]);
     }
 
+    /// A logger's export: the used columns found by name in any order, the others (even
+    /// text) ignored; the largest acceleration is that of the steepest piece.
+    #[test]
+    fn extra_columns_are_ignored() {
+        let text = "lat,speed_kmh,note,Time_s\n48.1,0,start,10\n48.2,36,ok,15\n48.3,36,x,16\n";
+        let trace = parse_trace(text, "log.csv").unwrap();
+        assert_eq!(trace.times(), &[10.0, 15.0, 16.0]);
+        assert!((trace.speeds()[1] - 10.0).abs() < 1e-12);
+        assert_eq!(trace.grades(), &[0.0; 3]);
+        assert!((trace.max_acceleration() - 2.0).abs() < 1e-12);
+        assert!(message("time_s,speed_kmh,x\n0,0,a\n1,fast,b\n")
+            .ends_with("speed \"fast\" is not a number"));
+        assert!((wltc().max_acceleration() - 1.0 / 0.6).abs() < 1e-9);
+    }
+
     fn message(text: &str) -> String {
         match parse_trace(text, "cycle.csv") {
             Ok(_) => panic!("accepted: {text:?}"),
@@ -530,19 +579,21 @@ mod tests {
             ),
             (
                 "t,v\n0,0\n",
-                "cycle.csv:1: bad header \"t,v\": expected time_s or time, then speed_kmh or \
-                 speed_mps, then optionally grade_percent or grade_rad",
+                "cycle.csv:1: bad header \"t,v\": expected a time_s or time column, a \
+                 speed_kmh or speed_mps column, optionally a grade_percent or grade_rad \
+                 column (each once; other columns are ignored)",
             ),
             (
                 "time,speed\n0,0\n",
-                "cycle.csv:1: bad header \"time,speed\": expected time_s or time, then \
-                 speed_kmh or speed_mps, then optionally grade_percent or grade_rad",
+                "cycle.csv:1: bad header \"time,speed\": expected a time_s or time column, a \
+                 speed_kmh or speed_mps column, optionally a grade_percent or grade_rad \
+                 column (each once; other columns are ignored)",
             ),
             (
-                "time_s,speed_kmh,grade_percent,x\n",
-                "cycle.csv:1: bad header \"time_s,speed_kmh,grade_percent,x\": expected \
-                 time_s or time, then speed_kmh or speed_mps, then optionally grade_percent \
-                 or grade_rad",
+                "time_s,speed_kmh,speed_mps\n",
+                "cycle.csv:1: bad header \"time_s,speed_kmh,speed_mps\": expected a time_s or \
+                 time column, a speed_kmh or speed_mps column, optionally a grade_percent or \
+                 grade_rad column (each once; other columns are ignored)",
             ),
             (
                 "time_s,speed_kmh\n0,0\n1,2,3\n",

@@ -6,3 +6,5 @@ pub mod package;
 pub mod runner;
 pub mod ssp;
 pub mod sweep;
+pub mod trip;
+pub mod verdict;

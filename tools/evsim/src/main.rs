@@ -3,19 +3,27 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const USAGE: &str = "\
+const USAGE_HEAD: &str = "\
 usage:
   evsim package --out DIR [--no-build]
       build the FMU crates (release) and write DIR/<Model>.fmu for each FMU and DIR/Mamba.ssp
   evsim range --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] --out OUT
               [--step S] [--max-time S] [--set instance.parameter=value ...]
+              [--accept-untrusted]
       co-simulate the system until the driver finishes (or --max-time s of simulated time);
-      write OUT/summary.json, OUT/trace.csv
-  evsim sweep --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] [--step S]
-              (--grid instance.parameter=v1,v2,... ... | --list VARIANTS.csv)
-              [--set instance.parameter=value ...] [--jobs N] --out FILE.csv
-      run every variant (the grids' cartesian product, or each row of the list) as its own
-      system on N threads (default: the available cores); one CSV row per variant";
+      write OUT/summary.json (with a verdict and its warnings), OUT/trace.csv; an untrusted
+      result exits with status 2 unless --accept-untrusted
+{SWEEP}
+{TRIP}";
+
+fn usage() -> String {
+    USAGE_HEAD
+        .replace("{SWEEP}", evsim::sweep::USAGE)
+        .replace("{TRIP}", evsim::trip::USAGE)
+}
+
+/// Exit status of a run whose result is untrusted (errors are 1).
+const UNTRUSTED: u8 = 2;
 
 fn value_of(args: &[String], flag: &str) -> Result<Option<String>, String> {
     match args.iter().position(|a| a == flag) {
@@ -28,47 +36,54 @@ fn value_of(args: &[String], flag: &str) -> Result<Option<String>, String> {
     }
 }
 
-fn run(args: &[String]) -> Result<(), String> {
+fn run(args: &[String]) -> Result<ExitCode, String> {
     match args.first().map(String::as_str) {
         Some("package") => {
             let rest = &args[1..];
             for a in rest.iter().filter(|a| a.starts_with("--")) {
                 if !matches!(a.as_str(), "--out" | "--no-build") {
-                    return Err(format!("package: unknown option {a}\n{USAGE}"));
+                    return Err(format!("package: unknown option {a}\n{}", usage()));
                 }
             }
             let out = value_of(rest, "--out")?
-                .ok_or_else(|| format!("package: --out DIR is required\n{USAGE}"))?;
+                .ok_or_else(|| format!("package: --out DIR is required\n{}", usage()))?;
             let build = !rest.iter().any(|a| a == "--no-build");
             for path in evsim::package::package(&PathBuf::from(out), build)? {
                 let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
                 println!("wrote {} ({} bytes)", path.display(), size);
             }
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Some("range") => range(&args[1..]),
         Some("sweep") => evsim::sweep::command(&args[1..]),
+        Some("trip") => evsim::trip::command(&args[1..]).map(|()| ExitCode::SUCCESS),
         Some("-h" | "--help" | "help") => {
-            println!("{USAGE}");
-            Ok(())
+            println!("{}", usage());
+            Ok(ExitCode::SUCCESS)
         }
-        Some(other) => Err(format!("unknown command '{other}'\n{USAGE}")),
-        None => Err(USAGE.to_string()),
+        Some(other) => Err(format!("unknown command '{other}'\n{}", usage())),
+        None => Err(usage()),
     }
 }
 
-fn range(rest: &[String]) -> Result<(), String> {
+fn range(rest: &[String]) -> Result<ExitCode, String> {
     let mut i = 0;
     let mut ssp = None;
     let mut set_name = None;
     let mut out = None;
+    let mut accept_untrusted = false;
     let mut opts = evsim::runner::RunOptions::new(std::path::Path::new(""), "");
     while i < rest.len() {
         let flag = rest[i].as_str();
+        if flag == "--accept-untrusted" {
+            accept_untrusted = true;
+            i += 1;
+            continue;
+        }
         let value = rest
             .get(i + 1)
             .cloned()
-            .ok_or_else(|| format!("range: {flag} needs a value\n{USAGE}"));
+            .ok_or_else(|| format!("range: {flag} needs a value\n{}", usage()));
         match flag {
             "--ssp" => ssp = Some(PathBuf::from(value?)),
             "--parameter-set" => set_name = Some(value?),
@@ -93,33 +108,53 @@ fn range(rest: &[String]) -> Result<(), String> {
                     .ok_or_else(|| format!("range: --set {v} is not instance.parameter=value"))?;
                 opts.sets.push((name.to_string(), val.to_string()));
             }
-            other => return Err(format!("range: unknown option {other}\n{USAGE}")),
+            other => return Err(format!("range: unknown option {other}\n{}", usage())),
         }
         i += 2;
     }
-    opts.ssp = ssp.ok_or_else(|| format!("range: --ssp is required\n{USAGE}"))?;
+    opts.ssp = ssp.ok_or_else(|| format!("range: --ssp is required\n{}", usage()))?;
     opts.parameter_set =
-        set_name.ok_or_else(|| format!("range: --parameter-set is required\n{USAGE}"))?;
-    let out = out.ok_or_else(|| format!("range: --out is required\n{USAGE}"))?;
+        set_name.ok_or_else(|| format!("range: --parameter-set is required\n{}", usage()))?;
+    let out = out.ok_or_else(|| format!("range: --out is required\n{}", usage()))?;
     opts.progress = true;
+    // Everything that can be refused without running is refused before the run.
+    evsim::runner::validate(&opts)?;
+    evsim::runner::prepare_output_dir(&out)?;
     let (summary, rows) = evsim::runner::run(&opts)?;
     evsim::runner::write_outputs(&out, &summary, &rows)?;
     println!(
-        "{}: {} after {:.2} km in {:.0} s ({:.2} s wall); residual {:.2e}",
+        "{}: {} after {:.2} km in {:.0} s ({:.2} s wall); residual {:.2e}; {}",
         summary.procedure,
         summary.stop_reason,
         summary.range_km,
         summary.driving_time_s,
         summary.wall_time_s,
-        summary.energy_balance_residual
+        summary.energy_balance_residual,
+        summary.verdict()
     );
-    Ok(())
+    for w in &summary.warnings {
+        eprintln!("evsim: {}: {}: {}", w.severity.as_str(), w.check, w.message);
+    }
+    if summary.verdict() == "untrusted" {
+        if accept_untrusted {
+            eprintln!("evsim: the result is untrusted; accepted (--accept-untrusted)");
+        } else {
+            eprintln!(
+                "evsim: the result in {} is untrusted (see its warnings); fix the cause \
+                 (e.g. the default --step {}) or pass --accept-untrusted to accept it",
+                out.display(),
+                evsim::runner::DEFAULT_STEP
+            );
+            return Ok(ExitCode::from(UNTRUSTED));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(msg) => {
             eprintln!("evsim: {msg}");
             ExitCode::FAILURE

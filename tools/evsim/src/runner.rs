@@ -19,6 +19,7 @@
 use crate::fmu::{self, Instance, Library};
 use crate::md::{Kind, ModelDescription};
 use crate::ssp::{self, Value};
+use crate::verdict;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write};
@@ -552,6 +553,26 @@ impl System {
         self.real(qualified).unwrap_or(0.0)
     }
 
+    /// The unit of the parameter `instance.parameter` (an error if there is no such
+    /// parameter, so that a sweep can refuse a misspelt name before it runs).
+    pub fn parameter_unit(&self, qualified: &str) -> Result<Option<String>, String> {
+        let (inst, var) = split_name(qualified)?;
+        let c = self.component(inst)?;
+        let sv = c.md.variable(var).ok_or_else(|| {
+            format!(
+                "{inst} ({}.fmu) has no parameter '{var}'",
+                c.md.model_identifier
+            )
+        })?;
+        if sv.causality != "parameter" {
+            return Err(format!(
+                "{qualified} is not a parameter (causality {})",
+                sv.causality
+            ));
+        }
+        Ok(sv.unit.clone())
+    }
+
     /// The item name of an enumeration variable, if it is one and can be read.
     pub fn enumeration_item(&self, qualified: &str) -> Option<String> {
         let (inst, var) = split_name(qualified).ok()?;
@@ -848,6 +869,10 @@ pub struct Summary {
     pub depleted: Option<(f64, f64)>,
     pub energies: Energies,
     pub simulated_time_s: f64,
+    /// What the run measured for the checks (SOC range, speed error, trace statistics).
+    pub observations: verdict::Observations,
+    /// The checks' findings (`verdict::check`); empty for a trusted result.
+    pub warnings: Vec<verdict::Warning>,
 }
 
 fn mark(t: f64, s: f64) -> Option<(f64, f64)> {
@@ -863,6 +888,11 @@ fn json_number(v: f64) -> String {
 }
 
 impl Summary {
+    /// "trusted", "warnings" or "untrusted" (see [`verdict`]).
+    pub fn verdict(&self) -> &'static str {
+        verdict::verdict(&self.warnings)
+    }
+
     pub fn to_json(&self) -> String {
         let kwh = |j: f64| j / 3.6e6;
         let m = |x: Option<(f64, f64)>| match x {
@@ -890,7 +920,7 @@ impl Summary {
             0.0
         };
         format!(
-            "{{\n  \"procedure\": \"{}\",\n  \"parameter_set\": \"{}\",\n  \"stop_reason\": \"{}\",\n  \"range_km\": {},\n  \"driving_time_s\": {},\n  \"average_speed_kmh\": {},\n  \"consumption_wh_per_km\": {},\n  \"macro_step_s\": {},\n  \"wall_time_s\": {},\n  \"simulated_time_s\": {},\n  \"nominal_energy_kwh\": {},\n  \"ocv_energy_kwh\": {},\n  \"energy_balance_residual\": {},\n  \"break_off\": {},\n  \"depleted\": {},\n  \"energy_kwh\": {{\n{}\n  }}\n}}\n",
+            "{{\n  \"procedure\": \"{}\",\n  \"parameter_set\": \"{}\",\n  \"stop_reason\": \"{}\",\n  \"range_km\": {},\n  \"driving_time_s\": {},\n  \"average_speed_kmh\": {},\n  \"consumption_wh_per_km\": {},\n  \"macro_step_s\": {},\n  \"wall_time_s\": {},\n  \"simulated_time_s\": {},\n  \"nominal_energy_kwh\": {},\n  \"ocv_energy_kwh\": {},\n  \"energy_balance_residual\": {},\n  \"break_off\": {},\n  \"depleted\": {},\n  \"energy_kwh\": {{\n{}\n  }},\n  \"soc_min\": {},\n  \"soc_max\": {},\n  \"speed_error_rms_mps\": {},\n  \"trace_acceleration_max_mps2\": {},\n  \"verdict\": \"{}\",\n  \"warnings\": {}\n}}\n",
             self.procedure,
             self.parameter_set,
             self.stop_reason,
@@ -907,6 +937,14 @@ impl Summary {
             m(self.break_off),
             m(self.depleted),
             energies.join(",\n"),
+            json_number(self.observations.soc_min),
+            json_number(self.observations.soc_max),
+            json_number(self.observations.speed_error_rms),
+            self.observations
+                .trace_acceleration_max
+                .map_or("null".into(), json_number),
+            self.verdict(),
+            verdict::to_json(&self.warnings),
         )
     }
 }
@@ -955,15 +993,38 @@ pub fn energies(system: &System) -> Result<(Energies, f64, f64, f64), String> {
     Ok((e, e_nom, e_ocv, residual))
 }
 
-/// Runs until the driver finishes (or an FMU terminates); returns the summary and the
-/// 1 Hz trace rows.
-pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
+/// Refuses a step or a time limit that cannot make a run (before anything is loaded).
+pub fn validate(opts: &RunOptions) -> Result<(), String> {
     if !(opts.step > 0.0 && opts.step.is_finite()) {
         return Err(format!(
-            "--step {} must be a positive number of seconds",
-            opts.step
+            "--step {} must be a positive number of seconds (the default is {DEFAULT_STEP} s; \
+             the results are accurate up to {} s)",
+            opts.step,
+            verdict::STEP_ACCURACY_LIMIT_S
         ));
     }
+    if !(opts.max_time > 0.0) || opts.max_time.is_nan() {
+        return Err(format!(
+            "--max-time {} must be a positive number of seconds of simulated time \
+             (leave it out to run until the procedure ends)",
+            opts.max_time
+        ));
+    }
+    Ok(())
+}
+
+/// The time of a trace row: the communication point's time rounded to the nanosecond, so
+/// that k h reads as the decimal it stands for (30 * 0.1 s as 3, not 3.0000000000000004).
+fn row_time(t: f64) -> f64 {
+    (t * 1e9).round() / 1e9
+}
+
+/// Runs until the driver finishes (or an FMU terminates, or `max_time`); returns the
+/// summary and the trace rows: one per whole second of simulated time (the first
+/// communication point at or after it, to half a step), or one per communication point if
+/// the step is longer; each row holds its own simulated time.
+pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
+    validate(opts)?;
     let started = Instant::now();
     let mut system = System::load(opts)?;
     let h = opts.step;
@@ -975,19 +1036,26 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
     let trace_names: Vec<&str> = TRACE_COLUMNS[1..].iter().map(|(_, q)| *q).collect();
     let trace = system.trace_probe(&trace_names);
     let mut fmu_stop = None;
+    let mut stopped_by_max_time = false;
+    let mut tracking = Tracking::new();
     let mut k: u64 = 0;
     loop {
         if system.time + 0.5 * h >= next_sample {
             let mut row = Vec::with_capacity(TRACE_COLUMNS.len());
-            row.push(next_sample);
+            row.push(row_time(system.time));
             system.sample(&trace, &mut row);
+            tracking.add(&row);
             rows.push(row);
-            next_sample += 1.0;
+            next_sample = (system.time + 0.5 * h).floor() + 1.0;
         }
-        if system.read_boolean(&finished)? || system.time >= opts.max_time {
+        if system.read_boolean(&finished)? {
             break;
         }
-        if let Some(t) = system.step(h)? {
+        if system.time >= opts.max_time {
+            stopped_by_max_time = true;
+            break;
+        }
+        if let Some(t) = system.step(h).map_err(|e| step_hint(e, h))? {
             fmu_stop = Some(t);
             break;
         }
@@ -1027,9 +1095,20 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
         match (finished, depleted, break_off) {
             (Some(f), Some(d), _) if (f.0 - d.0).abs() < 1e-9 => ("depleted", d),
             (Some(f), _, Some(b)) if (f.0 - b.0).abs() < 1e-9 => ("break_off", b),
+            _ if stopped_by_max_time => ("max_time", here),
             (Some(f), _, _) => ("end_of_procedure", f),
             (None, _, _) => ("end_of_procedure", here),
         }
+    };
+    if let Ok(soc) = system.real("battery.soc") {
+        tracking.soc(soc);
+    }
+    let observations = verdict::Observations {
+        trace_acceleration_max: system
+            .real("driver.a_trace_max")
+            .ok()
+            .filter(|a| a.is_finite()),
+        ..tracking.observations()
     };
     let (driving_time_s, range_km) = end;
     let summary = Summary {
@@ -1049,8 +1128,102 @@ pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
         depleted,
         energies,
         simulated_time_s: system.time,
+        observations,
+        warnings: Vec::new(),
     };
-    Ok((summary, rows))
+    let warnings = verdict::check(&summary, &summary.observations);
+    Ok((
+        Summary {
+            warnings,
+            ..summary
+        },
+        rows,
+    ))
+}
+
+/// An FMU's step failure at a step beyond the stability limit names the likely cause.
+fn step_hint(e: String, h: f64) -> String {
+    if h >= verdict::STEP_STABILITY_LIMIT_S {
+        format!(
+            "{e}\n(the step {h} s is beyond the speed loop's stability limit of {} s: \
+             use a smaller --step; the default is {DEFAULT_STEP} s)",
+            verdict::STEP_STABILITY_LIMIT_S
+        )
+    } else {
+        e
+    }
+}
+
+/// SOC range and speed error over the trace rows (columns of [`TRACE_COLUMNS`]).
+struct Tracking {
+    soc_min: f64,
+    soc_max: f64,
+    speed_error_squared: f64,
+    samples: usize,
+}
+
+impl Tracking {
+    const V: usize = 1;
+    const V_REF: usize = 2;
+    const SOC: usize = 4;
+
+    fn new() -> Tracking {
+        Tracking {
+            soc_min: f64::INFINITY,
+            soc_max: f64::NEG_INFINITY,
+            speed_error_squared: 0.0,
+            samples: 0,
+        }
+    }
+
+    fn soc(&mut self, soc: f64) {
+        // NaN must fail the range check: keep it.
+        self.soc_min = if soc.is_nan() {
+            soc
+        } else {
+            self.soc_min.min(soc)
+        };
+        self.soc_max = if soc.is_nan() {
+            soc
+        } else {
+            self.soc_max.max(soc)
+        };
+    }
+
+    fn add(&mut self, row: &[f64]) {
+        self.soc(row[Self::SOC]);
+        let e = row[Self::V] - row[Self::V_REF];
+        self.speed_error_squared += e * e;
+        self.samples += 1;
+    }
+
+    fn observations(&self) -> verdict::Observations {
+        verdict::Observations {
+            soc_min: self.soc_min,
+            soc_max: self.soc_max,
+            speed_error_rms: (self.speed_error_squared / self.samples.max(1) as f64).sqrt(),
+            trace_acceleration_max: None,
+        }
+    }
+}
+
+/// Creates OUT (a directory) and checks that files can be written in it, so that a bad
+/// --out is refused before the run rather than after it.
+pub fn prepare_output_dir(out: &Path) -> Result<(), String> {
+    let hint = "choose a writable directory with --out";
+    if out.exists() && !out.is_dir() {
+        return Err(format!(
+            "--out {}: exists and is not a directory; {hint}",
+            out.display()
+        ));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("--out {}: cannot create it: {e}; {hint}", out.display()))?;
+    let probe = out.join(".evsim-write-check");
+    std::fs::write(&probe, b"")
+        .map_err(|e| format!("--out {}: cannot write in it: {e}; {hint}", out.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 /// Writes OUT/summary.json and OUT/trace.csv.
