@@ -1,8 +1,16 @@
 #!/usr/bin/env python3
 """`evsim sweep` on Dask: each dask.distributed task runs one variant with the native runner
-(`evsim range ... --out TMPDIR` in a subprocess, then reads TMPDIR/summary.json); the rows
-are gathered in variant order and written as the same CSV as `evsim sweep` writes (same
-columns, same order, same number format: see tools/evsim/src/sweep.rs).
+(`evsim range ... --out TMPDIR` in a subprocess, then reads TMPDIR/summary.json), and the
+rows are written as the same CSV as `evsim sweep` writes (same columns, same order, same
+number format: see tools/evsim/src/sweep.rs).
+
+Before a cluster starts, `evsim sweep --dry-run` checks the arguments (SSP, parameter set,
+parameter names, --step, --max-time) and gives the table's header (with the parameters'
+units) and provenance, and --out is checked here. Each row goes to --out as its variant
+finishes, and is flushed; at the end the file is rewritten in variant order. --resume keeps
+the rows of the variants that succeeded in an interrupted --out and runs the others. A
+task whose worker dies is rescheduled by Dask (up to `distributed.scheduler.allowed-failures`
+times, then that variant is reported as failed, with the reason, in its row).
 
 Variants: --grid instance.parameter=v1,v2,... (repeatable; the cartesian product, the first
 grid varying slowest) or --list VARIANTS.csv (header = qualified parameter names, one row per
@@ -10,15 +18,21 @@ variant). --set instance.parameter=value applies to every variant, before the va
 
 Cluster: a LocalCluster of --workers processes with one thread each (default: the cores), or
 an existing scheduler (--scheduler tcp://host:8786), whose workers must see the same paths.
+Run it with the project's Python (.venv/bin/python, which has dask):
 
-    python tools/dask_sweep.py --ssp dist/Mamba.ssp --parameter-set mamba-seed \
+    .venv/bin/python tools/dask_sweep.py --ssp dist/Mamba.ssp --parameter-set mamba-seed \
         --procedure wltc --grid vehicle.m=600,800 --grid vehicle.C_d=0.3,0.337 --out sweep.csv
+
+Exit status as `evsim sweep`: 1 if a variant failed, 2 if one is untrusted (unless
+--accept-untrusted).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import decimal
+import io
 import itertools
 import json
 import math
@@ -47,12 +61,18 @@ ENERGY_GROUPS = [
     "grade",
 ]
 
+PROVENANCE_COLUMNS = ["variant", "procedure", "parameter_set", "step_s"]
+
 # After the parameter columns; then "error". As RESULT_COLUMNS in sweep.rs.
 RESULT_COLUMNS = (
-    ["range_km", "driving_time_s", "consumption_wh_per_km", "stop_reason", "energy_balance_residual"]
+    ["range_km", "distance_km", "driving_time_s", "consumption_wh_per_km", "stop_reason",
+     "energy_balance_residual"]
     + [f"{g}_kwh" for g in ENERGY_GROUPS]
-    + ["wall_time_s"]
+    + ["wall_time_s", "verdict", "warnings"]
 )
+
+# Stop reasons that end a range test (RANGE_STOPS in sweep.rs).
+RANGE_STOPS = ("depleted", "break_off")
 
 
 def default_evsim() -> list[str]:
@@ -145,39 +165,86 @@ def field(text: str) -> str:
 def result_fields(summary: dict) -> list[str]:
     """The result columns from a summary.json."""
     e = summary["energy_kwh"]
+    stop = summary["stop_reason"]
+    warnings = "; ".join(f"{w['check']}: {w['message']}" for w in summary.get("warnings", []))
     return (
         [
+            number(summary["range_km"]) if stop in RANGE_STOPS else "",
             number(summary["range_km"]),
             number(summary["driving_time_s"]),
             number(summary["consumption_wh_per_km"]),
-            field(summary["stop_reason"]),
+            field(stop),
             number(summary["energy_balance_residual"]),
         ]
         + [number(e[g]) for g in ENERGY_GROUPS]
-        + [number(summary["wall_time_s"])]
+        + [number(summary["wall_time_s"]), summary["verdict"], field(warnings)]
     )
 
 
-def to_csv(names, rows, results) -> str:
-    """results: per variant, {"fields": [...]} or {"error": "..."}."""
-    lines = [",".join([field(n) for n in names] + RESULT_COLUMNS + ["error"])]
-    for row, result in zip(rows, results):
-        fields = [field(v) for v in row]
+class Table:
+    """The header and the provenance `evsim sweep --dry-run` reported."""
+
+    def __init__(self, plan: dict, parameter_set: str):
+        self.header = plan["header"]
+        self.procedure = plan["procedure"]
+        self.step = plan["step_s"]
+        self.parameter_set = parameter_set
+
+    def line(self, k: int, row: list[str], result: dict) -> str:
+        fields = [str(k + 1), field(result.get("procedure") or self.procedure),
+                  field(self.parameter_set), self.step]
+        fields += [field(v) for v in row]
         if "error" in result:
             fields += [""] * len(RESULT_COLUMNS) + [field(result["error"])]
         else:
             fields += result["fields"] + [""]
-        lines.append(",".join(fields))
+        return ",".join(fields)
+
+
+def to_csv(table: Table, rows, results) -> str:
+    """The CSV in variant order; results: per variant, {"fields": [...], "procedure": ...},
+    {"error": "..."} or None (not run: no line)."""
+    lines = [table.header]
+    lines += [table.line(k, row, r) for k, (row, r) in enumerate(zip(rows, results)) if r is not None]
     return "\n".join(lines) + "\n"
+
+
+def resume_results(text: str, table: Table, rows, what: str) -> list:
+    """The successful rows of an earlier run of this sweep in `text`, by variant (None: to run)."""
+    records = list(csv.reader(io.StringIO(text)))
+    if not text.endswith("\n") and records:
+        records.pop()  # a line cut off by the interruption
+    if not records or records[0] != next(csv.reader([table.header])):
+        raise ValueError(f"--resume: {what} is not a table of this sweep (its header differs); "
+                         "choose another --out")
+    p, n = len(PROVENANCE_COLUMNS), len(rows[0]) if rows else 0
+    results = [None] * len(rows)
+    for rec in records[1:]:
+        if len(rec) != len(records[0]):
+            continue
+        if rec[2] != table.parameter_set or rec[3] != table.step:
+            raise ValueError(f"--resume: {what} holds a sweep of parameter set '{rec[2]}' at step "
+                             f"{rec[3]} s, not '{table.parameter_set}' at {table.step} s; choose another --out")
+        if rec[-1]:
+            continue  # a failed variant runs again
+        for k, row in enumerate(rows):
+            if results[k] is None and row == rec[p:p + n]:
+                results[k] = {"fields": [field(f) for f in rec[p + n:-1]], "procedure": rec[1]}
+                break
+    return results
 
 
 # --- one variant (a Dask task) -----------------------------------------------------------------
 
 
-def run_variant(evsim: list[str], ssp: str, parameter_set: str, procedure, step, sets) -> dict:
-    """Runs `evsim range` for one variant; returns {"fields": [...]} or {"error": "..."}."""
+def run_variant(evsim: list[str], ssp: str, parameter_set: str, procedure, step, sets, max_time=None) -> dict:
+    """Runs `evsim range` for one variant; returns {"fields": [...], "procedure": ...} or
+    {"error": "..."}. An untrusted result is a result (its verdict is in its fields)."""
     with tempfile.TemporaryDirectory(prefix="dask-sweep-") as out:
-        cmd = list(evsim) + ["range", "--ssp", ssp, "--parameter-set", parameter_set, "--out", out]
+        cmd = list(evsim) + ["range", "--ssp", ssp, "--parameter-set", parameter_set, "--out", out,
+                             "--accept-untrusted"]
+        if max_time is not None:
+            cmd += ["--max-time", str(max_time)]
         if procedure is not None:
             cmd += ["--procedure", procedure]
         if step is not None:
@@ -189,14 +256,15 @@ def run_variant(evsim: list[str], ssp: str, parameter_set: str, procedure, step,
         except OSError as e:
             return {"error": f"cannot run {cmd[0]}: {e}"}
         if proc.returncode != 0:
-            message = proc.stderr.strip()
+            message = "\n".join(line for line in proc.stderr.strip().splitlines()
+                                 if not line.startswith("\r"))
             if message.startswith("evsim: "):
                 message = message[len("evsim: "):]
             return {"error": message or f"evsim exited with status {proc.returncode}"}
         try:
             with open(os.path.join(out, "summary.json")) as f:
                 summary = json.load(f)
-            return {"fields": result_fields(summary)}
+            return {"fields": result_fields(summary), "procedure": summary["procedure"]}
         except (OSError, ValueError, KeyError) as e:
             return {"error": f"summary.json: {e}"}
 
@@ -212,23 +280,27 @@ def sweep(
     evsim=None,
     client=None,
     n_workers=None,
+    max_time=None,
+    done=None,
+    finished=None,
+    progress=False,
 ):
-    """Runs every variant as one Dask task; returns the results in variant order. Without a
-    client, starts (and closes) a LocalCluster of n_workers one-thread processes."""
+    """Runs every variant whose `done` entry is None as one Dask task; returns the results in
+    variant order. `finished(k, result)` is called as each one finishes (in finishing order).
+    Without a client, starts (and closes) a LocalCluster of n_workers one-thread processes."""
     import cloudpickle
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client, LocalCluster, as_completed
 
     # Workers unpickle run_variant by value: they need not import this file.
     if __name__ != "__main__":
         cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    evsim = [str(a) for a in (evsim or default_evsim())]
-    if os.path.sep in evsim[0]:
-        evsim[0] = os.path.abspath(evsim[0])
+    evsim = absolute_evsim(evsim)
     ssp = os.path.abspath(ssp)
     base = [tuple(s) for s in sets]
-    tasks = [base + list(zip(names, row)) for row in rows]
+    results = list(done) if done is not None else [None] * len(rows)
+    todo = [k for k, r in enumerate(results) if r is None]
     own = None
-    if client is None:
+    if client is None and todo:
         cluster = LocalCluster(
             n_workers=n_workers or os.cpu_count() or 1,
             threads_per_worker=1,
@@ -237,32 +309,99 @@ def sweep(
         )
         own = (cluster, Client(cluster))
         client = own[1]
+    started = time.perf_counter()
     try:
-        futures = [
-            client.submit(run_variant, evsim, ssp, parameter_set, procedure, step, t, pure=False)
-            for t in tasks
-        ]
-        return client.gather(futures)
+        futures = {
+            client.submit(run_variant, evsim, ssp, parameter_set, procedure, step,
+                          base + list(zip(names, rows[k])), max_time, pure=False): k
+            for k in todo
+        }
+        for count, future in enumerate(as_completed(futures), 1):
+            k = futures[future]
+            try:
+                result = future.result()
+            except Exception as e:  # noqa: BLE001 - a lost task is this variant's failure
+                result = {"error": f"the Dask task failed: {type(e).__name__}: {e}"}
+            results[k] = result
+            if finished is not None:
+                finished(k, result)
+            if progress:
+                what = (f"error: {result['error'].splitlines()[0] if result['error'] else ''}"
+                        if "error" in result else
+                        f"{result['fields'][4]} after {float(result['fields'][1]):.2f} km, {result['fields'][-2]}")
+                print(f"  [{count}/{len(todo)}, {time.perf_counter() - started:.1f} s] variant {k + 1}: {what}",
+                      file=sys.stderr, flush=True)
+        return results
     finally:
         if own is not None:
             own[1].close()
             own[0].close()
 
 
+def absolute_evsim(evsim):
+    evsim = [str(a) for a in (evsim or default_evsim())]
+    if os.path.sep in evsim[0]:
+        evsim[0] = os.path.abspath(evsim[0])
+    return evsim
+
+
+def plan(evsim, argv_for_evsim) -> dict:
+    """`evsim sweep --dry-run`: the checks and the table's format, before any cluster starts."""
+    cmd = absolute_evsim(evsim) + ["sweep"] + argv_for_evsim + ["--dry-run"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        message = proc.stderr.strip()
+        raise ValueError(message[len("evsim: "):] if message.startswith("evsim: ") else message)
+    return json.loads(proc.stdout)
+
+
+def prepare_out(out: Path, resume: bool):
+    """Checks --out before anything runs; returns the earlier text when resuming."""
+    hint = "choose a writable file with --out"
+    if out.is_dir():
+        raise ValueError(f"--out {out}: is a directory; {hint}")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--out {out}: cannot create {out.parent}: {e.strerror}; {hint}") from None
+    if out.exists():
+        if not resume:
+            raise ValueError(f"--out {out} exists: pass --resume to continue that sweep, "
+                             "or remove it or choose another file")
+        text = out.read_text()
+        try:
+            open(out, "a").close()
+        except OSError as e:
+            raise ValueError(f"--out {out}: cannot write it: {e.strerror}; {hint}") from None
+        return text
+    try:
+        open(out, "w").close()
+    except OSError as e:
+        raise ValueError(f"--out {out}: cannot write it: {e.strerror}; {hint}") from None
+    return None
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--ssp", required=True)
-    ap.add_argument("--parameter-set", required=True)
-    ap.add_argument("--procedure")
-    ap.add_argument("--step")
-    ap.add_argument("--grid", action="append", default=[], metavar="INSTANCE.PARAM=V1,V2,...")
-    ap.add_argument("--list", metavar="VARIANTS.csv")
-    ap.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    ap.add_argument("--ssp", required=True, help="the system, e.g. dist/Mamba.ssp")
+    ap.add_argument("--parameter-set", required=True, help="a parameter set of the SSP, e.g. mamba-seed")
+    ap.add_argument("--procedure", help="wltc, city, consecutive, stp or custom (default: the set's)")
+    ap.add_argument("--step", help="communication step, s (default: evsim's, 0.1)")
+    ap.add_argument("--max-time", help="stop each run after this much simulated time, s")
+    ap.add_argument("--grid", action="append", default=[], metavar="INSTANCE.PARAM=V1,V2,...",
+                    help="values of one parameter (repeatable: the cartesian product)")
+    ap.add_argument("--list", metavar="VARIANTS.csv", help="one variant per row, header = parameter names")
+    ap.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE",
+                    help="a fixed parameter value for every variant (repeatable)")
     ap.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     ap.add_argument("--scheduler", help="address of a running Dask scheduler instead")
     ap.add_argument("--evsim", help="the evsim command (default: $EVSIM_BIN or target/release/evsim)")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", required=True, help="the CSV to write (rows appear as variants finish)")
+    ap.add_argument("--resume", action="store_true", help="continue an interrupted --out")
+    ap.add_argument("--accept-untrusted", action="store_true", help="exit 0 despite untrusted variants")
     args = ap.parse_args(argv)
+    evsim = shlex.split(args.evsim) if args.evsim else None
+    out = Path(args.out)
     try:
         if args.list and args.grid:
             raise ValueError("give either --grid or --list, not both")
@@ -279,34 +418,74 @@ def main(argv=None):
             if "=" not in s:
                 raise ValueError(f"--set {s} is not instance.parameter=value")
             sets.append(tuple(s.split("=", 1)))
-    except ValueError as e:
+        passed = ["--ssp", args.ssp, "--parameter-set", args.parameter_set, "--out", str(out)]
+        for flag, value in [("--procedure", args.procedure), ("--step", args.step), ("--max-time", args.max_time),
+                            ("--list", args.list)]:
+            if value is not None:
+                passed += [flag, value]
+        for g in args.grid:
+            passed += ["--grid", g]
+        for s in args.set:
+            passed += ["--set", s]
+        table = Table(plan(evsim, passed), args.parameter_set)
+        earlier = prepare_out(out, args.resume)
+        done = resume_results(earlier, table, rows, str(out)) if earlier is not None else None
+    except (ValueError, OSError) as e:
         sys.exit(f"dask_sweep: {e}")
-    client = None
-    if args.scheduler:
-        from dask.distributed import Client
+    kept = sum(r is not None for r in done) if done else 0
+    with open(out, "w") as journal:
+        journal.write(to_csv(table, rows, done or [None] * len(rows)))
+        journal.flush()
 
-        client = Client(args.scheduler)
-    started = time.perf_counter()
-    results = sweep(
-        args.ssp,
-        args.parameter_set,
-        names,
-        rows,
-        procedure=args.procedure,
-        step=args.step,
-        sets=sets,
-        evsim=shlex.split(args.evsim) if args.evsim else None,
-        client=client,
-        n_workers=args.workers,
-    )
-    wall = time.perf_counter() - started
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(to_csv(names, rows, results))
-    failed = sum("error" in r for r in results)
-    print(f"wrote {out} ({len(results)} variants, {failed} failed) in {wall:.2f} s wall")
-    if failed == len(results):
-        sys.exit(f"dask_sweep: every variant failed; first: {results[0]['error']}")
+        def finished(k, result):
+            journal.write(table.line(k, rows[k], result) + "\n")
+            journal.flush()
+
+        print(f"dask_sweep: {len(rows) - kept} variant(s) of {args.parameter_set}"
+              + (f" ({kept} of {len(rows)} kept from {out})" if args.resume else ""), file=sys.stderr, flush=True)
+        client = None
+        if args.scheduler:
+            from dask.distributed import Client
+
+            client = Client(args.scheduler)
+        started = time.perf_counter()
+        results = sweep(
+            args.ssp,
+            args.parameter_set,
+            names,
+            rows,
+            procedure=args.procedure,
+            step=args.step,
+            sets=sets,
+            evsim=evsim,
+            client=client,
+            n_workers=args.workers,
+            max_time=args.max_time,
+            done=done,
+            finished=finished,
+            progress=True,
+        )
+        wall = time.perf_counter() - started
+    sorted_path = out.with_name(out.name + ".sorting")
+    sorted_path.write_text(to_csv(table, rows, results))
+    os.replace(sorted_path, out)
+    failed = [k for k, r in enumerate(results) if "error" in r]
+    untrusted = [k for k, r in enumerate(results) if "fields" in r and r["fields"][-2] == "untrusted"]
+    print(f"wrote {out} ({len(results)} variant(s): {len(results) - kept} ran, {kept} kept, "
+          f"{len(failed)} failed, {len(untrusted)} untrusted) in {wall:.2f} s wall")
+
+    def which(ks):
+        shown = [f"{k + 1} ({' '.join(f'{n}={v}' for n, v in zip(names, rows[k]))})" for k in ks[:10]]
+        return ", ".join(shown) + (f" and {len(ks) - 10} more" if len(ks) > 10 else "")
+
+    if failed:
+        print(f"dask_sweep: {len(failed)} of {len(results)} variant(s) failed: {which(failed)}; "
+              f"see the error column of {out}", file=sys.stderr)
+        sys.exit(1)
+    if untrusted and not args.accept_untrusted:
+        print(f"dask_sweep: {len(untrusted)} of {len(results)} variant(s) untrusted: {which(untrusted)}; "
+              f"see the verdict and warnings columns of {out}, or pass --accept-untrusted", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":

@@ -139,11 +139,15 @@ fn range(rest: &[String]) -> Result<ExitCode, String> {
         if accept_untrusted {
             eprintln!("evsim: the result is untrusted; accepted (--accept-untrusted)");
         } else {
+            let step_hint = if summary.warnings.iter().any(|w| w.check == "step") {
+                format!(" (the default --step is {} s)", evsim::runner::DEFAULT_STEP)
+            } else {
+                String::new()
+            };
             eprintln!(
-                "evsim: the result in {} is untrusted (see its warnings); fix the cause \
-                 (e.g. the default --step {}) or pass --accept-untrusted to accept it",
-                out.display(),
-                evsim::runner::DEFAULT_STEP
+                "evsim: the result in {} is untrusted: remove the cause the warnings name{step_hint}, \
+                 or pass --accept-untrusted to accept it",
+                out.display()
             );
             return Ok(ExitCode::from(UNTRUSTED));
         }

@@ -476,11 +476,12 @@ pub const USAGE: &str = "\
   evsim sweep --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] [--step S]
               [--max-time S] (--grid instance.parameter=v1,v2,... ... | --list VARIANTS.csv)
               [--set instance.parameter=value ...] [--jobs N] --out FILE.csv [--resume]
-              [--accept-untrusted]
+              [--accept-untrusted] [--dry-run]
       run every variant (the grids' cartesian product, or each row of the list) as its own
       system on N threads (default: the available cores); one CSV row per variant, written
       as it finishes; --resume continues an interrupted FILE.csv; exits 1 if a variant
-      failed, 2 if one is untrusted (unless --accept-untrusted)";
+      failed, 2 if one is untrusted (unless --accept-untrusted); --dry-run checks the
+      arguments and prints the table's header as JSON without running anything";
 
 /// Checks --out before anything runs: the directory is created, the file must not be a
 /// directory, and must not exist unless resuming.
@@ -529,14 +530,16 @@ pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
     let mut jobs = None;
     let mut resume = false;
     let mut accept_untrusted = false;
+    let mut dry_run = false;
     let mut opts = RunOptions::new(Path::new(""), "");
     let mut i = 0;
     while i < rest.len() {
         let flag = rest[i].as_str();
         match flag {
-            "--resume" | "--accept-untrusted" => {
+            "--resume" | "--accept-untrusted" | "--dry-run" => {
                 resume |= flag == "--resume";
                 accept_untrusted |= flag == "--accept-untrusted";
+                dry_run |= flag == "--dry-run";
                 i += 1;
                 continue;
             }
@@ -615,6 +618,16 @@ pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
         .unwrap_or_else(|| "unknown".into());
     drop(system);
     let table = Table::new(&variants, &units, &opts);
+    if dry_run {
+        // For tools/dask_sweep.py: everything checked, nothing run, the table's format.
+        println!(
+            "{{\"procedure\": \"{}\", \"step_s\": \"{}\", \"header\": \"{}\"}}",
+            crate::verdict::json_escape(&procedure),
+            table.step,
+            crate::verdict::json_escape(&table.header)
+        );
+        return Ok(std::process::ExitCode::SUCCESS);
+    }
     let earlier = prepare_output_file(&out, resume)?;
     let mut outcomes = match &earlier {
         Some(text) => resume_outcomes(text, &table, &variants, &out.display().to_string())?,
