@@ -578,13 +578,15 @@ def run(
         finished_val = (fmi2Boolean * 1)()
         get_boolean, dc = driver._get_boolean, driver.c
         fmu_stop = None
+        stopped_by_max_time = False
         k = 0
         last_progress = time.perf_counter()
         while True:
             if system.time + 0.5 * h >= next_sample:
                 if trace:
-                    rows.append([next_sample] + [system.value_or_zero(q) for q in sources])
-                next_sample += 1.0
+                    # the row's own simulated time (k h, rounded to the ns as the native runner)
+                    rows.append([round(system.time * 1e9) / 1e9] + [system.value_or_zero(q) for q in sources])
+                next_sample = math.floor(system.time + 0.5 * h) + 1.0
                 if progress and time.perf_counter() - last_progress > 2.0:
                     last_progress = time.perf_counter()
                     print(
@@ -595,7 +597,10 @@ def run(
                         flush=True,
                     )
             driver.check("fmi2GetBoolean", get_boolean(dc, finished_vr, 1, finished_val))
-            if finished_val[0] or system.time >= max_time:
+            if finished_val[0]:
+                break
+            if system.time >= max_time:
+                stopped_by_max_time = True
                 break
             t = system.step(h, master)
             if t is not None:
@@ -626,6 +631,8 @@ def run(
             stop_reason, end = "depleted", (depleted["time_s"], depleted["distance_km"])
         elif finished is not None and break_off is not None and abs(finished["time_s"] - break_off["time_s"]) < 1e-9:
             stop_reason, end = "break_off", (break_off["time_s"], break_off["distance_km"])
+        elif stopped_by_max_time:  # as the native runner: a --max-time stop says so
+            stop_reason, end = "max_time", (system.time, r("vehicle.s") / 1000.0)
         elif finished is not None:
             stop_reason, end = "end_of_procedure", (finished["time_s"], finished["distance_km"])
         else:

@@ -17,7 +17,9 @@ import dask_sweep  # noqa: E402
 
 GRIDS = ["vehicle.m=600,800", "vehicle.C_d=0.3,0.337"]
 NAMES = ["vehicle.m", "vehicle.C_d"]
-TEXT_COLUMNS = {"stop_reason", "error"}
+# The header names the parameters' units.
+NAME_COLUMNS = ["vehicle.m [kg]", "vehicle.C_d [1]"]
+TEXT_COLUMNS = {"stop_reason", "error", "procedure", "parameter_set", "verdict", "warnings"}
 
 
 @pytest.fixture(scope="module")
@@ -35,14 +37,24 @@ def rows_of(text):
     return list(csv.DictReader(io.StringIO(text)))
 
 
-def evsim_sweep(evsim_command, ssp, out, variants_args, jobs=2):
-    cmd = list(evsim_command) + [
-        "sweep", "--ssp", str(ssp), "--parameter-set", "mamba-seed", "--procedure", "wltc",
-        "--jobs", str(jobs), "--out", str(out),
-    ] + variants_args
+def sweep_args(ssp, out, variants_args):
+    return ["--ssp", str(ssp), "--parameter-set", "mamba-seed", "--procedure", "wltc",
+            "--out", str(out)] + variants_args
+
+
+def evsim_sweep(evsim_command, ssp, out, variants_args, jobs=2, rc=0):
+    cmd = list(evsim_command) + ["sweep", "--jobs", str(jobs)] + sweep_args(ssp, out, variants_args)
     proc = subprocess.run(cmd, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == rc, proc.stderr
     return out.read_text()
+
+
+def dask_csv(evsim_command, ssp, out, variants_args, names, rows, client):
+    """What tools/dask_sweep.py writes, through its functions on the test's cluster."""
+    table = dask_sweep.Table(dask_sweep.plan(evsim_command, sweep_args(ssp, out, variants_args)), "mamba-seed")
+    results = dask_sweep.sweep(ssp, "mamba-seed", names, rows, procedure="wltc",
+                               evsim=evsim_command, client=client)
+    return dask_sweep.to_csv(table, rows, results)
 
 
 def assert_same(native_text, dask_text):
@@ -56,7 +68,7 @@ def assert_same(native_text, dask_text):
                 assert (a[column] == "") == (b[column] == ""), (k, column)
                 continue
             x, y = a[column], b[column]
-            if column in TEXT_COLUMNS or column in NAMES or x == "" or y == "":
+            if column in TEXT_COLUMNS or column in NAME_COLUMNS or x == "" or y == "":
                 assert x == y, (k, column, x, y)
                 continue
             fx, fy = float(x), float(y)
@@ -84,37 +96,39 @@ def test_grid_order_matches():
 
 
 def test_sweep_native_and_dask_agree(evsim_command, ssp, tmp_path, client):
-    native_text = evsim_sweep(evsim_command, ssp, tmp_path / "native.csv",
-                              [a for g in GRIDS for a in ("--grid", g)])
+    args = [a for g in GRIDS for a in ("--grid", g)]
+    native_text = evsim_sweep(evsim_command, ssp, tmp_path / "native.csv", args)
     native = rows_of(native_text)
-    assert [[r[n] for n in NAMES] for r in native] == [
+    assert [[r[n] for n in NAME_COLUMNS] for r in native] == [
         ["600", "0.3"], ["600", "0.337"], ["800", "0.3"], ["800", "0.337"]]
-    for r in native:
+    for k, r in enumerate(native):
         assert r["error"] == "", r["error"]
+        # every row says what it is: variant, procedure, parameter set, step, verdict
+        assert (r["variant"], r["procedure"], r["parameter_set"], r["step_s"]) == (str(k + 1), "wltc", "mamba-seed", "0.1")
+        assert r["verdict"] == "trusted" and r["warnings"] == ""
         assert r["stop_reason"] == "end_of_procedure"
+        # the WLTC is no range test: no range, only the distance driven
+        assert r["range_km"] == "" and 14.9 < float(r["distance_km"]) < 15.1
         assert abs(float(r["energy_balance_residual"])) < 1e-3
     # heavier and draggier cost more
     c = [float(r["consumption_wh_per_km"]) for r in native]
     assert c[0] < c[1] and c[2] < c[3] and c[0] < c[2] and c[1] < c[3]
 
     names, rows = dask_sweep.grid([dask_sweep.parse_grid(g) for g in GRIDS])
-    results = dask_sweep.sweep(ssp, "mamba-seed", names, rows, procedure="wltc",
-                               evsim=evsim_command, client=client)
-    dask_text = dask_sweep.to_csv(names, rows, results)
-    assert_same(native_text, dask_text)
+    assert_same(native_text, dask_csv(evsim_command, ssp, tmp_path / "dask.csv", args, names, rows, client))
 
 
 def test_a_failing_variant_gets_an_error_and_the_others_run(evsim_command, ssp, tmp_path, client):
     variants = tmp_path / "variants.csv"
     variants.write_text("vehicle.m,vehicle.C_d\nheavy,0.3\n700,0.32\n700,0.32\n")
-    native_text = evsim_sweep(evsim_command, ssp, tmp_path / "native.csv",
-                              ["--list", str(variants)])
+    args = ["--list", str(variants)]
+    # a failed variant makes the sweep fail (exit 1), after the others ran
+    native_text = evsim_sweep(evsim_command, ssp, tmp_path / "native.csv", args, rc=1)
     native = rows_of(native_text)
-    assert "heavy" in native[0]["error"] and native[0]["range_km"] == ""
-    assert native[1]["error"] == "" and float(native[1]["range_km"]) > 10
-    assert native[1]["range_km"] == native[2]["range_km"]
+    assert "heavy" in native[0]["error"] and native[0]["distance_km"] == "" and native[0]["verdict"] == ""
+    assert native[0]["procedure"] == "wltc" and native[0]["step_s"] == "0.1"
+    assert native[1]["error"] == "" and float(native[1]["distance_km"]) > 10
+    assert native[1]["distance_km"] == native[2]["distance_km"]
 
     names, rows = dask_sweep.parse_list(variants.read_text())
-    results = dask_sweep.sweep(ssp, "mamba-seed", names, rows, procedure="wltc",
-                               evsim=evsim_command, client=client)
-    assert_same(native_text, dask_sweep.to_csv(names, rows, results))
+    assert_same(native_text, dask_csv(evsim_command, ssp, tmp_path / "dask.csv", args, names, rows, client))

@@ -163,7 +163,7 @@ def test_native_and_fmpy_agree_on_one_city_cycle(evsim_command, ssp, vendor_ssp,
           f" E_ocv {n['ocv_energy_kwh']:.5f} kWh (reference battery {r['ocv_energy_kwh']:.5f}),"
           f" residual {n['energy_balance_residual']:.2e}")
 
-    assert n["stop_reason"] == "end_of_procedure" and n["simulated_time_s"] == pytest.approx(CITY_CYCLE_S)
+    assert n["stop_reason"] == "max_time" and n["simulated_time_s"] == pytest.approx(CITY_CYCLE_S)
     assert_same_summary(f, n)
     # the 1 Hz traces too (the battery columns come from the vendor FMU)
     assert len(f["trace"]["time"]) == len(n_trace["time"])

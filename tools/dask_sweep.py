@@ -360,6 +360,8 @@ def prepare_out(out: Path, resume: bool):
     hint = "choose a writable file with --out"
     if out.is_dir():
         raise ValueError(f"--out {out}: is a directory; {hint}")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise ValueError(f"--out {out}: {out.parent} is not a directory (Not a directory); {hint}")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:

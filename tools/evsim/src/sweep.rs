@@ -491,6 +491,13 @@ fn prepare_output_file(out: &Path, resume: bool) -> Result<Option<String>, Strin
         return Err(format!("--out {}: is a directory; {hint}", out.display()));
     }
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if dir.exists() && !dir.is_dir() {
+            return Err(format!(
+                "--out {}: {} is not a directory (Not a directory); {hint}",
+                out.display(),
+                dir.display()
+            ));
+        }
         std::fs::create_dir_all(dir).map_err(|e| {
             format!(
                 "--out {}: cannot create {}: {e}; {hint}",
