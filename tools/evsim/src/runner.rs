@@ -1003,7 +1003,7 @@ pub fn validate(opts: &RunOptions) -> Result<(), String> {
             verdict::STEP_ACCURACY_LIMIT_S
         ));
     }
-    if !(opts.max_time > 0.0) || opts.max_time.is_nan() {
+    if opts.max_time.is_nan() || opts.max_time <= 0.0 {
         return Err(format!(
             "--max-time {} must be a positive number of seconds of simulated time \
              (leave it out to run until the procedure ends)",

@@ -158,7 +158,7 @@ pub fn check(s: &Summary, o: &Observations) -> Vec<Warning> {
             ),
         );
     }
-    if !(o.speed_error_rms <= SPEED_RMS_WARN_MPS) {
+    if o.speed_error_rms.is_nan() || o.speed_error_rms > SPEED_RMS_WARN_MPS {
         add(
             "speed_error",
             Severity::Warning,
