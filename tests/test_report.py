@@ -61,6 +61,11 @@ def make_run(run_dir, duration_s=55000, e_nom=60.0, nan_cells=False):
     if nan_cells:
         summary["wall_time_s"] = None
         summary["energy_kwh"]["grade"] = None
+        summary["verdict"] = "untrusted"
+        summary["warnings"] = [{"check": "soc_range", "severity": "untrusted",
+                                "message": "the state of charge left [0, 1]"}]
+    else:
+        summary["verdict"], summary["warnings"] = "trusted", []
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return run_dir
 
@@ -94,6 +99,10 @@ def test_two_runs(tmp_path):
         assert name in md
         assert json.loads((out / name / "summary.json").read_text())["stop_reason"] == "depleted"
     assert "| range (km) |" in md and "consumption (Wh/km)" in md and "wall time (s)" in md
+    # the runner's verdict reaches the report, with the untrusted run's warning
+    assert "| verdict |" in md and "| trusted |" in md and "| untrusted |" in md
+    assert "- **run_b** (untrusted): soc_range: the state of charge left [0, 1]" in md
+    assert "**run_a**" not in md
     assert "| rolling resistance |" in md and "| balance residual |" in md
     assert "run_a (% E_nom)" in md and "run_b (kWh)" in md
     assert "| 60.000 | 100.00 |" in md  # E_nom row of run_a

@@ -247,9 +247,28 @@ def summary_table(runs):
     rows = [[name, s.get("procedure", "–"), s.get("parameter_set", "–"), fmt(s.get("range_km"), 2),
              fmt_hmm(s.get("driving_time_s")), fmt(s.get("average_speed_kmh")),
              fmt(s.get("consumption_wh_per_km")), s.get("stop_reason") or "–",
-             fmt(s.get("wall_time_s"), 2)] for name, s, _ in runs]
+             s.get("verdict") or "–", fmt(s.get("wall_time_s"), 2)] for name, s, _ in runs]
     return table(["run", "procedure", "parameter set", "range (km)", "driving time (h:mm)",
-                  "average speed (km/h)", "consumption (Wh/km)", "stop reason", "wall time (s)"], rows)
+                  "average speed (km/h)", "consumption (Wh/km)", "stop reason", "verdict",
+                  "wall time (s)"], rows)
+
+
+def verdict_notes(runs):
+    """The runner's warnings (docs/trust.md), as Markdown lines; a run whose summary.json has
+    no verdict (an older runner) is said to be unchecked."""
+    lines = []
+    for name, s, _ in runs:
+        if not s:
+            continue
+        verdict = s.get("verdict")
+        if verdict is None:
+            lines.append(f"- **{name}**: not checked (its summary.json has no verdict)")
+        for w in s.get("warnings") or []:
+            lines.append(f"- **{name}** ({w.get('severity', '?')}): {w.get('check', '?')}: {w.get('message', '')}")
+    if not lines:
+        return []
+    return ["Warnings of the runner's checks (docs/trust.md); an untrusted result's numbers should "
+            "not be used:", ""] + lines + [""]
 
 
 def energy_table(runs):
@@ -331,7 +350,7 @@ def main(argv=None):
             (args.out / name).mkdir(exist_ok=True)
             shutil.copyfile(run_dir / "summary.json", args.out / name / "summary.json")
         runs.append((name, summary, run_dir))
-    md = [f"# {args.title}", "", "## Results", "", summary_table(runs), "",
+    md = [f"# {args.title}", "", "## Results", "", summary_table(runs), ""] + verdict_notes(runs) + [
           "## Energy accounting", "",
           "Shares of the nominal pack energy E_nom. All groups except unused, final kinetic "
           "energy and grade work are losses; the balance residual is E_ocv minus every "

@@ -18,8 +18,9 @@ usage:
 
 fn usage() -> String {
     USAGE_HEAD
-        .replace("{SWEEP}", evsim::sweep::USAGE)
-        .replace("{TRIP}", evsim::trip::USAGE)
+        // (a string's first line loses its indent to the line continuation)
+        .replace("{SWEEP}", &format!("  {}", evsim::sweep::USAGE))
+        .replace("{TRIP}", &format!("  {}", evsim::trip::USAGE))
 }
 
 /// Exit status of a run whose result is untrusted (errors are 1).
