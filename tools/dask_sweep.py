@@ -435,9 +435,12 @@ def main(argv=None):
     except (ValueError, OSError) as e:
         sys.exit(f"dask_sweep: {e}")
     kept = sum(r is not None for r in done) if done else 0
-    with open(out, "w") as journal:
-        journal.write(to_csv(table, rows, done or [None] * len(rows)))
-        journal.flush()
+    # What is kept replaces the file at once (an interruption now loses nothing); then each
+    # variant's line is appended as it finishes.
+    sorted_path = out.with_name(out.name + ".sorting")
+    sorted_path.write_text(to_csv(table, rows, done or [None] * len(rows)))
+    os.replace(sorted_path, out)
+    with open(out, "a") as journal:
 
         def finished(k, result):
             journal.write(table.line(k, rows[k], result) + "\n")
@@ -468,7 +471,6 @@ def main(argv=None):
             progress=True,
         )
         wall = time.perf_counter() - started
-    sorted_path = out.with_name(out.name + ".sorting")
     sorted_path.write_text(to_csv(table, rows, results))
     os.replace(sorted_path, out)
     failed = [k for k, r in enumerate(results) if "error" in r]

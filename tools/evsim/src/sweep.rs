@@ -641,10 +641,12 @@ pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
         None => vec![None; variants.rows.len()],
     };
     let kept = outcomes.iter().filter(|o| o.is_some()).count();
-    // The journal: what is kept, then each variant's line as it finishes.
-    let mut journal = std::fs::File::create(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    journal
-        .write_all(to_csv(&table, &variants, &outcomes).as_bytes())
+    // The journal: what is kept (replacing the file at once, so that an interruption now
+    // loses nothing), then each variant's line as it finishes.
+    let sorted = std::path::PathBuf::from(format!("{}.sorting", out.display()));
+    let mut journal = std::fs::write(&sorted, to_csv(&table, &variants, &outcomes))
+        .and_then(|()| std::fs::rename(&sorted, &out))
+        .and_then(|()| std::fs::OpenOptions::new().append(true).open(&out))
         .map_err(|e| format!("{}: {e}", out.display()))?;
     let jobs = jobs
         .unwrap_or_else(|| {
@@ -690,7 +692,6 @@ pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
     }
     let wall = started.elapsed().as_secs_f64();
     // In variant order, replacing the journal at once.
-    let sorted = out.with_extension("csv.sorting");
     std::fs::write(&sorted, to_csv(&table, &variants, &outcomes))
         .and_then(|()| std::fs::rename(&sorted, &out))
         .map_err(|e| format!("{}: {e}", out.display()))?;
