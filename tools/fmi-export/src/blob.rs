@@ -9,7 +9,8 @@ use bincode::Options;
 use serde::{de::DeserializeOwned, Serialize};
 
 const MAGIC: &[u8; 8] = b"EVSIMFMU";
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: the models' outputs are no longer part of a state (they are recomputed from it).
+pub const FORMAT_VERSION: u32 = 2;
 /// Refuse payloads larger than this: nothing of ours comes near, and it bounds allocation.
 const MAX_PAYLOAD: u64 = 64 << 20;
 

@@ -572,13 +572,35 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        if self.get_fast(vrs, out, |i, vr| i.reals.get(vr).map(|r| r.read)) {
+        if self.get_real_fast(vrs, out) {
             return Status::Ok;
         }
-        self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
+        let status = self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
             Access::Real { get, .. } => get(m),
             _ => f64::NAN,
-        })
+        });
+        if status != Status::Ok {
+            return status;
+        }
+        // No NaN or infinity ever leaves with fmi2OK: a master would carry it into every
+        // other FMU. The models refuse what leads there; this catches what they miss.
+        match vrs.iter().zip(out.iter()).find(|(_, v)| !v.is_finite()) {
+            Some((&vr, &v)) => self.refuse_non_finite(vr, v),
+            None => Status::Ok,
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refuse_non_finite(&self, vr: u32, value: f64) -> Status {
+        let name = self
+            .index
+            .real
+            .get(vr as usize)
+            .map_or("?", |&i| M::variables()[i].name);
+        self.error(&format!(
+            "fmi2GetReal: {name} (vr {vr}) evaluates to {value} with the present inputs, parameters and state: not a finite number, refused"
+        ))
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
@@ -715,6 +737,13 @@ impl<M: Model> Instance<M> {
             *value = (read.get)(&self.s.model);
         }
         true
+    }
+
+    /// The per-step Real read: as `get_fast`, and any non-finite value sends the call to the
+    /// general path, which refuses it by name.
+    fn get_real_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
+        self.get_fast(vrs, out, |i, vr| i.reals.get(vr).map(|r| r.read))
+            && out.iter().take(vrs.len()).all(|v| v.is_finite())
     }
 
     /// The per-step set (inputs only, every value in range): straight into the slots, all
@@ -1022,6 +1051,7 @@ impl<M: Model> Instance<M> {
     pub fn deserialize(&mut self, bytes: &[u8], into: Option<usize>) -> Result<usize, Status> {
         self.check("fmi2DeSerializeFMUstate", SET_STATE)?;
         let state = blob::decode::<Snapshot<M>>(M::INFO.guid, bytes)
+            .and_then(|state| validate_restored(&state).map(|()| state))
             .map_err(|msg| self.error(&format!("fmi2DeSerializeFMUstate: {msg}")))?;
         if let Some(existing) = into.and_then(|h| self.states.get_mut(&h)) {
             **existing = state;
@@ -1030,6 +1060,94 @@ impl<M: Model> Instance<M> {
         }
         Ok(self.adopt(Box::new(state)))
     }
+}
+
+/// The checks a restored FMU state gets before it is accepted, the same a set value gets:
+/// the runtime's own fields consistent, every number finite, every parameter and input within
+/// its declared range (from the variable table), then the model's own invariants. A blob
+/// edited by hand, written by another version or assembled by a tool passes the checksum;
+/// this is what keeps it from breaking the model. The message names the field.
+fn validate_restored<M: Model>(s: &Snapshot<M>) -> Result<(), String> {
+    let refuse = |what: String| Err(format!("the FMU state is refused: {what}"));
+    if GET_STATE.0 & s.phase.bit() == 0 {
+        return refuse(format!(
+            "its state '{}' is not one an FMU state can be taken in",
+            s.phase.describe()
+        ));
+    }
+    for (name, v) in [
+        ("time", s.time),
+        ("start_time", s.start_time),
+        ("last_successful_time", s.last_successful_time),
+    ] {
+        if !v.is_finite() {
+            return refuse(format!("{name} = {v} is not a finite number"));
+        }
+    }
+    // As fmi2SetupExperiment checks it (an infinite stop time is allowed).
+    if s.stop_time
+        .is_some_and(|stop| stop.is_nan() || stop < s.start_time)
+    {
+        return refuse(format!(
+            "stop_time = {:?} must be a number >= start_time = {}",
+            s.stop_time, s.start_time
+        ));
+    }
+    // (time itself may lie a rounding tolerance before start_time: fmi2DoStep accepts a
+    // communication point that close to the previous end.)
+    if s.last_successful_time > s.time {
+        return refuse(format!(
+            "last_successful_time = {} is after time = {}",
+            s.last_successful_time, s.time
+        ));
+    }
+    if let Some((path, v)) = crate::finite::first_non_finite(&s.model) {
+        return refuse(format!("model.{path} = {v} is not a finite number"));
+    }
+    if s.terminated != (s.phase == Phase::StepFailed) && s.phase != Phase::Terminated {
+        return refuse(format!(
+            "terminated = {} does not go with the state '{}'",
+            s.terminated,
+            s.phase.describe()
+        ));
+    }
+    let before_init = matches!(s.phase, Phase::Instantiated | Phase::InitializationMode);
+    if !before_init && s.needs_init {
+        return refuse(format!(
+            "needs_init = true in the state '{}' (initialized states only)",
+            s.phase.describe()
+        ));
+    }
+    for var in M::variables() {
+        let settable = var.is_settable();
+        match &var.access {
+            Access::Real {
+                get,
+                min,
+                max,
+                unit,
+                ..
+            } => {
+                let v = get(&s.model);
+                if settable {
+                    check_real_range(var.name, v, *min, *max, unit).or_else(refuse)?;
+                } else if !v.is_finite() {
+                    return refuse(format!("{} = {v} is not a finite number", var.name));
+                }
+            }
+            Access::Integer { get, min, max, .. } if settable => {
+                check_integer_range(var.name, get(&s.model), *min, *max).or_else(refuse)?;
+            }
+            Access::Enumeration { get, items, .. } if settable => {
+                let v = get(&s.model);
+                if v < 1 || v as usize > items.len() {
+                    return refuse(format!("{} = {v} is not an item", var.name));
+                }
+            }
+            _ => {}
+        }
+    }
+    s.model.validate_restored(!s.needs_init).or_else(refuse)
 }
 
 #[cfg(test)]

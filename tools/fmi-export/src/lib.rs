@@ -10,6 +10,7 @@
 pub mod blob;
 mod doc;
 pub mod ffi;
+pub mod finite;
 pub mod instance;
 pub mod model;
 pub mod resource;

@@ -74,6 +74,15 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// when an input or the state has changed since the last computation).
     fn update_outputs(&mut self) -> Result<(), String>;
 
+    /// The model's own invariants of a restored FMU state (fmi2DeSerializeFMUstate), beyond
+    /// what the runtime checks for every model (every number finite, every parameter and input
+    /// within its declared range): states within their physical bounds, parameters that
+    /// agree with each other once `initialized` (the parameters were checked together and the
+    /// state built from them). The message names the field and says what is wrong.
+    fn validate_restored(&self, _initialized: bool) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Recomputes the outputs declared `derived` (after `update_outputs`), called only before
     /// one of them is read when an input or the state has changed since. Models that
     /// declare none keep this default.
