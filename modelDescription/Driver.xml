@@ -145,28 +145,28 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <ScalarVariable name="Kp" valueReference="17" description="Speed PID proportional gain (N m per m/s)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.s" min="0" start="200"/>
+      <Real unit="N.s" min="0" max="1000000" start="200"/>
     </ScalarVariable>
     <ScalarVariable name="Ki" valueReference="18" description="Speed PID integral gain (N m per m)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N" min="0" start="100"/>
+      <Real unit="N" min="0" max="1000000" start="100"/>
     </ScalarVariable>
     <ScalarVariable name="Kd" valueReference="19" description="Speed PID derivative gain (N m per m/s^2)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.s2" min="0" start="25"/>
+      <Real unit="N.s2" min="0" max="1000000" start="25"/>
     </ScalarVariable>
     <ScalarVariable name="T_f" valueReference="20" description="Time constant of the derivative filter" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.01"/>
     </ScalarVariable>
     <ScalarVariable name="T_max" valueReference="21" description="Drive torque limit per motor" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.m" min="0" start="400"/>
+      <Real unit="N.m" min="0" max="100000" start="400"/>
     </ScalarVariable>
     <ScalarVariable name="T_gen_max" valueReference="22" description="Regeneration torque limit per motor" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.m" min="0" start="400"/>
+      <Real unit="N.m" min="0" max="100000" start="400"/>
     </ScalarVariable>
     <ScalarVariable name="soc_regen" valueReference="23" description="Regeneration allowed only below this state of charge" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.96"/>
     </ScalarVariable>
     <ScalarVariable name="brake_gain" valueReference="24" description="Wheel brake torque per N m of negative request (paths x G)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="2"/>
+      <Real unit="1" min="0" max="1000" start="2"/>
     </ScalarVariable>
     <ScalarVariable name="break_off.tolerance" valueReference="25" description="Speed tolerance of the break-off criterion" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" min="0" start="0.5555555555555556"/>

@@ -152,13 +152,13 @@
       <Real unit="kg"/>
     </ScalarVariable>
     <ScalarVariable name="m" valueReference="25" description="Vehicle mass (including driver)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg" min="0" max="100000" start="657"/>
+      <Real unit="kg" min="1" max="100000" start="657"/>
     </ScalarVariable>
     <ScalarVariable name="f" valueReference="26" description="Centre of gravity to front axle" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" max="20" start="1.2563"/>
+      <Real unit="m" min="0.01" max="20" start="1.2563"/>
     </ScalarVariable>
     <ScalarVariable name="r" valueReference="27" description="Centre of gravity to rear axle" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" max="20" start="1.0937"/>
+      <Real unit="m" min="0.01" max="20" start="1.0937"/>
     </ScalarVariable>
     <ScalarVariable name="h" valueReference="28" description="Centre of gravity height" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" max="10" start="0.3809"/>
@@ -167,25 +167,25 @@
       <Real unit="Pa" displayUnit="bar" min="10000" max="10000000" start="250000"/>
     </ScalarVariable>
     <ScalarVariable name="rr.a" valueReference="30" description="SAE J2452 coefficient a" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="0.111"/>
+      <Real unit="1" min="0" max="10" start="0.111"/>
     </ScalarVariable>
     <ScalarVariable name="rr.b" valueReference="31" description="SAE J2452 coefficient b (per km/h)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="0.000253"/>
+      <Real unit="1" min="0" max="10" start="0.000253"/>
     </ScalarVariable>
     <ScalarVariable name="rr.c" valueReference="32" description="SAE J2452 coefficient c (per (km/h)^2)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="8.67e-7"/>
+      <Real unit="1" min="0" max="10" start="8.67e-7"/>
     </ScalarVariable>
     <ScalarVariable name="rr.alpha" valueReference="33" description="SAE J2452 pressure exponent alpha" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="-0.388"/>
+      <Real unit="1" min="-2" max="2" start="-0.388"/>
     </ScalarVariable>
     <ScalarVariable name="rr.beta" valueReference="34" description="SAE J2452 load exponent beta" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="0.94"/>
+      <Real unit="1" min="0" max="2" start="0.94"/>
     </ScalarVariable>
     <ScalarVariable name="rr.v_blend" valueReference="35" description="Speed band over which rolling resistance blends in from standstill" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s" min="0" start="0.1"/>
+      <Real unit="m/s" min="0.001" max="100" start="0.1"/>
     </ScalarVariable>
     <ScalarVariable name="R_wheel" valueReference="36" description="Effective wheel radius" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" min="0" max="2" start="0.3172"/>
+      <Real unit="m" min="0.01" max="2" start="0.3172"/>
     </ScalarVariable>
     <ScalarVariable name="rho_air" valueReference="37" description="Air density" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg/m3" min="0" max="10" start="1.25"/>
@@ -206,37 +206,37 @@
       <Integer min="1" max="2" start="2"/>
     </ScalarVariable>
     <ScalarVariable name="dt.G_gearbox" valueReference="42" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="1"/>
+      <Real unit="1" min="0" max="100" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="dt.G_diff" valueReference="43" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" start="1"/>
+      <Real unit="1" min="0" max="100" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="dt.eta_clutch" valueReference="44" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" max="1" start="1"/>
+      <Real unit="1" min="0.01" max="1" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="dt.eta_gearbox" valueReference="45" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" max="1" start="1"/>
+      <Real unit="1" min="0.01" max="1" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="dt.eta_diff" valueReference="46" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" max="1" start="1"/>
+      <Real unit="1" min="0.01" max="1" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="dt.eta_axle" valueReference="47" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" min="0" max="1" start="0.995"/>
+      <Real unit="1" min="0.01" max="1" start="0.995"/>
     </ScalarVariable>
     <ScalarVariable name="dt.J_gearbox" valueReference="48" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" min="0" start="0"/>
+      <Real unit="kg.m2" min="0" max="1000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="dt.J_diff" valueReference="49" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" min="0" start="0"/>
+      <Real unit="kg.m2" min="0" max="1000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="dt.J_axle" valueReference="50" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" min="0" start="0.000615"/>
+      <Real unit="kg.m2" min="0" max="1000" start="0.000615"/>
     </ScalarVariable>
     <ScalarVariable name="dt.J_wheel" valueReference="51" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" min="0" start="1.06"/>
+      <Real unit="kg.m2" min="0" max="1000" start="1.06"/>
     </ScalarVariable>
     <ScalarVariable name="dt.J_rotor" valueReference="52" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" min="0" start="0.368"/>
+      <Real unit="kg.m2" min="0" max="1000" start="0.368"/>
     </ScalarVariable>
     <ScalarVariable name="solver.max_step" valueReference="53" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.1"/>

@@ -14,9 +14,11 @@ pub struct Battery {
     p: Params,
     u: Inputs,
     s: State,
+    /// Recomputed from the rest before every read, so not part of a serialized state.
+    #[serde(skip, default = "zero_outputs")]
     y: Outputs,
-    /// `cell.capacity` as set, in C: the physics keeps A h, and converting back would not
-    /// return the value bit for bit.
+    /// `cell.capacity` as set, in C, and what fmi2GetReal returns: the physics keeps A h
+    /// (`p.cell.capacity`), and converting back would not return the value bit for bit.
     capacity_coulomb: f64,
 }
 
@@ -35,8 +37,6 @@ const VARIABLES: &[V] = &[
     .input(|m, v| m.u.i_load_1 = v)
     // Plausibility bounds: beyond them a finite input still overflows the physics.
     .min(-1e5)
-    .max(1e5)
-    .min(-1e5)
     .max(1e5),
     V::real(
         "i_load_2",
@@ -46,8 +46,6 @@ const VARIABLES: &[V] = &[
     )
     .input(|m, v| m.u.i_load_2 = v)
     // Plausibility bounds: beyond them a finite input still overflows the physics.
-    .min(-1e5)
-    .max(1e5)
     .min(-1e5)
     .max(1e5),
     // Outputs
@@ -192,7 +190,7 @@ const VARIABLES: &[V] = &[
     .parameter(|m, v| m.p.cell.c_tl = v)
     .above(0.0),
     V::real("cell.capacity", "C", "Nominal capacity of one cell", |m| {
-        m.p.cell.capacity * 3600.0
+        m.capacity_coulomb
     })
     .parameter(|m, v| {
         m.capacity_coulomb = v;
@@ -392,6 +390,37 @@ impl Model for Battery {
     fn update_outputs(&mut self) -> Result<(), String> {
         self.y = physics::outputs(&self.p, &self.s, &self.u)?;
         Ok(())
+    }
+
+    fn validate_restored(&self, initialized: bool) -> Result<(), String> {
+        if self.p.cell.capacity != self.capacity_coulomb / 3600.0 {
+            return Err(format!(
+                "p.cell.capacity = {} A h is not cell.capacity = {} C in A h",
+                self.p.cell.capacity, self.capacity_coulomb
+            ));
+        }
+        if !initialized {
+            return Ok(());
+        }
+        self.p.validate()?;
+        let s = &self.s;
+        for (name, e) in [
+            ("E_loss_internal", s.e_loss_internal),
+            ("E_loss_cable", s.e_loss_cable),
+            ("E_aux", s.e_aux),
+        ] {
+            if e < 0.0 {
+                return Err(format!("{name} = {e} J: a loss cannot be negative"));
+            }
+        }
+        match s.t_depleted {
+            Some(t) if !s.depleted || t > s.time => Err(format!(
+                "t_depleted = {t} s with depleted = {} at t = {} s",
+                s.depleted, s.time
+            )),
+            None if s.depleted => Err("depleted is set but t_depleted is not".into()),
+            _ => Ok(()),
+        }
     }
 }
 

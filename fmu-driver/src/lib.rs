@@ -16,6 +16,8 @@ pub struct DriverFmu {
     /// Built at initialization from the parameters and the traces read from the resources.
     driver: Option<Driver>,
     s: State,
+    /// Recomputed from the rest before every read, so not part of a serialized state.
+    #[serde(skip)]
     y: Outputs,
 }
 
@@ -240,24 +242,35 @@ const VARIABLES: &[V] = &[
         |m| m.p.repeat,
     )
     .parameter_boolean(|m, v| m.p.repeat = v),
-    param!("Kp", "N.s", "Speed PID proportional gain (N m per m/s)", kp).min(0.0),
-    param!("Ki", "N", "Speed PID integral gain (N m per m)", ki).min(0.0),
+    // The upper bounds keep the PID's products and the brake torque finite (issue 19: a
+    // brake_gain of f64::MAX made T_brake infinite); no controller of a car comes near.
+    param!("Kp", "N.s", "Speed PID proportional gain (N m per m/s)", kp)
+        .min(0.0)
+        .max(1e6),
+    param!("Ki", "N", "Speed PID integral gain (N m per m)", ki)
+        .min(0.0)
+        .max(1e6),
     param!(
         "Kd",
         "N.s2",
         "Speed PID derivative gain (N m per m/s^2)",
         kd
     )
-    .min(0.0),
+    .min(0.0)
+    .max(1e6),
     param!("T_f", "s", "Time constant of the derivative filter", t_f).above(0.0),
-    param!("T_max", "N.m", "Drive torque limit per motor", t_max).above(0.0),
+    // At most what the motor drive's T_ref input accepts.
+    param!("T_max", "N.m", "Drive torque limit per motor", t_max)
+        .above(0.0)
+        .max(1e5),
     param!(
         "T_gen_max",
         "N.m",
         "Regeneration torque limit per motor",
         t_gen_max
     )
-    .above(0.0),
+    .above(0.0)
+    .max(1e5),
     param!(
         "soc_regen",
         "1",
@@ -272,7 +285,8 @@ const VARIABLES: &[V] = &[
         "Wheel brake torque per N m of negative request (paths x G)",
         brake_gain
     )
-    .min(0.0),
+    .min(0.0)
+    .max(1e3),
     param!(
         "break_off.tolerance",
         "m/s",

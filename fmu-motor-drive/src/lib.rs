@@ -24,6 +24,8 @@ pub struct MotorDrive {
     s: State,
     /// Propagators for the current (params, inputs, step); a pure function of those, not state.
     cache: StepCache,
+    /// Recomputed from the rest before every read, so not part of a serialized state.
+    #[serde(skip)]
     y: Outputs,
     /// `w_rotor.extrapolate`: use the speed predicted at each step's midpoint.
     extrapolate: bool,
@@ -96,23 +98,26 @@ const VARIABLES: &[V] = &[
         .display("mOhm"),
     V::integer("pole_pairs", "Pole pairs N", |m| m.p.pole_pairs)
         .parameter_integer(|m, v| m.p.pole_pairs = v)
-        .range(1, None),
-    param!("psi_f", "Wb", "Magnet flux linkage (1 / (N K_v))", psi_f).above(0.0),
-    param!("L", "H", "d- and q-axis inductance (non-salient)", inductance).above(0.0).display("uH"),
-    param!("R_s", "Ohm", "Stator phase resistance", r_s).above(0.0).display("mOhm"),
-    param!("B_m", "N.m.s/rad", "Viscous friction coefficient", b_m).min(0.0),
-    param!("kp", "Ohm", "Current PI proportional gain (V/A)", kp).min(0.0),
-    param!("ki", "Ohm/s", "Current PI integral gain (V/(A s))", ki).min(0.0),
-    param!("R_on", "Ohm", "On-state resistance of a conducting switch", r_on).min(0.0).display("mOhm"),
-    param!("P_sw", "W", "Switching loss while the inverter modulates", p_sw).min(0.0),
-    param!("sw.V_rated", "V", "Switching loss scaling voltage (0: constant P_sw)", sw_v_rated).min(0.0),
-    param!("sw.I_rated", "A", "Switching loss scaling current (0: constant P_sw)", sw_i_rated).min(0.0),
+        // The upper bounds below keep every product of parameters and inputs (1.5 N psi_f,
+        // B_m w_rotor, R |i|^2, L |i|^2) finite: beyond them no real drive exists, and
+        // random values there overflowed the outputs to NaN and infinity (issue 19).
+        .range(1, Some(100)),
+    param!("psi_f", "Wb", "Magnet flux linkage (1 / (N K_v))", psi_f).min(1e-4).max(10.0),
+    param!("L", "H", "d- and q-axis inductance (non-salient)", inductance).above(0.0).max(1.0).display("uH"),
+    param!("R_s", "Ohm", "Stator phase resistance", r_s).above(0.0).max(100.0).display("mOhm"),
+    param!("B_m", "N.m.s/rad", "Viscous friction coefficient", b_m).min(0.0).max(100.0),
+    param!("kp", "Ohm", "Current PI proportional gain (V/A)", kp).min(0.0).max(1e4),
+    param!("ki", "Ohm/s", "Current PI integral gain (V/(A s))", ki).min(0.0).max(1e7),
+    param!("R_on", "Ohm", "On-state resistance of a conducting switch", r_on).min(0.0).max(100.0).display("mOhm"),
+    param!("P_sw", "W", "Switching loss while the inverter modulates", p_sw).min(0.0).max(1e6),
+    param!("sw.V_rated", "V", "Switching loss scaling voltage (0: constant P_sw)", sw_v_rated).min(0.0).max(1e5),
+    param!("sw.I_rated", "A", "Switching loss scaling current (0: constant P_sw)", sw_i_rated).min(0.0).max(1e5),
     param!("sw.I_threshold", "A", "Current amplitude above which an idle inverter counts as modulating", sw_i_threshold)
         .min(0.0),
-    param!("cable.length", "m", "Motor cable length per phase", cable_length).min(0.0),
+    param!("cable.length", "m", "Motor cable length per phase", cable_length).min(0.0).max(1e3),
     param!("cable.area", "m2", "Motor cable cross-section", cable_area).above(0.0).display("mm2"),
-    param!("cable.resistivity", "Ohm.m", "Motor cable resistivity", cable_resistivity).min(0.0),
-    param!("T_max", "N.m", "Torque limit", t_max).above(0.0),
+    param!("cable.resistivity", "Ohm.m", "Motor cable resistivity", cable_resistivity).min(0.0).max(1.0),
+    param!("T_max", "N.m", "Torque limit", t_max).above(0.0).max(1e5),
     V::enumeration("voltage_limit", "VoltageLimit", VOLTAGE_LIMITS, "Voltage limit of the current controller", |m| {
         match m.p.voltage_limit {
             VoltageLimit::Seed => 1,
@@ -262,8 +267,45 @@ impl Model for MotorDrive {
         }
     }
 
+    /// Refuses outputs that overflow (the state stays finite; i_dc = P_dc / v_dc does at a
+    /// bus voltage just above 0) with the cause, rather than handing out a non-finite value.
     fn update_outputs(&mut self) -> Result<(), String> {
-        self.y = self.p.outputs(&self.s, &self.u);
+        let y = self.p.outputs(&self.s, &self.u);
+        if let Some((name, value)) = y.first_non_finite() {
+            let cause = if name == "i_dc" {
+                format!(
+                    "i_dc = P_dc / v_dc overflows: P_dc = {} W at v_dc = {} V",
+                    y.p_dc, self.u.v_dc
+                )
+            } else {
+                format!(
+                    "{name} = {value} overflows at i_d = {} A, i_q = {} A, w_rotor = {} rad/s, v_dc = {} V",
+                    self.s.i_d, self.s.i_q, self.u.w_rotor, self.u.v_dc
+                )
+            };
+            return Err(cause);
+        }
+        self.y = y;
+        Ok(())
+    }
+
+    fn validate_restored(&self, initialized: bool) -> Result<(), String> {
+        if !initialized {
+            return Ok(());
+        }
+        self.p.validate()?;
+        let s = &self.s;
+        // The switching loss is signed (sw.loss_in_regen = false counts it as a gain).
+        for (name, e) in [
+            ("E_loss_copper", s.e_loss_copper),
+            ("E_loss_friction", s.e_loss_friction),
+            ("E_loss_conduction", s.e_loss_conduction),
+            ("E_loss_cable", s.e_loss_cable),
+        ] {
+            if e < 0.0 {
+                return Err(format!("{name} = {e} J: a loss cannot be negative"));
+            }
+        }
         Ok(())
     }
 }

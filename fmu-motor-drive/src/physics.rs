@@ -161,6 +161,27 @@ pub struct State {
     pub e_loss_cable: f64,
 }
 
+impl Outputs {
+    /// The first output that is NaN or infinite, by its interface name.
+    pub fn first_non_finite(&self) -> Option<(&'static str, f64)> {
+        [
+            ("T_shaft", self.t_shaft),
+            ("T_em", self.t_em),
+            ("i_dc", self.i_dc),
+            ("P_dc", self.p_dc),
+            ("P_ac", self.p_ac),
+            ("P_loss_switching", self.p_sw),
+            ("i_d", self.i_d),
+            ("i_q", self.i_q),
+            ("v_d", self.v_d),
+            ("v_q", self.v_q),
+            ("E_magnetic", self.e_magnetic),
+        ]
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+    }
+}
+
 impl State {
     /// Energy stored in the stator inductances, 0.75 L |i|^2 (J).
     pub fn magnetic_energy(&self, params: &Params) -> f64 {
@@ -169,7 +190,7 @@ impl State {
 }
 
 /// Output values at a state (instantaneous quantities use the applied, limited voltage).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Outputs {
     /// `T_shaft` = T_em - B_m w (N m).
     pub t_shaft: f64,
@@ -304,6 +325,17 @@ impl Params {
         )?;
         check("T_max", p.t_max, p.t_max >= 0.0, ">= 0 N.m")?;
         check("solver.max_step", p.max_step, p.max_step > 0.0, "> 0 s")?;
+        // P_sw (v_dc / V_rated)(|i| / I_rated) overflowed for ratings just above 0.
+        for (name, rating, unit) in [
+            ("sw.V_rated", p.sw_v_rated, "V"),
+            ("sw.I_rated", p.sw_i_rated, "A"),
+        ] {
+            if rating > 0.0 && rating < 1.0 {
+                return Err(format!(
+                    "{name} = {rating} is out of range: must be 0 (constant P_sw) or >= 1 {unit}"
+                ));
+            }
+        }
         if (p.sw_v_rated > 0.0) != (p.sw_i_rated > 0.0) {
             return Err(format!(
                 "sw.V_rated = {} and sw.I_rated = {} are inconsistent: both must be 0 \

@@ -13,6 +13,8 @@ pub struct Vehicle {
     p: Params,
     u: Inputs,
     s: State,
+    /// Recomputed from the rest before every read, so not part of a serialized state.
+    #[serde(skip)]
     y: Outputs,
     /// The load term for the current (params, grade); a pure function of those, not state.
     #[serde(skip)]
@@ -175,14 +177,18 @@ const VARIABLES: &[V] = &[
         |m| m.p.m_eq(),
     )
     .calculated_parameter(),
+    // The bounds of the parameters keep every product in the dynamics finite: below
+    // them, random values divided the forces or torques into infinity (issue 19: a
+    // subnormal dt.eta_clutch made T_wheel = G T / eta infinite and P_wheel NaN).
     param!("m", "kg", "Vehicle mass (including driver)", m)
-        .above(0.0)
+        .min(1.0)
         .max(1e5),
+    // The axle loads divide by the wheelbase f + r.
     param!("f", "m", "Centre of gravity to front axle", f)
-        .above(0.0)
+        .min(0.01)
         .max(20.0),
     param!("r", "m", "Centre of gravity to rear axle", r)
-        .above(0.0)
+        .min(0.01)
         .max(20.0),
     param!("h", "m", "Centre of gravity height", h)
         .min(0.0)
@@ -196,25 +202,37 @@ const VARIABLES: &[V] = &[
     .min(1e4)
     .max(1e7)
     .display("bar"),
-    param!("rr.a", "1", "SAE J2452 coefficient a", rr_a).min(0.0),
-    param!("rr.b", "1", "SAE J2452 coefficient b (per km/h)", rr_b).min(0.0),
-    param!("rr.c", "1", "SAE J2452 coefficient c (per (km/h)^2)", rr_c).min(0.0),
+    param!("rr.a", "1", "SAE J2452 coefficient a", rr_a)
+        .min(0.0)
+        .max(10.0),
+    param!("rr.b", "1", "SAE J2452 coefficient b (per km/h)", rr_b)
+        .min(0.0)
+        .max(10.0),
+    param!("rr.c", "1", "SAE J2452 coefficient c (per (km/h)^2)", rr_c)
+        .min(0.0)
+        .max(10.0),
     param!(
         "rr.alpha",
         "1",
         "SAE J2452 pressure exponent alpha",
         rr_alpha
-    ),
-    param!("rr.beta", "1", "SAE J2452 load exponent beta", rr_beta).above(0.0),
+    )
+    // P^alpha and F_z^beta overflow beyond a few units (SAE J2452 fits: about -0.4, 0.9).
+    .min(-2.0)
+    .max(2.0),
+    param!("rr.beta", "1", "SAE J2452 load exponent beta", rr_beta)
+        .above(0.0)
+        .max(2.0),
     param!(
         "rr.v_blend",
         "m/s",
         "Speed band over which rolling resistance blends in from standstill",
         rr_v_blend
     )
-    .above(0.0),
+    .min(1e-3)
+    .max(100.0),
     param!("R_wheel", "m", "Effective wheel radius", r_wheel)
-        .above(0.0)
+        .min(0.01)
         .max(2.0),
     param!("rho_air", "kg/m3", "Air density", rho_air)
         .min(0.0)
@@ -243,19 +261,24 @@ const VARIABLES: &[V] = &[
     })
     .parameter_integer(|m, v| m.p.n_paths = v)
     .range(1, Some(2)),
-    param!("dt.G_gearbox", "1", "Gearbox ratio", g_gearbox).above(0.0),
-    param!("dt.G_diff", "1", "Differential ratio", g_diff).above(0.0),
-    param!("dt.eta_clutch", "1", "Clutch efficiency", eta_clutch)
+    param!("dt.G_gearbox", "1", "Gearbox ratio", g_gearbox)
         .above(0.0)
+        .max(100.0),
+    param!("dt.G_diff", "1", "Differential ratio", g_diff)
+        .above(0.0)
+        .max(100.0),
+    // Regeneration divides by the efficiencies.
+    param!("dt.eta_clutch", "1", "Clutch efficiency", eta_clutch)
+        .min(0.01)
         .max(1.0),
     param!("dt.eta_gearbox", "1", "Gearbox efficiency", eta_gearbox)
-        .above(0.0)
+        .min(0.01)
         .max(1.0),
     param!("dt.eta_diff", "1", "Differential efficiency", eta_diff)
-        .above(0.0)
+        .min(0.01)
         .max(1.0),
     param!("dt.eta_axle", "1", "Axle shaft efficiency", eta_axle)
-        .above(0.0)
+        .min(0.01)
         .max(1.0),
     param!(
         "dt.J_gearbox",
@@ -263,29 +286,35 @@ const VARIABLES: &[V] = &[
         "Gearbox inertia (input side, turns at motor speed)",
         j_gearbox
     )
-    .min(0.0),
+    .min(0.0)
+    .max(1e3),
     param!(
         "dt.J_diff",
         "kg.m2",
         "Differential inertia (input side, turns G_diff times the wheel)",
         j_diff
     )
-    .min(0.0),
-    param!("dt.J_axle", "kg.m2", "Axle shaft inertia", j_axle).min(0.0),
+    .min(0.0)
+    .max(1e3),
+    param!("dt.J_axle", "kg.m2", "Axle shaft inertia", j_axle)
+        .min(0.0)
+        .max(1e3),
     param!(
         "dt.J_wheel",
         "kg.m2",
         "Inertia of the wheels this path drives",
         j_wheel
     )
-    .min(0.0),
+    .min(0.0)
+    .max(1e3),
     param!(
         "dt.J_rotor",
         "kg.m2",
         "Rotor inertia of the motor on this path (turns G times the wheel)",
         j_rotor
     )
-    .min(0.0),
+    .min(0.0)
+    .max(1e3),
     param!(
         "solver.max_step",
         "s",
@@ -376,6 +405,25 @@ impl Model for Vehicle {
 
     fn update_derived_outputs(&mut self) -> Result<(), String> {
         self.y = self.p.outputs_cached(&mut self.loads, &self.s, &self.u)?;
+        Ok(())
+    }
+
+    fn validate_restored(&self, initialized: bool) -> Result<(), String> {
+        if !initialized {
+            return Ok(());
+        }
+        self.p.validate()?;
+        let s = &self.s;
+        // The car never rolls backwards, and the drivetrain loses energy in both directions.
+        for (name, value, unit) in [
+            ("v", s.v, "m/s"),
+            ("s", s.s, "m"),
+            ("E_drivetrain", s.e_drivetrain, "J"),
+        ] {
+            if value < 0.0 {
+                return Err(format!("{name} = {value} {unit} cannot be negative"));
+            }
+        }
         Ok(())
     }
 }
