@@ -17,6 +17,10 @@ export FMI_SIM="$root/.tools/bin/fmi-sim" EVSIM_REQUIRE_FMISIM=1
 cargo run --release --quiet -p evsim -- package --out dist
 export EVSIM_DIST="$root/dist"
 cargo test --release --workspace
+# The fuzzer for a fixed number of sequences, well beyond its test's 500: 131,072 per FMU of
+# seed 20261217 pass sequences 127,261 and 130,214, where a longer run found a parameter that
+# read back wrong (issue 19). About 2.5 minutes on two free cores (one used).
+cargo run --release --quiet -p evsim --bin evsim-fuzz -- --sequences 131072 --seed 20261217
 .venv/bin/python -m pytest tests -q
 MEMCHECK_NO_PACKAGE=1 tools/memcheck.sh
 tools/bench.sh --quick

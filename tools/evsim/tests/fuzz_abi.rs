@@ -9,7 +9,9 @@
 //! The engine is the long-run fuzzer's (src/bin/evsim-fuzz.rs, included as a module): a failure
 //! prints the sequence number, which that binary replays call by call:
 //!     cargo run --release -p evsim --bin evsim-fuzz -- --fmu ID --replay N --seed S
-//! EVSIM_FUZZ_SEQUENCES (per FMU, default 500) and EVSIM_FUZZ_SEED change the run.
+//! EVSIM_FUZZ_SEQUENCES (per FMU, default 500) and EVSIM_FUZZ_SEED change the run. Every
+//! sequence that ever failed is listed in fuzz_failures.txt and replayed here; tools/test.sh
+//! also runs the long-run binary for a fixed number of sequences (see there).
 
 mod common;
 
@@ -137,6 +139,52 @@ fn fuzz_the_c_abi_of_every_fmu() {
             "only {count} x {call}: the fuzzer stays too shallow"
         );
     }
+}
+
+/// Every sequence that ever failed (tests/fuzz_failures.txt: seed, FMU, sequence), replayed.
+#[test]
+fn replay_every_sequence_that_ever_failed() {
+    engine::start_watchdog(Duration::from_secs(30));
+    let list = include_str!("fuzz_failures.txt");
+    let targets = targets();
+    let (foreign, _live) = foreign(&targets);
+    let mut failures = Vec::new();
+    let mut replayed = 0;
+    for line in list.lines().map(str::trim) {
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        let (Some(seed), Some(id), Some(seq)) = (
+            fields.first().and_then(|s| s.parse::<u64>().ok()),
+            fields.get(1),
+            fields.get(2).and_then(|s| s.parse::<u64>().ok()),
+        ) else {
+            panic!("fuzz_failures.txt: not 'seed FMU sequence ...': {line}");
+        };
+        let i = FMU_IDS
+            .iter()
+            .position(|f| f == id)
+            .unwrap_or_else(|| panic!("fuzz_failures.txt: unknown FMU {id}"));
+        let mut stats = Stats::default();
+        failures.extend(fuzz(
+            &targets[i],
+            i,
+            &foreign[i],
+            seed,
+            seq..seq + 1,
+            &mut stats,
+        ));
+        replayed += 1;
+    }
+    println!("replayed {replayed} sequences that once failed");
+    assert!(replayed > 0);
+    assert!(
+        failures.is_empty(),
+        "{} replayed sequence(s) fail again:\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
 }
 
 /// Two threads fuzz each library at once (distinct instances; the runtime has no global state).

@@ -119,8 +119,9 @@ pub enum Val {
 impl Val {
     fn same(&self, other: &Val) -> bool {
         match (self, other) {
-            // == so that -0.0 equals 0.0; NaN is never stored.
-            (Val::R(a), Val::R(b)) => a == b,
+            // Bit for bit: a master compares what it set with what it reads (NaN is never
+            // stored, and -0.0 set must read back as -0.0).
+            (Val::R(a), Val::R(b)) => a.to_bits() == b.to_bits(),
             (a, b) => a == b,
         }
     }
@@ -832,6 +833,14 @@ impl<'a> Seq<'a> {
         }
     }
 
+    /// Whether the last call was refused by the runtime's non-finite check (its message,
+    /// tools/fmi-export/src/instance.rs `refuse_non_finite`).
+    fn refused_non_finite(&self) -> bool {
+        self.trace
+            .last()
+            .is_some_and(|l| l.contains("not a finite number, refused"))
+    }
+
     /// Inputs and parameters all at their start values (and a sane time axis): every call that
     /// the state machine allows must then succeed.
     fn strict(&self, k: usize) -> bool {
@@ -1288,6 +1297,11 @@ impl<'a> Seq<'a> {
         if got == FATAL {
             self.insts[k].s.phase = P::Fatal;
         }
+        if got == ERROR && base == Base::Real && self.refused_non_finite() {
+            // The model let a non-finite output through to the runtime's last check: a
+            // cause not refused up front (counted; the read itself was correct).
+            self.note("a non-finite output refused by the runtime's check (fmi2GetReal Error)");
+        }
         if got != OK || !self.insts[k].known() || n == 0 {
             return;
         }
@@ -1323,16 +1337,19 @@ impl<'a> Seq<'a> {
                     ));
                 }
             }
+            // A master propagates a NaN into every other FMU: an FMU must refuse the read
+            // (fmi2Error) rather than hand out a non-finite number, in any state.
             if let Val::R(x) = got_val {
                 if !x.is_finite() {
-                    if strict && x.is_nan() {
-                        self.fail(format!(
-                            "{name} of {} (vr {vr}) is {x} with every input and parameter at its start value",
-                            var.name
-                        ));
-                    }
-                    let note = format!("{} read as {x} (after random inputs/parameters)", var.name);
-                    self.note(&note);
+                    let after = if strict {
+                        "with every input and parameter at its start value"
+                    } else {
+                        "after random inputs/parameters"
+                    };
+                    self.fail(format!(
+                        "{name} of {} (vr {vr}) returned OK with the non-finite value {x} ({after})",
+                        var.name
+                    ));
                 }
             }
         }
@@ -2996,7 +3013,9 @@ fn cli() -> Result<usize, String> {
         max_substeps,
         echo: replay.is_some(),
     };
-    let mut failures: BTreeMap<String, (usize, String)> = BTreeMap::new();
+    // By kind (the first line without its digits): count, first text, and the
+    // (FMU, sequence) of the first few, for the replay list.
+    let mut failures: BTreeMap<String, (usize, String, Vec<(String, u64)>)> = BTreeMap::new();
     let mut total = Stats::default();
     let started = Instant::now();
 
@@ -3049,8 +3068,11 @@ fn cli() -> Result<usize, String> {
                     .chars()
                     .filter(|c| !c.is_ascii_digit())
                     .collect();
-                let e = failures.entry(kind).or_insert((0, text));
+                let e = failures.entry(kind).or_insert((0, text, Vec::new()));
                 e.0 += 1;
+                if e.2.len() < 20 {
+                    e.2.push((id.to_string(), seq));
+                }
                 stats.sequences += 1;
             }
             total.merge(&stats);
@@ -3106,8 +3128,9 @@ fn cli() -> Result<usize, String> {
         println!("  no failures");
     } else {
         println!("  {} kinds of failure:", failures.len());
-        for (n, text) in failures.values() {
-            println!("  --- {n} x ---\n{text}");
+        for (n, text, seqs) in failures.values() {
+            let list: Vec<String> = seqs.iter().map(|(id, q)| format!("{id} {q}")).collect();
+            println!("  --- {n} x (first: {}) ---\n{text}", list.join(", "));
         }
     }
     Ok(failures.values().map(|v| v.0).sum())
