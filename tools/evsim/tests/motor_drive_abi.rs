@@ -227,11 +227,11 @@ fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
         );
         expect_error(
             inst.set_integer(&vr("pole_pairs"), &[0]),
-            &["pole_pairs = 0", "out of range", ">= 1"],
+            &["pole_pairs = 0", "out of range", "between 1 and 100"],
         );
         expect_error(
             inst.set_real(&vr("psi_f"), &[-1.0]),
-            &["psi_f = -1", "out of range", "> 0"],
+            &["psi_f = -1", "out of range", ">= 0.0001"],
         );
         expect_error(
             inst.set_real(&vr("cable.length"), &[-1.0]),

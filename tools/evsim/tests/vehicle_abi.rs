@@ -219,7 +219,7 @@ fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
     for phase in ["instantiated", "initialization mode"] {
         let m = expect_error(
             inst.set_real(&vr("m"), &[0.0]),
-            &["m = 0", "out of range", "> 0"],
+            &["m = 0", "out of range", ">= 1 kg"],
         );
         assert!(m.contains("fmi2SetReal"), "{m}");
         expect_error(
@@ -228,7 +228,7 @@ fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
         );
         expect_error(
             inst.set_real(&vr("dt.eta_axle"), &[0.0]),
-            &["dt.eta_axle = 0", "out of range", "> 0"],
+            &["dt.eta_axle = 0", "out of range", ">= 0.01"],
         );
         expect_error(
             inst.set_integer(&vr("n_paths"), &[3]),
@@ -240,7 +240,7 @@ fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
         );
         expect_error(
             inst.set_real(&vr("R_wheel"), &[-1.0]),
-            &["R_wheel = -1", "out of range", "> 0"],
+            &["R_wheel = -1", "out of range", ">= 0.01 m"],
         );
         expect_error(
             inst.set_real(&vr("dt.J_wheel"), &[-1.0]),

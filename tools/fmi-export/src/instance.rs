@@ -1118,8 +1118,9 @@ fn validate_restored<M: Model>(s: &Snapshot<M>) -> Result<(), String> {
             s.phase.describe()
         ));
     }
-    for var in M::variables() {
-        let settable = var.is_settable();
+    // Parameters and inputs only: outputs are recomputed after a restore, and a calculated
+    // parameter (rho L / A) may overflow before initialization checks the parameters together.
+    for var in M::variables().iter().filter(|v| v.is_settable()) {
         match &var.access {
             Access::Real {
                 get,
@@ -1128,17 +1129,12 @@ fn validate_restored<M: Model>(s: &Snapshot<M>) -> Result<(), String> {
                 unit,
                 ..
             } => {
-                let v = get(&s.model);
-                if settable {
-                    check_real_range(var.name, v, *min, *max, unit).or_else(refuse)?;
-                } else if !v.is_finite() {
-                    return refuse(format!("{} = {v} is not a finite number", var.name));
-                }
+                check_real_range(var.name, get(&s.model), *min, *max, unit).or_else(refuse)?;
             }
-            Access::Integer { get, min, max, .. } if settable => {
+            Access::Integer { get, min, max, .. } => {
                 check_integer_range(var.name, get(&s.model), *min, *max).or_else(refuse)?;
             }
-            Access::Enumeration { get, items, .. } if settable => {
+            Access::Enumeration { get, items, .. } => {
                 let v = get(&s.model);
                 if v < 1 || v as usize > items.len() {
                     return refuse(format!("{} = {v} is not an item", var.name));
