@@ -2947,6 +2947,10 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// Failures by kind (the first line without its digits): count, first text, and the
+/// (FMU, sequence) of the first few, for tests/fuzz_failures.txt.
+type Failures = BTreeMap<String, (usize, String, Vec<(String, u64)>)>;
+
 /// Returns the number of failures found.
 fn cli() -> Result<usize, String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -3013,9 +3017,7 @@ fn cli() -> Result<usize, String> {
         max_substeps,
         echo: replay.is_some(),
     };
-    // By kind (the first line without its digits): count, first text, and the
-    // (FMU, sequence) of the first few, for the replay list.
-    let mut failures: BTreeMap<String, (usize, String, Vec<(String, u64)>)> = BTreeMap::new();
+    let mut failures = Failures::new();
     let mut total = Stats::default();
     let started = Instant::now();
 
