@@ -19,7 +19,8 @@ export EVSIM_DIST="$root/dist"
 cargo test --release --workspace
 # The fuzzer for a fixed number of sequences, well beyond its test's 500: 131,072 per FMU of
 # seed 20261217 pass sequences 127,261 and 130,214, where a longer run found a parameter that
-# read back wrong (issue 19). About 2.5 minutes on two free cores (one used).
+# read back wrong (issue 19). One core for about 5 minutes (Battery's 131,072 took 91 s on the
+# shared 2-core machine); the whole suite stays far inside CI's 90.
 cargo run --release --quiet -p evsim --bin evsim-fuzz -- --sequences 131072 --seed 20261217
 .venv/bin/python -m pytest tests -q
 MEMCHECK_NO_PACKAGE=1 tools/memcheck.sh

@@ -164,6 +164,23 @@ pub struct State {
 impl Outputs {
     /// The first output that is NaN or infinite, by its interface name.
     pub fn first_non_finite(&self) -> Option<(&'static str, f64)> {
+        // Once per output update, so branch-free first: 0 * (the sum) is 0 when every output
+        // is finite and the sum did not overflow; anything else takes the search below.
+        let zero = 0.0
+            * (self.t_shaft
+                + self.t_em
+                + self.i_dc
+                + self.p_dc
+                + self.p_ac
+                + self.p_sw
+                + self.i_d
+                + self.i_q
+                + self.v_d
+                + self.v_q
+                + self.e_magnetic);
+        if zero == 0.0 {
+            return None;
+        }
         [
             ("T_shaft", self.t_shaft),
             ("T_em", self.t_em),

@@ -617,7 +617,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
-        if self.get_fast(vrs, out, |i, vr| i.booleans.get(vr).copied()) {
+        if self.get_fast(vrs, out, |i, vr| i.booleans.get(vr).copied(), |_| true) {
             return Status::Ok;
         }
         self.get_values(
@@ -706,12 +706,14 @@ impl<M: Model> Instance<M> {
 
     /// The per-step read (after initialization, every reference known, no output update
     /// failing): straight from the slots that `slot` finds by value reference. Returns false,
-    /// having changed nothing a retry would see, when the general path must decide and report.
+    /// having changed nothing a retry would see, when the general path must decide and report
+    /// (also for a value `accept` refuses).
     fn get_fast<T>(
         &mut self,
         vrs: &[u32],
         out: &mut [T],
         slot: impl Fn(&Self, usize) -> Option<Read<M, T>>,
+        accept: impl Fn(&T) -> bool,
     ) -> bool {
         if !matches!(
             self.s.phase,
@@ -735,15 +737,22 @@ impl<M: Model> Instance<M> {
                 self.derived_stale = false;
             }
             *value = (read.get)(&self.s.model);
+            if !accept(value) {
+                return false;
+            }
         }
         true
     }
 
-    /// The per-step Real read: as `get_fast`, and any non-finite value sends the call to the
+    /// The per-step Real read: as `get_fast`, and a non-finite value sends the call to the
     /// general path, which refuses it by name.
     fn get_real_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
-        self.get_fast(vrs, out, |i, vr| i.reals.get(vr).map(|r| r.read))
-            && out.iter().take(vrs.len()).all(|v| v.is_finite())
+        self.get_fast(
+            vrs,
+            out,
+            |i, vr| i.reals.get(vr).map(|r| r.read),
+            |v| v.is_finite(),
+        )
     }
 
     /// The per-step set (inputs only, every value in range): straight into the slots, all
