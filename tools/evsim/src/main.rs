@@ -5,8 +5,10 @@ use std::process::ExitCode;
 
 const USAGE: &str = "\
 usage:
-  evsim package --out DIR [--no-build]
-      build the FMU crates (release) and write DIR/<Model>.fmu for each FMU and DIR/Mamba.ssp
+  evsim package --out DIR [--no-build] [--platforms linux64,win64]
+      build the FMU crates (release) and write DIR/<Model>.fmu for each FMU and DIR/Mamba.ssp,
+      with binaries for each platform (default: $EVSIM_PLATFORMS, else linux64,win64;
+      linux64 alone skips the Windows cross build)
   evsim range --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] --out OUT
               [--step S] [--max-time S] [--set instance.parameter=value ...]
       co-simulate the system until the driver finishes (or --max-time s of simulated time);
@@ -33,14 +35,23 @@ fn run(args: &[String]) -> Result<(), String> {
         Some("package") => {
             let rest = &args[1..];
             for a in rest.iter().filter(|a| a.starts_with("--")) {
-                if !matches!(a.as_str(), "--out" | "--no-build") {
+                if !matches!(a.as_str(), "--out" | "--no-build" | "--platforms") {
                     return Err(format!("package: unknown option {a}\n{USAGE}"));
                 }
             }
             let out = value_of(rest, "--out")?
                 .ok_or_else(|| format!("package: --out DIR is required\n{USAGE}"))?;
             let build = !rest.iter().any(|a| a == "--no-build");
-            for path in evsim::package::package(&PathBuf::from(out), build)? {
+            let platforms = match value_of(rest, "--platforms")? {
+                Some(list) => list,
+                None => std::env::var("EVSIM_PLATFORMS").unwrap_or_default(),
+            };
+            let platforms = if platforms.trim().is_empty() {
+                evsim::package::Platform::ALL.to_vec()
+            } else {
+                evsim::package::Platform::parse_list(&platforms)?
+            };
+            for path in evsim::package::package(&PathBuf::from(out), build, &platforms)? {
                 let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
                 println!("wrote {} ({} bytes)", path.display(), size);
             }

@@ -1,12 +1,56 @@
-//! `evsim package`: builds the FMU crates in release mode and writes one .fmu per FMU.
-//! Archives are byte-identical for identical inputs: entries sorted, fixed timestamps and
-//! permissions.
+//! `evsim package`: builds the FMU crates in release mode and writes one .fmu per FMU, with
+//! a binary for each platform: linux64 (.so, the host build) and win64 (.dll, cross-built by
+//! tools/win64-cargo.sh). The modelDescription.xml and documentation come from the Linux
+//! library (a DLL cannot be loaded here); both are generated from the same variable table,
+//! and the Wine tests check that the DLL writes the same XML. Archives are byte-identical for
+//! identical inputs: entries sorted, fixed timestamps and permissions.
 
 use crate::fmu::Library;
 use crate::md;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// A platform an FMU carries a binary for (an FMI 2.0 `binaries/` folder name).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Platform {
+    Linux64,
+    Win64,
+}
+
+impl Platform {
+    /// What `evsim package` writes by default.
+    pub const ALL: &'static [Platform] = &[Platform::Linux64, Platform::Win64];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "linux64",
+            Platform::Win64 => "win64",
+        }
+    }
+
+    /// A comma-separated list such as `linux64,win64`. linux64 must be in it: the
+    /// modelDescription.xml is read from the Linux library.
+    pub fn parse_list(list: &str) -> Result<Vec<Platform>, String> {
+        let mut platforms = Vec::new();
+        for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            let platform = Platform::ALL
+                .iter()
+                .copied()
+                .find(|p| p.name() == name)
+                .ok_or_else(|| format!("unknown platform '{name}' (known: linux64, win64)"))?;
+            if !platforms.contains(&platform) {
+                platforms.push(platform);
+            }
+        }
+        if !platforms.contains(&Platform::Linux64) {
+            return Err(format!(
+                "platforms '{list}': linux64 is always packaged (the modelDescription.xml comes from the Linux build)"
+            ));
+        }
+        Ok(platforms)
+    }
+}
 
 /// An FMU crate of the workspace.
 pub struct FmuCrate {
@@ -15,8 +59,25 @@ pub struct FmuCrate {
 }
 
 impl FmuCrate {
-    pub fn library_file(&self) -> String {
-        format!("lib{}.so", self.package.replace('-', "_"))
+    /// The library cargo builds, in the platform's release directory.
+    pub fn built_library(&self, platform: Platform) -> PathBuf {
+        let stem = self.package.replace('-', "_");
+        match platform {
+            Platform::Linux64 => target_dir().join("release").join(format!("lib{stem}.so")),
+            Platform::Win64 => win64_release_dir().join(format!("{stem}.dll")),
+        }
+    }
+    /// Its path in the archive.
+    pub fn archive_binary(&self, platform: Platform) -> String {
+        let extension = match platform {
+            Platform::Linux64 => "so",
+            Platform::Win64 => "dll",
+        };
+        format!(
+            "binaries/{}/{}.{extension}",
+            platform.name(),
+            self.model_identifier
+        )
     }
     pub fn source_dir(&self) -> PathBuf {
         workspace_root().join(self.package)
@@ -55,47 +116,63 @@ pub fn target_dir() -> PathBuf {
         .unwrap_or_else(|| workspace_root().join("target"))
 }
 
-/// Builds the FMU crates (release) with the cargo that built us.
-pub fn build_release() -> Result<(), String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root())
-        .args(["build", "--release", "--quiet"]);
-    for f in FMUS {
-        cmd.args(["-p", f.package]);
-    }
-    let status = cmd.status().map_err(|e| format!("cannot run cargo: {e}"))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "cargo build --release of the FMU crates failed ({status})"
-        ))
-    }
+/// Where tools/win64-cargo.sh puts the release DLLs (a target directory of its own).
+pub fn win64_release_dir() -> PathBuf {
+    workspace_root().join("target/win64/x86_64-pc-windows-gnu/release")
 }
 
-/// The files of one FMU archive, by archive path.
-pub fn fmu_entries(f: &FmuCrate, library: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
-    let xml = Library::packaging_text(library, "evsim_model_description")?;
+/// Builds the FMU crates (release) for each platform: Linux with the cargo that built us,
+/// win64 with tools/win64-cargo.sh (Debian's Rust and mingw-w64, see there).
+pub fn build_release(platforms: &[Platform]) -> Result<(), String> {
+    for &platform in platforms {
+        let mut cmd = match platform {
+            Platform::Linux64 => {
+                Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            }
+            Platform::Win64 => Command::new(workspace_root().join("tools/win64-cargo.sh")),
+        };
+        cmd.current_dir(workspace_root())
+            .args(["build", "--release", "--quiet"]);
+        for f in FMUS {
+            cmd.args(["-p", f.package]);
+        }
+        let status = cmd
+            .status()
+            .map_err(|e| format!("cannot run cargo for {}: {e}", platform.name()))?;
+        if !status.success() {
+            return Err(format!(
+                "cargo build --release of the FMU crates for {} failed ({status})",
+                platform.name()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The files of one FMU archive, by archive path: the modelDescription.xml and
+/// documentation from the Linux library, and the library of every platform.
+pub fn fmu_entries(f: &FmuCrate, platforms: &[Platform]) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let linux = f.built_library(Platform::Linux64);
+    let xml = Library::packaging_text(&linux, "evsim_model_description")?;
     let parsed = md::parse(&xml)?;
     if parsed.model_identifier != f.model_identifier {
         return Err(format!(
             "{}: modelIdentifier is {}, expected {}",
-            library.display(),
+            linux.display(),
             parsed.model_identifier,
             f.model_identifier
         ));
     }
-    let html = Library::packaging_text(library, "evsim_documentation")?;
-    let binary = std::fs::read(library).map_err(|e| format!("{}: {e}", library.display()))?;
+    let html = Library::packaging_text(&linux, "evsim_documentation")?;
     let mut entries = vec![
         ("modelDescription.xml".to_string(), xml.into_bytes()),
-        (
-            format!("binaries/linux64/{}.so", f.model_identifier),
-            binary,
-        ),
         ("documentation/index.html".to_string(), html.into_bytes()),
     ];
+    for &platform in platforms {
+        let library = f.built_library(platform);
+        let binary = std::fs::read(&library).map_err(|e| format!("{}: {e}", library.display()))?;
+        entries.push((f.archive_binary(platform), binary));
+    }
     let resources = f.source_dir().join("resources");
     if resources.is_dir() {
         collect_files(&resources, "resources", &mut entries)?;
@@ -144,17 +221,19 @@ pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), Strin
     Ok(())
 }
 
-/// Packages every FMU into `out`; returns the paths written.
-pub fn package(out: &Path, build: bool) -> Result<Vec<PathBuf>, String> {
+/// Packages every FMU into `out` with a binary for each of `platforms` (linux64 among
+/// them); returns the paths written.
+pub fn package(out: &Path, build: bool, platforms: &[Platform]) -> Result<Vec<PathBuf>, String> {
+    if !platforms.contains(&Platform::Linux64) {
+        return Err("linux64 is always packaged (the modelDescription.xml comes from it)".into());
+    }
     if build {
-        build_release()?;
+        build_release(platforms)?;
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let release = target_dir().join("release");
     let mut written = Vec::new();
     for f in FMUS {
-        let library = release.join(f.library_file());
-        let entries = fmu_entries(f, &library)?;
+        let entries = fmu_entries(f, platforms)?;
         let path = out.join(format!("{}.fmu", f.model_identifier));
         write_zip(&path, &entries)?;
         written.push(path);

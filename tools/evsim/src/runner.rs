@@ -283,9 +283,7 @@ impl System {
                     |e| format!("component {name}: {source} has no modelDescription.xml: {e}"),
                 )?;
                 let md = crate::md::parse(&xml).map_err(|e| format!("component {name}: {e}"))?;
-                let binary = unpacked
-                    .join("binaries/linux64")
-                    .join(format!("{}.so", md.model_identifier));
+                let binary = fmu::binary_path(&unpacked, &md.model_identifier);
                 let lib = Library::load(&binary).map_err(|e| format!("component {name}: {e}"))?;
                 let resources = fmu::file_uri(&unpacked.join("resources"));
                 libraries.insert(source.clone(), (lib, Arc::new(md), resources));

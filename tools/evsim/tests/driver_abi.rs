@@ -218,6 +218,65 @@ fn life_cycle_wltc_from_the_packaged_resources() {
     );
 }
 
+/// Every spelling of the resource location that importers send reaches the trace: the URI
+/// as evsim writes it (`file:///C:/...` on Windows), with `localhost`, with one slash, with
+/// the space unencoded, with the drive colon percent-encoded (`C%3A`), and the plain path.
+/// The directory has a space and a percent sign in its name, so decoding is exercised too.
+#[test]
+fn resource_location_spellings_all_reach_the_packaged_trace() {
+    let f = driver();
+    let dir = scratch_dir("spellings").join("my fmu 100%");
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = "wltc_class3b.csv";
+    std::fs::copy(f.dir.join("resources").join(trace), dir.join(trace)).unwrap();
+
+    let uri = fmu::file_uri(&dir);
+    let path = uri
+        .strip_prefix("file:///")
+        .unwrap_or_else(|| panic!("{uri}: not file:///"));
+    assert!(uri.contains("my%20fmu%20100%25"), "{uri}");
+    if cfg!(windows) {
+        // The drive goes into the URI path, as Windows importers write it.
+        assert_eq!(&path[1..2], ":", "{uri}");
+    }
+    let mut spellings = vec![
+        uri.clone(),
+        format!("file://localhost/{path}"),
+        format!("FILE://LocalHost/{path}"),
+        format!("file:/{path}"),
+        uri.replace("%20", " "),
+        // The plain absolute path (with its drive on Windows).
+        std::path::absolute(&dir)
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string(),
+    ];
+    if cfg!(windows) {
+        spellings.push(format!("file:///{}%3A{}", &path[..1], &path[2..]));
+        spellings.push(format!("file:///{}%3a{}", &path[..1], &path[2..]));
+    }
+    for location in &spellings {
+        let inst =
+            Instance::instantiate(&f.lib, "spelling", &f.md.guid, Some(location), false, false)
+                .unwrap_or_else(|e| panic!("{location}: {e}"));
+        inst.setup_experiment(0.0, None).unwrap();
+        f.set(&inst, "procedure", Value::Integer(WLTC));
+        inst.enter_initialization_mode().unwrap();
+        let status = inst
+            .exit_initialization_mode()
+            .unwrap_or_else(|e| panic!("resource location {location}: {e}"));
+        assert_status(status, OK, location);
+        // 20 s in: the trace's 27.5 km/h, so the file read is the one copied.
+        run_follower(&inst, 0, 0.1, 200);
+        assert!(
+            close(f.real(&inst, "v_ref"), 27.5 / 3.6, 1e-12, 0.0),
+            "{location}: v_ref(20 s) = {}",
+            f.real(&inst, "v_ref")
+        );
+    }
+}
+
 /// No resource location: initialization fails and the message says why; a location without
 /// the trace names the file.
 #[test]

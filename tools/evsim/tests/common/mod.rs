@@ -1,5 +1,5 @@
 //! Helpers shared by the C-ABI tests of the packaged FMUs: find dist/<Model>.fmu (env
-//! EVSIM_DIST or <workspace>/dist), extract it, load binaries/linux64/<Model>.so, instantiate
+//! EVSIM_DIST or <workspace>/dist), extract it, load binaries/<platform>/<Model>.<so|dll>, instantiate
 //! with a capturing logger, look variables up by name in the extracted modelDescription.xml,
 //! and check what the FMU logged.
 #![allow(dead_code)]
@@ -136,11 +136,13 @@ pub fn fmu(id: &str) -> &'static Fmu {
         "{}: modelIdentifier",
         path.display()
     );
-    let so = dir.join("binaries/linux64").join(format!("{id}.so"));
+    let so = fmu::binary_path(&dir, id);
     assert!(
         so.is_file(),
-        "{}: no binaries/linux64/{id}.so",
-        path.display()
+        "{}: no binaries/{}/{id}.{}",
+        path.display(),
+        fmu::PLATFORM,
+        fmu::LIBRARY_EXTENSION
     );
     let lib = Library::load(&so).unwrap_or_else(|e| panic!("{e}"));
     let resource_uri = fmu::file_uri(&dir.join("resources"));
