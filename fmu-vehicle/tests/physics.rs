@@ -616,14 +616,134 @@ fn validate_accepts_the_mamba_and_refuses_bad_values() {
     assert_eq!(ok.validate(), Ok(()));
 }
 
+/// x^y for x > 0 in double-double arithmetic (about 1e-30 relative), rounded once: a
+/// reference that does not depend on the platform's `pow`. glibc's `pow` is within an ulp,
+/// but msvcrt's (the win64 build's C library) is off by a few ulp at these loads, which made
+/// a `powf` reference miss its own bound under Wine. Products are Dekker's (no FMA: mingw's
+/// `fma` is not trusted either); `ln` and `exp` of f64 only seed Newton and the reduction.
+mod exact {
+    #[derive(Clone, Copy, Debug)]
+    struct Dd(f64, f64);
+
+    fn two_sum(a: f64, b: f64) -> Dd {
+        let s = a + b;
+        let v = s - a;
+        Dd(s, (a - (s - v)) + (b - v))
+    }
+
+    fn split(a: f64) -> (f64, f64) {
+        let t = 134_217_729.0 * a; // 2^27 + 1
+        let hi = t - (t - a);
+        (hi, a - hi)
+    }
+
+    fn two_prod(a: f64, b: f64) -> Dd {
+        let p = a * b;
+        let ((ah, al), (bh, bl)) = (split(a), split(b));
+        Dd(p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+    }
+
+    fn add(a: Dd, b: Dd) -> Dd {
+        let s = two_sum(a.0, b.0);
+        let t = two_sum(a.1, b.1);
+        let u = two_sum(s.0, s.1 + t.0);
+        two_sum(u.0, u.1 + t.1)
+    }
+
+    fn mul(a: Dd, b: Dd) -> Dd {
+        let p = two_prod(a.0, b.0);
+        two_sum(p.0, p.1 + (a.0 * b.1 + a.1 * b.0))
+    }
+
+    fn div(a: Dd, b: f64) -> Dd {
+        let q = a.0 / b;
+        let p = two_prod(q, b);
+        two_sum(q, ((a.0 - p.0) - p.1 + a.1) / b)
+    }
+
+    fn neg(a: Dd) -> Dd {
+        Dd(-a.0, -a.1)
+    }
+
+    /// ln 2, to 107 bits.
+    const LN2: Dd = Dd(std::f64::consts::LN_2, 2.319_046_813_846_299_6e-17);
+
+    /// e^x: x = k ln 2 + r, e^(r / 2^10) by Taylor (|r / 2^10| < 4e-4: 10 terms reach
+    /// 1e-35), squared ten times.
+    fn exp(x: Dd) -> Dd {
+        let k = (x.0 / LN2.0).round();
+        let r = add(x, neg(mul(Dd(k, 0.0), LN2)));
+        let r = Dd(r.0 / 1024.0, r.1 / 1024.0);
+        let (mut sum, mut term) = (Dd(1.0, 0.0), Dd(1.0, 0.0));
+        for n in 1..=10 {
+            term = div(mul(term, r), n as f64);
+            sum = add(sum, term);
+        }
+        for _ in 0..10 {
+            sum = mul(sum, sum);
+        }
+        let scale = 2f64.powi(k as i32);
+        Dd(sum.0 * scale, sum.1 * scale)
+    }
+
+    /// ln x by Newton on e^y = x from the f64 logarithm: y + x e^-y - 1, twice.
+    fn ln(x: f64) -> Dd {
+        let mut y = Dd(x.ln(), 0.0);
+        for _ in 0..2 {
+            let e = mul(Dd(x, 0.0), exp(neg(y)));
+            y = add(y, add(e, Dd(-1.0, 0.0)));
+        }
+        y
+    }
+
+    fn pow_dd(x: f64, y: f64) -> Dd {
+        exp(mul(Dd(y, 0.0), ln(x)))
+    }
+
+    /// x1^y + x2^y (x1, x2 > 0), rounded once to f64.
+    pub fn pow_sum(x1: f64, x2: f64, y: f64) -> f64 {
+        let sum = add(pow_dd(x1, y), pow_dd(x2, y));
+        sum.0 + sum.1
+    }
+
+    #[test]
+    fn exact_powers_are_exact() {
+        assert_eq!(pow_sum(2.0, 2.0, 10.0), 2048.0);
+        assert_eq!(pow_sum(4.0, 9.0, 0.5), 5.0);
+        assert_eq!(pow_sum(0.25, 0.0625, 0.5), 0.75);
+        assert_eq!(pow_sum(1e3, 1e3, -1.0), 2e-3);
+        // 0.1 is not exactly a tenth; 2^(10 * 0.1) is still 2 after rounding.
+        assert_eq!(pow_sum(1024.0, 1.0, 0.1), 3.0);
+    }
+
+    /// glibc's pow is within an ulp (its manual): the reference agrees with it to that at
+    /// axle loads. Not on Windows, whose msvcrt pow is the reason this reference exists.
+    #[test]
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    fn agrees_with_glibc_pow_within_an_ulp() {
+        for i in 0..200 {
+            let x = 1500.0 + 17.3 * i as f64;
+            let want = x.powf(0.94);
+            let got = pow_dd(x, 0.94);
+            let ulp = f64::from_bits(want.to_bits() + 1) - want;
+            assert!(
+                (got.0 + got.1 - want).abs() <= ulp,
+                "{x}^0.94: {got:?} vs {want}"
+            );
+        }
+    }
+}
+
 /// The load term F_zf^beta + F_zr^beta that the implicit acceleration solves with, from the
-/// binomial series around the static loads, against `powf` of the loads themselves: within
-/// 4 ulp-scale (1e-15 relative) for accelerations whose weight transfer stays inside the
-/// series' 5 % (here |a| <= 1.3 m/s^2) and beyond it (where `powf` takes over), on three
-/// grades; the slope against the analytic derivative beta F^(beta-1) dF/da, 1e-14 of the
-/// size of its two terms.
+/// binomial series around the static loads, against the exact (correctly rounded) sum of
+/// the loads' powers, for accelerations whose weight transfer stays inside the series' 5 %
+/// (here |a| <= 1.3 m/s^2) and beyond it (where `powf` takes over), on three grades. The
+/// bound, 1e-15 relative (~5 ulp), is the series' rounding (truncation ~1e-18) plus the
+/// platform `pow`'s error in the two static-load powers it starts from; with `powf` as the
+/// reference the reference's own `pow` error was in it too. The slope against the analytic
+/// derivative beta F^(beta-1) dF/da, 1e-14 of the size of its two terms.
 #[test]
-fn series_load_term_matches_powf() {
+fn series_load_term_matches_exact_powers() {
     let p = Params::default();
     let transfer = p.m * p.h / (p.f + p.r);
     let mut worst: f64 = 0.0;
@@ -632,7 +752,7 @@ fn series_load_term_matches_powf() {
         for i in -60..=60 {
             let a = i as f64 * 0.05;
             let (f_zf, f_zr) = p.normal_loads(grade, a);
-            let truth = f_zf.powf(p.rr_beta) + f_zr.powf(p.rr_beta);
+            let truth = exact::pow_sum(f_zf, f_zr, p.rr_beta);
             let slope_truth =
                 transfer * p.rr_beta * (f_zr.powf(p.rr_beta - 1.0) - f_zf.powf(p.rr_beta - 1.0));
             let (load, slope) = loads.load_terms(&p, a);
@@ -651,7 +771,7 @@ fn series_load_term_matches_powf() {
             );
         }
     }
-    println!("worst relative difference to powf: {worst:e}");
+    println!("worst relative difference to the exact powers: {worst:e}");
 }
 
 /// The load-term cache is invisible: one cache kept over steps whose grade and mass change
