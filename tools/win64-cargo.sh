@@ -23,6 +23,9 @@ include=$(ls -d /usr/lib/llvm-"$major"/lib/clang/*/include 2>/dev/null | sort -V
 unset CARGO RUSTUP_TOOLCHAIN RUSTC_WRAPPER RUSTFLAGS CARGO_ENCODED_RUSTFLAGS
 export RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 CARGO_TARGET_DIR="$root/target/win64"
 export CARGO_TARGET_X86_64_PC_WINDOWS_GNU_LINKER=x86_64-w64-mingw32-gcc
+# mingw's ld stamps each DLL with the link time; zero, so that identical sources give
+# identical DLLs (and archives).
+export CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUSTFLAGS="-C link-arg=-Wl,--no-insert-timestamp"
 export "BINDGEN_EXTRA_CLANG_ARGS_${triple//-/_}=-isystem $include"
 cd "$root"
 sub=$1
