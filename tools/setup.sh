@@ -1,12 +1,19 @@
 #!/usr/bin/env bash
 # Installs what building and testing need on a fresh Debian machine; cheap when already done.
-#   apt: libclang-dev (fmi-sys runs bindgen on the FMI headers), libtbb12 (Ecos), valgrind
+#   apt: libclang-dev (fmi-sys runs bindgen on the FMI headers), libtbb12 (Ecos), valgrind;
+#        for the win64 binaries (tools/win64-cargo.sh): gcc-mingw-w64-x86-64 (linker),
+#        rustc-web, cargo-web, rust-web-src (Debian's Rust 1.96 and its std sources, so that
+#        nothing comes from outside the registries) and wine64 (tools/test-wine.sh)
 #   .venv: the pinned Python packages of tests/requirements.txt (FMPy, plotting, checkers)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
 missing=()
-for pkg in libclang-dev libtbb12 valgrind; do
+packages=(libclang-dev libtbb12 valgrind)
+# EVSIM_PLATFORMS=linux64 (packaging for Linux alone, README) needs none of the win64 ones.
+[ "${EVSIM_PLATFORMS:-}" = linux64 ] ||
+    packages+=(gcc-mingw-w64-x86-64 rustc-web cargo-web rust-web-src wine64)
+for pkg in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
 done
 if [ ${#missing[@]} -gt 0 ]; then

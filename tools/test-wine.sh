@@ -16,10 +16,12 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 wine=/usr/lib/wine/wine64
 [ -x "$wine" ] || { echo "test-wine: no $wine (tools/setup.sh installs wine64)" >&2; exit 1; }
-for f in Battery MotorDrive Vehicle Driver; do
-    unzip -l "dist/$f.fmu" "binaries/win64/$f.dll" >/dev/null 2>&1 ||
-        { echo "test-wine: dist/$f.fmu has no binaries/win64/$f.dll: package first" >&2; exit 1; }
-done
+python3 -c '
+import sys, zipfile
+for f in ("Battery", "MotorDrive", "Vehicle", "Driver"):
+    if f"binaries/win64/{f}.dll" not in zipfile.ZipFile(f"dist/{f}.fmu").namelist():
+        sys.exit(f"test-wine: dist/{f}.fmu has no binaries/win64/{f}.dll: package first")
+'
 
 win=target/win64
 bin=$win/x86_64-pc-windows-gnu/release
