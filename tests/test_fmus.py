@@ -10,10 +10,11 @@ The C-ABI counterparts are tools/evsim/tests/{vehicle,driver}_abi.rs.
 import csv
 import io
 import math
+import os
 import zipfile
 
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import read_model_description, simulate_fmu, supported_platforms
 from fmpy.validation import validate_fmu
 
 from conftest import fmu_file
@@ -40,6 +41,10 @@ def test_validate_fmu(model_fmu):
     md = read_model_description(path, validate=True)
     assert md.coSimulation is not None and md.coSimulation.modelIdentifier == model
     assert md.defaultExperiment is not None and md.defaultExperiment.stepSize is not None
+    # FMPy sees both binaries (unless packaged with EVSIM_PLATFORMS=linux64).
+    linux_only = os.environ.get("EVSIM_PLATFORMS", "").strip() == "linux64"
+    want = ["linux64"] if linux_only else ["linux64", "win64"]
+    assert sorted(supported_platforms(path)) == want, f"{model}.fmu: {supported_platforms(path)}"
 
 
 def test_simulates_alone_with_finite_outputs(model_fmu):

@@ -5,7 +5,7 @@
 #   1. platforms (both binaries, the 34 functions, the DLL's own modelDescription.xml and
 #      documentation against the archive's), the life cycles, state-machine refusals, FMU
 #      state get/set and serialization, two instances and the resource-location spellings
-#      of Windows importers (driver_abi), for each FMU;
+#      of Windows importers (driver_abi), for each FMU; and the vehicle's physics tests;
 #   2. evsim.exe on dist/Mamba.ssp: one WLTC and the city range to depletion, whose
 #      summaries must match the Linux runs' within 1e-12 relative (tools/wine/compare_summaries.py).
 # Wine lacks bcryptprimitives.dll (Rust's std imports ProcessPrng from it): a stub
@@ -32,6 +32,10 @@ echo "test-wine: cross-building evsim and the C-ABI tests for win64"
 tools/win64-cargo.sh build --release --quiet -p evsim --bin evsim
 tools/win64-cargo.sh test --release --quiet -p evsim --no-run --message-format=json "${test_args[@]}" \
     >"$win/tests.json"
+# And the vehicle's physics (its load-term reference must not depend on msvcrt's pow).
+tools/win64-cargo.sh test --release --quiet -p fmu-vehicle --no-run --message-format=json --test physics \
+    >>"$win/tests.json"
+tests+=(physics)
 mapfile -t executables < <(python3 -c '
 import json, sys
 for line in open(sys.argv[1]):

@@ -248,3 +248,25 @@ pub fn package(out: &Path, build: bool, platforms: &[Platform]) -> Result<Vec<Pa
     }
     Ok(written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn platform_lists() {
+        use Platform::{Linux64, Win64};
+        assert_eq!(Platform::parse_list("linux64"), Ok(vec![Linux64]));
+        assert_eq!(
+            Platform::parse_list(" win64, linux64,win64 "),
+            Ok(vec![Win64, Linux64])
+        );
+        assert!(Platform::parse_list("win64")
+            .unwrap_err()
+            .contains("linux64 is always"));
+        assert!(Platform::parse_list("linux64,darwin64")
+            .unwrap_err()
+            .contains("unknown platform 'darwin64'"));
+        assert_eq!(FMUS[0].archive_binary(Win64), "binaries/win64/Battery.dll");
+    }
+}
