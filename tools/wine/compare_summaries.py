@@ -1,7 +1,18 @@
 """Compares the summary.json of a Linux run and of the same run under Wine (win64 binaries).
 
-Every number except the wall time must agree within 1e-12 relative (the strings exactly);
-prints, per run, whether the two are bitwise equal and the largest relative difference.
+Every number except the wall time must agree within 1e-12 relative (the strings exactly),
+except in the city range to depletion (below); prints, per run, whether the two are bitwise
+equal and the largest relative difference.
+
+The city run is 56 000 s long, and Wine's msvcrt rounds a few exp/pow/trigonometric results
+an ulp differently from glibc (the first difference, 1 ulp of the distance, is at 13 s). One
+WLTC stays bitwise equal, but over the city run the model's discrete decisions (located
+stops, PID rest at standstill, the voltage-limit switch) turn ulp differences into
+step-sized ones: on Linux alone, vehicle.m = 657 nudged by one ulp moves the range by
+4.4e-6 relative and the depletion by one 0.1 s step, exactly as Wine does, and the inverter
+energy by 0.8 Wh (Wine: 1.8 Wh). So the city summary is held to that sensitivity instead:
+distances and times 1e-5 relative, energies within 2e-4 of the OCV energy (4 Wh of 20 kWh),
+the consumption 2e-4 relative and the energy-balance residual 1e-7 absolute.
 Usage: compare_summaries.py LINUX_DIR WINE_DIR [LINUX_DIR WINE_DIR ...]
 """
 
@@ -22,9 +33,21 @@ def leaves(value, prefix=""):
         yield prefix.rstrip("."), value
 
 
+def city_tolerance(key, linux):
+    """(relative, absolute) allowed difference of a field of the city run (see above)."""
+    if key.startswith("energy_kwh.") or key in ("ocv_energy_kwh", "nominal_energy_kwh"):
+        return 0.0, 2e-4 * linux["ocv_energy_kwh"]
+    if key == "consumption_wh_per_km":
+        return 2e-4, 0.0
+    if key == "energy_balance_residual":
+        return 0.0, 1e-7
+    return 1e-5, 0.0
+
+
 def compare(linux_dir: Path, wine_dir: Path) -> bool:
     linux = dict(leaves(json.loads((linux_dir / "summary.json").read_text())))
     wine = dict(leaves(json.loads((wine_dir / "summary.json").read_text())))
+    city = linux.get("procedure") == "city"
     ok = linux.keys() == wine.keys()
     if not ok:
         print(f"  fields differ: {sorted(linux.keys() ^ wine.keys())}")
@@ -37,9 +60,13 @@ def compare(linux_dir: Path, wine_dir: Path) -> bool:
                 rel = abs(a - b) / max(abs(a), abs(b))
                 if rel > worst:
                     worst, worst_key = rel, key
-                if rel > TOLERANCE:
+                rel_tol, abs_tol = city_tolerance(key, linux) if city else (TOLERANCE, 0.0)
+                allowed = max(rel_tol * max(abs(a), abs(b)), abs_tol)
+                if abs(a - b) > allowed:
                     ok = False
-                    print(f"  {key}: Linux {a!r}, Wine {b!r} (relative {rel:.3e} > {TOLERANCE:g})")
+                    print(f"  {key}: Linux {a!r}, Wine {b!r} (difference {abs(a - b):.3e} > {allowed:.3e})")
+                elif city:
+                    print(f"  {key}: Linux {a!r}, Wine {b!r} (relative {rel:.3e})")
         elif a != b:
             ok = False
             print(f"  {key}: Linux {a!r}, Wine {b!r}")
