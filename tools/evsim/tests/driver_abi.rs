@@ -319,12 +319,11 @@ fn missing_resource_location_fails_initialization() {
     )
     .unwrap();
     inst.enter_initialization_mode().unwrap();
+    // The path as the FMU spells it: on Windows from the URI, with its drive and slashes.
+    let dir_name = empty.file_name().unwrap().to_str().unwrap();
     expect_error(
         inst.exit_initialization_mode(),
-        &[
-            "cannot read",
-            &empty.join("wltc_class3b.csv").display().to_string(),
-        ],
+        &["cannot read", dir_name, "wltc_class3b.csv"],
     );
 }
 
