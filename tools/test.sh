@@ -17,7 +17,8 @@ export FMI_SIM="$root/.tools/bin/fmi-sim" EVSIM_REQUIRE_FMISIM=1
 cargo run --release --quiet -p evsim -- package --out dist
 export EVSIM_DIST="$root/dist"
 cargo test --release --workspace
-# The win64 DLLs under Wine: evsim.exe against the Linux runs and the C-ABI tests (~N min).
+# The win64 DLLs under Wine: evsim.exe against the Linux runs and the C-ABI tests
+# (cross-builds them first; docs/platforms.md has the time).
 [ "${EVSIM_PLATFORMS:-}" = linux64 ] || tools/test-wine.sh
 .venv/bin/python -m pytest tests -q
 MEMCHECK_NO_PACKAGE=1 tools/memcheck.sh
