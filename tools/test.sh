@@ -22,6 +22,9 @@ cargo test --release --workspace
 # read back wrong (issue 19). One core for about 5 minutes (Battery's 131,072 took 91 s on the
 # shared 2-core machine); the whole suite stays far inside CI's 90.
 cargo run --release --quiet -p evsim --bin evsim-fuzz -- --sequences 131072 --seed 20261217
+# The win64 DLLs under Wine: evsim.exe against the Linux runs and the C-ABI tests
+# (cross-builds them first; docs/platforms.md has the time).
+[ "${EVSIM_PLATFORMS:-}" = linux64 ] || tools/test-wine.sh
 .venv/bin/python -m pytest tests -q
 MEMCHECK_NO_PACKAGE=1 tools/memcheck.sh
 tools/bench.sh --quick
