@@ -85,112 +85,112 @@
     <ScalarVariable name="i_aux" valueReference="7" description="Auxiliary current drawn at the bus" causality="output" variability="continuous" initial="calculated">
       <Real unit="A"/>
     </ScalarVariable>
-    <ScalarVariable name="depleted" valueReference="0" description="Terminal voltage has reached the end-of-discharge voltage (latched)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="depleted" valueReference="8" description="Terminal voltage has reached the end-of-discharge voltage (latched)" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="t_depleted" valueReference="8" description="Time the end-of-discharge voltage was first reached (-1 while not reached)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="t_depleted" valueReference="9" description="Time the end-of-discharge voltage was first reached (-1 while not reached)" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <ScalarVariable name="E_ocv" valueReference="9" description="Energy delivered by the OCV source" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_ocv" valueReference="10" description="Energy delivered by the OCV source" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_loss_internal" valueReference="10" description="Ohmic and RC losses in the pack" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_loss_internal" valueReference="11" description="Ohmic and RC losses in the pack" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_loss_cable" valueReference="11" description="Battery cable loss" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_loss_cable" valueReference="12" description="Battery cable loss" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_aux" valueReference="12" description="Energy drawn by the auxiliaries (DC/DC loss included)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_aux" valueReference="13" description="Energy drawn by the auxiliaries (DC/DC loss included)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_load" valueReference="13" description="Energy delivered to the loads at the bus" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_load" valueReference="14" description="Energy delivered to the loads at the bus" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_rc_stored" valueReference="14" description="Energy stored in the two RC capacitors" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="E_rc_stored" valueReference="15" description="Energy stored in the two RC capacitors" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="E_nom" valueReference="15" description="Nominal pack energy N_s N_p C_N V_nom" causality="calculatedParameter" variability="fixed" initial="calculated">
+    <ScalarVariable name="E_nom" valueReference="16" description="Nominal pack energy N_s N_p C_N V_nom" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.resistance" valueReference="16" description="Battery cable resistance rho L / A" causality="calculatedParameter" variability="fixed" initial="calculated">
+    <ScalarVariable name="cable.resistance" valueReference="17" description="Battery cable resistance rho L / A" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="Ohm" displayUnit="mOhm"/>
     </ScalarVariable>
-    <ScalarVariable name="N_s" valueReference="0" description="Cells in series" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="N_s" valueReference="18" description="Cells in series" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" start="42"/>
     </ScalarVariable>
-    <ScalarVariable name="N_p" valueReference="1" description="Cells in parallel" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="N_p" valueReference="19" description="Cells in parallel" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" start="48"/>
     </ScalarVariable>
-    <ScalarVariable name="soc_0" valueReference="17" description="Initial state of charge" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="soc_0" valueReference="20" description="Initial state of charge" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.R_series" valueReference="18" description="Series resistance of one cell" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.R_series" valueReference="21" description="Series resistance of one cell" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.019"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.R_ts" valueReference="19" description="Short-time RC pair resistance of one cell" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.R_ts" valueReference="22" description="Short-time RC pair resistance of one cell" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.012"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.C_ts" valueReference="20" description="Short-time RC pair capacitance of one cell" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.C_ts" valueReference="23" description="Short-time RC pair capacitance of one cell" causality="parameter" variability="fixed" initial="exact">
       <Real unit="F" min="0" start="700"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.R_tl" valueReference="21" description="Long-time RC pair resistance of one cell" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.R_tl" valueReference="24" description="Long-time RC pair resistance of one cell" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.012"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.C_tl" valueReference="22" description="Long-time RC pair capacitance of one cell" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.C_tl" valueReference="25" description="Long-time RC pair capacitance of one cell" causality="parameter" variability="fixed" initial="exact">
       <Real unit="F" min="0" start="4500"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.capacity" valueReference="23" description="Nominal capacity of one cell" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.capacity" valueReference="26" description="Nominal capacity of one cell" causality="parameter" variability="fixed" initial="exact">
       <Real unit="C" displayUnit="A.h" min="0" start="10440"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.V_nom" valueReference="24" description="Nominal cell voltage (for the nominal pack energy only)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.V_nom" valueReference="27" description="Nominal cell voltage (for the nominal pack energy only)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" min="0" start="3.6"/>
     </ScalarVariable>
-    <ScalarVariable name="cell.V_min" valueReference="25" description="End-of-discharge cell voltage" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cell.V_min" valueReference="28" description="End-of-discharge cell voltage" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" min="0" start="2.5"/>
     </ScalarVariable>
-    <ScalarVariable name="ocv.a0" valueReference="26" description="OCV fit: a0 exp(a1 x) + a2 exp(a3 x), x = (SOC - x_mean) / x_scale" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ocv.a0" valueReference="29" description="OCV fit: a0 exp(a1 x) + a2 exp(a3 x), x = (SOC - x_mean) / x_scale" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" start="3.672"/>
     </ScalarVariable>
-    <ScalarVariable name="ocv.a1" valueReference="27" description="OCV fit exponent a1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ocv.a1" valueReference="30" description="OCV fit exponent a1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.06615"/>
     </ScalarVariable>
-    <ScalarVariable name="ocv.a2" valueReference="28" description="OCV fit coefficient a2" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ocv.a2" valueReference="31" description="OCV fit coefficient a2" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" start="-1.907e-11"/>
     </ScalarVariable>
-    <ScalarVariable name="ocv.a3" valueReference="29" description="OCV fit exponent a3" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ocv.a3" valueReference="32" description="OCV fit exponent a3" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="-14.22"/>
     </ScalarVariable>
-    <ScalarVariable name="ocv.x_mean" valueReference="30" description="OCV fit centring of SOC" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ocv.x_mean" valueReference="33" description="OCV fit centring of SOC" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.4983"/>
     </ScalarVariable>
-    <ScalarVariable name="ocv.x_scale" valueReference="31" description="OCV fit scaling of SOC (non-zero)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ocv.x_scale" valueReference="34" description="OCV fit scaling of SOC (non-zero)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.2503"/>
     </ScalarVariable>
-    <ScalarVariable name="aux.P_LV" valueReference="32" description="Low-voltage loads, fed through the DC/DC converter" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="aux.P_LV" valueReference="35" description="Low-voltage loads, fed through the DC/DC converter" causality="parameter" variability="fixed" initial="exact">
       <Real unit="W" min="0" start="100"/>
     </ScalarVariable>
-    <ScalarVariable name="aux.P_HV" valueReference="33" description="High-voltage loads, fed from the bus directly" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="aux.P_HV" valueReference="36" description="High-voltage loads, fed from the bus directly" causality="parameter" variability="fixed" initial="exact">
       <Real unit="W" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="aux.eta_dcdc" valueReference="34" description="DC/DC converter efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="aux.eta_dcdc" valueReference="37" description="DC/DC converter efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.92"/>
     </ScalarVariable>
-    <ScalarVariable name="aux.t_on" valueReference="35" description="Time the auxiliaries start drawing (the original delayed them by 1 s)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="aux.t_on" valueReference="38" description="Time the auxiliaries start drawing (the original delayed them by 1 s)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.length" valueReference="36" description="Battery cable, total length" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cable.length" valueReference="39" description="Battery cable, total length" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="8"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.area" valueReference="37" description="Battery cable cross-section" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cable.area" valueReference="40" description="Battery cable cross-section" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m2" displayUnit="mm2" min="0" start="9.5e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.resistivity" valueReference="38" description="Battery cable resistivity (copper 1.68e-8)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cable.resistivity" valueReference="41" description="Battery cable resistivity (copper 1.68e-8)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm.m" min="0" start="1.68e-8"/>
     </ScalarVariable>
-    <ScalarVariable name="stop_on_depletion" valueReference="1" description="Stop (fmi2Discard + fmi2Terminated) at the end-of-discharge crossing" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="stop_on_depletion" valueReference="42" description="Stop (fmi2Discard + fmi2Terminated) at the end-of-discharge crossing" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="39" description="Longest internal step (the update is exact for the held current)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.max_step" valueReference="43" description="Longest internal step (the update is exact for the held current)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="1"/>
     </ScalarVariable>
   </ModelVariables>

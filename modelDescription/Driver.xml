@@ -75,118 +75,118 @@
     <ScalarVariable name="soc" valueReference="1" description="Battery state of charge" causality="input" variability="continuous">
       <Real unit="1" displayUnit="%" min="-1" max="2" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="depleted" valueReference="0" description="Battery end-of-discharge flag" causality="input" variability="discrete">
+    <ScalarVariable name="depleted" valueReference="2" description="Battery end-of-discharge flag" causality="input" variability="discrete">
       <Boolean start="false"/>
     </ScalarVariable>
-    <ScalarVariable name="v_ref" valueReference="2" description="Reference speed of the procedure" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="v_ref" valueReference="3" description="Reference speed of the procedure" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s" displayUnit="km/h"/>
     </ScalarVariable>
-    <ScalarVariable name="T_ref" valueReference="3" description="Torque request to every motor drive (after the torque limiter)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="T_ref" valueReference="4" description="Torque request to every motor drive (after the torque limiter)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="T_brake" valueReference="4" description="Friction brake torque at the wheels (&gt;= 0)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="T_brake" valueReference="5" description="Friction brake torque at the wheels (&gt;= 0)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="T_request" valueReference="5" description="Saturated PID output before the torque limiter" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="T_request" valueReference="6" description="Saturated PID output before the torque limiter" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="grade" valueReference="6" description="Road grade of the trace (0 for WLTC)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="grade" valueReference="7" description="Road grade of the trace (0 for WLTC)" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <ScalarVariable name="segment" valueReference="0" description="Index of the running segment of the procedure" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="segment" valueReference="8" description="Index of the running segment of the procedure" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="finished" valueReference="1" description="The procedure has reached its end condition" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="finished" valueReference="9" description="The procedure has reached its end condition" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="break_off" valueReference="2" description="The break-off criterion has been met at least once" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="break_off" valueReference="10" description="The break-off criterion has been met at least once" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="distance" valueReference="7" description="Distance driven (integral of the speed input)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="distance" valueReference="11" description="Distance driven (integral of the speed input)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m" displayUnit="km"/>
     </ScalarVariable>
-    <ScalarVariable name="t_depleted" valueReference="8" description="Time the depleted flag first arrived (-1: never)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="t_depleted" valueReference="12" description="Time the depleted flag first arrived (-1: never)" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <ScalarVariable name="s_depleted" valueReference="9" description="Distance when the depleted flag first arrived (-1: never)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="s_depleted" valueReference="13" description="Distance when the depleted flag first arrived (-1: never)" causality="output" variability="discrete" initial="calculated">
       <Real unit="m" displayUnit="km"/>
     </ScalarVariable>
-    <ScalarVariable name="t_break_off" valueReference="10" description="Time the break-off criterion was first met (-1: never)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="t_break_off" valueReference="14" description="Time the break-off criterion was first met (-1: never)" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <ScalarVariable name="s_break_off" valueReference="11" description="Distance when the break-off criterion was first met (-1: never)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="s_break_off" valueReference="15" description="Distance when the break-off criterion was first met (-1: never)" causality="output" variability="discrete" initial="calculated">
       <Real unit="m" displayUnit="km"/>
     </ScalarVariable>
-    <ScalarVariable name="t_finished" valueReference="12" description="Time the procedure finished (-1: not yet)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="t_finished" valueReference="16" description="Time the procedure finished (-1: not yet)" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <ScalarVariable name="s_finished" valueReference="13" description="Distance when the procedure finished (-1: not yet)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="s_finished" valueReference="17" description="Distance when the procedure finished (-1: not yet)" causality="output" variability="discrete" initial="calculated">
       <Real unit="m" displayUnit="km"/>
     </ScalarVariable>
-    <ScalarVariable name="procedure" valueReference="1" description="Test procedure" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="procedure" valueReference="18" description="Test procedure" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="Procedure" start="2"/>
     </ScalarVariable>
-    <ScalarVariable name="extra_high" valueReference="3" description="Four-phase WLTC (true) or three phases without extra high (false)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="extra_high" valueReference="19" description="Four-phase WLTC (true) or three phases without extra high (false)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="css_speed" valueReference="14" description="Constant speed of the CSS segments" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="css_speed" valueReference="20" description="Constant speed of the CSS segments" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" min="0" start="27.77777777777778"/>
     </ScalarVariable>
-    <ScalarVariable name="css_m_duration" valueReference="15" description="Hold time of CSS_M at css_speed (0 = automatic)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="css_m_duration" valueReference="21" description="Hold time of CSS_M at css_speed (0 = automatic)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="css_energy_fraction" valueReference="16" description="Automatic CSS_M: energy fraction left at the start of CSS_E" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="css_energy_fraction" valueReference="22" description="Automatic CSS_M: energy fraction left at the start of CSS_E" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="cycle_file" valueReference="0" description="Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cycle_file" valueReference="23" description="Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="repeat" valueReference="4" description="Custom trace: repeat until the end condition (true) or run once" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="repeat" valueReference="24" description="Custom trace: repeat until the end condition (true) or run once" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <ScalarVariable name="Kp" valueReference="17" description="Speed PID proportional gain (N m per m/s)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="Kp" valueReference="25" description="Speed PID proportional gain (N m per m/s)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.s" min="0" start="200"/>
     </ScalarVariable>
-    <ScalarVariable name="Ki" valueReference="18" description="Speed PID integral gain (N m per m)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="Ki" valueReference="26" description="Speed PID integral gain (N m per m)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N" min="0" start="100"/>
     </ScalarVariable>
-    <ScalarVariable name="Kd" valueReference="19" description="Speed PID derivative gain (N m per m/s^2)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="Kd" valueReference="27" description="Speed PID derivative gain (N m per m/s^2)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.s2" min="0" start="25"/>
     </ScalarVariable>
-    <ScalarVariable name="T_f" valueReference="20" description="Time constant of the derivative filter" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_f" valueReference="28" description="Time constant of the derivative filter" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.01"/>
     </ScalarVariable>
-    <ScalarVariable name="T_max" valueReference="21" description="Drive torque limit per motor" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_max" valueReference="29" description="Drive torque limit per motor" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m" min="0" start="400"/>
     </ScalarVariable>
-    <ScalarVariable name="T_gen_max" valueReference="22" description="Regeneration torque limit per motor" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_gen_max" valueReference="30" description="Regeneration torque limit per motor" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m" min="0" start="400"/>
     </ScalarVariable>
-    <ScalarVariable name="soc_regen" valueReference="23" description="Regeneration allowed only below this state of charge" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="soc_regen" valueReference="31" description="Regeneration allowed only below this state of charge" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.96"/>
     </ScalarVariable>
-    <ScalarVariable name="brake_gain" valueReference="24" description="Wheel brake torque per N m of negative request (paths x G)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="brake_gain" valueReference="32" description="Wheel brake torque per N m of negative request (paths x G)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="2"/>
     </ScalarVariable>
-    <ScalarVariable name="break_off.tolerance" valueReference="25" description="Speed tolerance of the break-off criterion" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="break_off.tolerance" valueReference="33" description="Speed tolerance of the break-off criterion" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" min="0" start="0.5555555555555556"/>
     </ScalarVariable>
-    <ScalarVariable name="break_off.duration" valueReference="26" description="Time outside the tolerance that meets the break-off criterion" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="break_off.duration" valueReference="34" description="Time outside the tolerance that meets the break-off criterion" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="4"/>
     </ScalarVariable>
-    <ScalarVariable name="stop_on" valueReference="2" description="End condition of procedures without an end of their own" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="stop_on" valueReference="35" description="End condition of procedures without an end of their own" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="StopOn" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="ramp.accel" valueReference="27" description="Acceleration of the ramp into a CSS" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ramp.accel" valueReference="36" description="Acceleration of the ramp into a CSS" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s2" min="0" start="0.5"/>
     </ScalarVariable>
-    <ScalarVariable name="ramp.decel" valueReference="28" description="Deceleration of the ramp out of CSS_M" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ramp.decel" valueReference="37" description="Deceleration of the ramp out of CSS_M" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s2" min="0" start="0.5"/>
     </ScalarVariable>
-    <ScalarVariable name="stop_on_finish" valueReference="5" description="Return fmi2Discard with fmi2Terminated when the procedure finishes" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="stop_on_finish" valueReference="38" description="Return fmi2Discard with fmi2Terminated when the procedure finishes" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="29" description="Longest internal step" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.max_step" valueReference="39" description="Longest internal step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.1"/>
     </ScalarVariable>
   </ModelVariables>

@@ -144,70 +144,70 @@
     <ScalarVariable name="cable.resistance" valueReference="21" description="Motor cable resistance per phase rho L / A" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="Ohm" displayUnit="mOhm"/>
     </ScalarVariable>
-    <ScalarVariable name="pole_pairs" valueReference="0" description="Pole pairs N" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="pole_pairs" valueReference="22" description="Pole pairs N" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" start="12"/>
     </ScalarVariable>
-    <ScalarVariable name="psi_f" valueReference="22" description="Magnet flux linkage (1 / (N K_v))" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="psi_f" valueReference="23" description="Magnet flux linkage (1 / (N K_v))" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Wb" min="0" start="0.11367"/>
     </ScalarVariable>
-    <ScalarVariable name="L" valueReference="23" description="d- and q-axis inductance (non-salient)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="L" valueReference="24" description="d- and q-axis inductance (non-salient)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="H" displayUnit="uH" min="0" start="8.75e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="R_s" valueReference="24" description="Stator phase resistance" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="R_s" valueReference="25" description="Stator phase resistance" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.0544"/>
     </ScalarVariable>
-    <ScalarVariable name="B_m" valueReference="25" description="Viscous friction coefficient" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="B_m" valueReference="26" description="Viscous friction coefficient" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m.s/rad" min="0" start="0.005"/>
     </ScalarVariable>
-    <ScalarVariable name="kp" valueReference="26" description="Current PI proportional gain (V/A)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="kp" valueReference="27" description="Current PI proportional gain (V/A)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm" min="0" start="80"/>
     </ScalarVariable>
-    <ScalarVariable name="ki" valueReference="27" description="Current PI integral gain (V/(A s))" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="ki" valueReference="28" description="Current PI integral gain (V/(A s))" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm/s" min="0" start="1000"/>
     </ScalarVariable>
-    <ScalarVariable name="R_on" valueReference="28" description="On-state resistance of a conducting switch" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="R_on" valueReference="29" description="On-state resistance of a conducting switch" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm" displayUnit="mOhm" min="0" start="0.0097"/>
     </ScalarVariable>
-    <ScalarVariable name="P_sw" valueReference="29" description="Switching loss while the inverter modulates" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="P_sw" valueReference="30" description="Switching loss while the inverter modulates" causality="parameter" variability="fixed" initial="exact">
       <Real unit="W" min="0" start="40"/>
     </ScalarVariable>
-    <ScalarVariable name="sw.V_rated" valueReference="30" description="Switching loss scaling voltage (0: constant P_sw)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="sw.V_rated" valueReference="31" description="Switching loss scaling voltage (0: constant P_sw)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="V" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="sw.I_rated" valueReference="31" description="Switching loss scaling current (0: constant P_sw)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="sw.I_rated" valueReference="32" description="Switching loss scaling current (0: constant P_sw)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="A" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="sw.I_threshold" valueReference="32" description="Current amplitude above which an idle inverter counts as modulating" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="sw.I_threshold" valueReference="33" description="Current amplitude above which an idle inverter counts as modulating" causality="parameter" variability="fixed" initial="exact">
       <Real unit="A" min="0" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.length" valueReference="33" description="Motor cable length per phase" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cable.length" valueReference="34" description="Motor cable length per phase" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.8"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.area" valueReference="34" description="Motor cable cross-section" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cable.area" valueReference="35" description="Motor cable cross-section" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m2" displayUnit="mm2" min="0" start="1.6e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="cable.resistivity" valueReference="35" description="Motor cable resistivity" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cable.resistivity" valueReference="36" description="Motor cable resistivity" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Ohm.m" min="0" start="1.68e-8"/>
     </ScalarVariable>
-    <ScalarVariable name="T_max" valueReference="36" description="Torque limit" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_max" valueReference="37" description="Torque limit" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m" min="0" start="400"/>
     </ScalarVariable>
-    <ScalarVariable name="voltage_limit" valueReference="1" description="Voltage limit of the current controller" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="voltage_limit" valueReference="38" description="Voltage limit of the current controller" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="VoltageLimit" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="w_rotor.extrapolate" valueReference="0" description="Integrate each step with the rotor speed extrapolated to its midpoint from the last two samples (else held)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="w_rotor.extrapolate" valueReference="39" description="Integrate each step with the rotor speed extrapolated to its midpoint from the last two samples (else held)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="w_rotor.step" valueReference="37" description="Rotor speed used over the current communication step" causality="local" variability="continuous" initial="calculated">
+    <ScalarVariable name="w_rotor.step" valueReference="40" description="Rotor speed used over the current communication step" causality="local" variability="continuous" initial="calculated">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="anti_windup" valueReference="1" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="anti_windup" valueReference="41" description="Stop integrating the PI while its voltage is limited" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="sw.loss_in_regen" valueReference="2" description="Count P_sw as a loss also while regenerating (T_ref &lt; 0); false reproduces the original&apos;s sign, a gain" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="sw.loss_in_regen" valueReference="42" description="Count P_sw as a loss also while regenerating (T_ref &lt; 0); false reproduces the original&apos;s sign, a gain" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="38" description="Longest internal step (integration is exact and mode switches are located inside any step)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.max_step" valueReference="43" description="Longest internal step (integration is exact and mode switches are located inside any step)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="1"/>
     </ScalarVariable>
   </ModelVariables>

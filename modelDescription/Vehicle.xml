@@ -202,43 +202,43 @@
     <ScalarVariable name="v_0" valueReference="41" description="Initial speed" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" min="0" max="150" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="n_paths" valueReference="0" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="n_paths" valueReference="42" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" max="2" start="2"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.G_gearbox" valueReference="42" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.G_gearbox" valueReference="43" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.G_diff" valueReference="43" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.G_diff" valueReference="44" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_clutch" valueReference="44" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_clutch" valueReference="45" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_gearbox" valueReference="45" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_gearbox" valueReference="46" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_diff" valueReference="46" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_diff" valueReference="47" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_axle" valueReference="47" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_axle" valueReference="48" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.995"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_gearbox" valueReference="48" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_gearbox" valueReference="49" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_diff" valueReference="49" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_diff" valueReference="50" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_axle" valueReference="50" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_axle" valueReference="51" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0.000615"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_wheel" valueReference="51" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_wheel" valueReference="52" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="1.06"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_rotor" valueReference="52" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_rotor" valueReference="53" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="0.368"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="53" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.max_step" valueReference="54" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.1"/>
     </ScalarVariable>
   </ModelVariables>

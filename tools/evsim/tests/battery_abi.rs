@@ -620,37 +620,41 @@ fn bad_values_are_refused_with_the_variable_value_and_range() {
     inst.do_step(0.0, 1.0).unwrap();
     assert!(f.real(&inst, "v_bus").is_finite());
 
-    // Unknown value references.
+    // Unknown value references, and those of another base type (unique across types).
     let mut out = [0.0; 2];
     expect_error(
         inst.get_real(&[f.vr("soc"), 9999], &mut out),
         &[
             "fmi2GetReal",
             "unknown value reference 9999",
-            "Real value references are 0..",
+            "value references are 0..",
         ],
     );
     expect_error(
         inst.set_real(&[9999], &[1.0]),
         &["fmi2SetReal", "unknown value reference 9999"],
     );
+    let depleted = f.vr("depleted");
+    expect_error(
+        inst.get_real(&[f.vr("soc"), depleted], &mut out),
+        &[
+            "fmi2GetReal",
+            &format!("value reference {depleted} is 'depleted', a Boolean variable, not a Real"),
+        ],
+    );
     let mut b = [false];
     expect_error(
-        inst.get_boolean(&[7], &mut b),
-        &["fmi2GetBoolean", "unknown value reference 7", "Boolean"],
+        inst.get_boolean(&[f.vr("soc")], &mut b),
+        &["fmi2GetBoolean", "is 'soc', a Real variable, not a Boolean"],
     );
     let mut i = [0];
     expect_error(
-        inst.get_integer(&[2], &mut i),
-        &["fmi2GetInteger", "unknown value reference 2"],
+        inst.get_integer(&[9999], &mut i),
+        &["fmi2GetInteger", "unknown value reference 9999"],
     );
     expect_error(
-        inst.get_string(0),
-        &[
-            "fmi2GetString",
-            "unknown value reference 0",
-            "no String variables",
-        ],
+        inst.get_string(f.vr("soc")),
+        &["fmi2GetString", "is 'soc', a Real variable, not a String"],
     );
 
     // NULL arrays with n > 0 (raw calls), and n = 0 with NULL which is fine.

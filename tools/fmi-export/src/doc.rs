@@ -78,7 +78,7 @@ pub fn documentation<M: Model>() -> String {
         rows.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{kind} {}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
             escape(v.name),
-            value_reference(M::variables(), i),
+            value_reference(i),
             v.causality.as_str(),
             v.variability.as_str(),
             escape(&unit),
@@ -92,7 +92,7 @@ pub fn documentation<M: Model>() -> String {
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}table{{border-collapse:collapse}}\
 td,th{{border:1px solid #ccc;padding:0.2em 0.5em;vertical-align:top}}th{{background:#eee}}code{{white-space:nowrap}}</style>\n\
 </head>\n<body>\n<h1>{name} ({id}.fmu)</h1>\n<p>{description}</p>\n<p>FMI 2.0 co-simulation, GUID <code>{guid}</code>, version {version}.</p>\n\
-{notes}\n<h2>Variables</h2>\n<p>SI units throughout. Value references are numbered per base type.</p>\n\
+{notes}\n<h2>Variables</h2>\n<p>SI units throughout. Value references are the positions in this table, unique across base types.</p>\n\
 <table>\n<tr><th>name</th><th>type / vr</th><th>causality</th><th>variability</th><th>unit</th><th>start</th><th>range</th><th>description</th></tr>\n\
 {rows}</table>\n</body>\n</html>\n",
         name = escape(info.name),

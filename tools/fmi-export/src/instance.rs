@@ -5,8 +5,8 @@
 use crate::blob;
 use crate::model::{EventLog, InitContext, Model, StepOutcome};
 use crate::variables::{
-    boolean_reads, check_integer_range, check_real_range, real_in_range, Access, BaseType,
-    Causality, Read, RealSlot, VrIndex,
+    boolean_reads, check_integer_range, check_real_range, real_in_range, wrong_value_reference,
+    Access, BaseType, Causality, Read, RealSlot,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -240,11 +240,10 @@ pub struct Instance<M: Model> {
     /// Categories switched on by name (debug categories need this or loggingOn).
     enabled: u8,
     resource_dir: Option<PathBuf>,
-    index: VrIndex,
-    /// The Reals by value reference, for the per-step get and set.
-    reals: Vec<RealSlot<M>>,
-    /// The Booleans by value reference, for the per-step get.
-    booleans: Vec<Read<M, bool>>,
+    /// By value reference (`None` where the variable is of another type): the Reals for
+    /// the per-step get and set, the Booleans for the per-step get.
+    reals: Vec<Option<RealSlot<M>>>,
+    booleans: Vec<Option<Read<M, bool>>>,
     s: Snapshot<M>,
     /// Outputs must be recomputed before the next read.
     outputs_stale: bool,
@@ -265,18 +264,14 @@ fn time_tolerance(t: f64, h: f64) -> f64 {
 
 impl<M: Model> Instance<M> {
     pub fn new(sink: Box<dyn LogSink>, logging_on: bool, resource_dir: Option<PathBuf>) -> Self {
-        let index = VrIndex::new(M::variables());
-        let reals = RealSlot::table(M::variables(), &index);
-        let booleans = boolean_reads(M::variables(), &index);
-        debug_assert_eq!(reals.len(), index.real.len());
-        debug_assert_eq!(booleans.len(), index.boolean.len());
+        let reals = RealSlot::table(M::variables());
+        let booleans = boolean_reads(M::variables());
         Instance {
             sink,
             logging_on,
             disabled: 0,
             enabled: 0,
             resource_dir,
-            index,
             reals,
             booleans,
             s: Self::fresh_snapshot(),
@@ -504,20 +499,16 @@ impl<M: Model> Instance<M> {
 
     // ---- values --------------------------------------------------------------------------
 
+    /// The table index of value reference `vr` if it names a variable of `base`.
     fn lookup(&self, call: &str, base: BaseType, vr: u32) -> Result<usize, Status> {
-        let table = self.index.of(base);
-        table.get(vr as usize).copied().ok_or_else(|| {
-            let range = if table.is_empty() {
-                format!("this FMU has no {} variables", base.as_str())
-            } else {
-                format!(
-                    "{} value references are 0..{}",
-                    base.as_str(),
-                    table.len() - 1
-                )
-            };
-            self.error(&format!("{call}: unknown value reference {vr} ({range})"))
-        })
+        let vars = M::variables();
+        match vars.get(vr as usize) {
+            Some(v) if v.base_type() == base => Ok(vr as usize),
+            _ => Err(self.error(&format!(
+                "{call}: {}",
+                wrong_value_reference(vars, base, vr)
+            ))),
+        }
     }
 
     /// An input, a parameter or the state changed: every output is recomputed before it is read.
@@ -585,7 +576,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        if self.get_fast(vrs, out, |i, vr| i.reals.get(vr).map(|r| r.read)) {
+        if self.get_fast(vrs, out, |i, vr| {
+            i.reals.get(vr).and_then(Option::as_ref).map(|r| r.read)
+        }) {
             return Status::Ok;
         }
         self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
@@ -608,7 +601,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
-        if self.get_fast(vrs, out, |i, vr| i.booleans.get(vr).copied()) {
+        if self.get_fast(vrs, out, |i, vr| i.booleans.get(vr).copied().flatten()) {
             return Status::Ok;
         }
         self.get_values(
@@ -683,10 +676,9 @@ impl<M: Model> Instance<M> {
         let mut parameter_changed = false;
         for (vr, value) in vrs.iter().zip(values) {
             // Every reference was found in the first pass.
-            if let Some(&i) = self.index.of(base).get(*vr as usize) {
-                write(&vars[i].access, &mut self.s.model, *value);
-                parameter_changed |= vars[i].causality == Causality::Parameter;
-            }
+            let var = &vars[*vr as usize];
+            write(&var.access, &mut self.s.model, *value);
+            parameter_changed |= var.causality == Causality::Parameter;
         }
         if parameter_changed {
             self.s.needs_init = true;
@@ -740,13 +732,14 @@ impl<M: Model> Instance<M> {
         let accepted = vrs.iter().zip(values).all(|(&vr, &v)| {
             self.reals
                 .get(vr as usize)
+                .and_then(Option::as_ref)
                 .is_some_and(|r| r.set_input.is_some() && real_in_range(v, r.min, r.max))
         });
         if !accepted {
             return false;
         }
         for (&vr, &v) in vrs.iter().zip(values) {
-            if let Some(set) = self.reals[vr as usize].set_input {
+            if let Some(set) = self.reals[vr as usize].as_ref().and_then(|r| r.set_input) {
                 set(&mut self.s.model, v);
             }
         }

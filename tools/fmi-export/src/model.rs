@@ -57,7 +57,7 @@ pub struct InitContext<'a> {
 pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     const INFO: ModelInfo;
 
-    /// The variable table; value references follow its order per base type.
+    /// The variable table; a value reference is a position in it.
     fn variables() -> &'static [Variable<Self>];
 
     /// A model with every start value in place.

@@ -490,45 +490,43 @@ pub fn check_integer_range(
     }
 }
 
-/// Value references: each base type numbers its variables from 0 in declaration order.
-/// Returned as, per base type, the table index of each value reference.
-pub struct VrIndex {
-    pub real: Vec<usize>,
-    pub integer: Vec<usize>,
-    pub boolean: Vec<usize>,
-    pub string: Vec<usize>,
+/// The value reference of the variable at `table_index`: its position in the table. So value
+/// references are unique across base types (FMI 2.0 allows them to repeat per type, FMI 3
+/// forbids it, and a master that moves every value with fmi2GetReal/fmi2SetReal then hits an
+/// error instead of another type's variable), and resolving one is an index.
+pub const fn value_reference(table_index: usize) -> u32 {
+    table_index as u32
 }
 
-impl VrIndex {
-    pub fn new<M>(vars: &[Variable<M>]) -> Self {
-        let mut index = VrIndex {
-            real: Vec::new(),
-            integer: Vec::new(),
-            boolean: Vec::new(),
-            string: Vec::new(),
-        };
-        for (i, v) in vars.iter().enumerate() {
-            index.of_mut(v.base_type()).push(i);
+/// Why value reference `vr` names no variable of `base`, for the refusal.
+#[cold]
+#[inline(never)]
+pub fn wrong_value_reference<M>(vars: &[Variable<M>], base: BaseType, vr: u32) -> String {
+    match vars.get(vr as usize) {
+        Some(v) => {
+            let kind = match v.access {
+                Access::Enumeration { .. } => "an Enumeration (accessed as Integer)",
+                _ => match v.base_type() {
+                    BaseType::Real => "a Real",
+                    BaseType::Integer => "an Integer",
+                    BaseType::Boolean => "a Boolean",
+                    BaseType::String => "a String",
+                },
+            };
+            format!(
+                "value reference {vr} is '{}', {kind} variable, not a {}",
+                v.name,
+                base.as_str()
+            )
         }
-        index
-    }
-
-    pub fn of(&self, base: BaseType) -> &[usize] {
-        match base {
-            BaseType::Real => &self.real,
-            BaseType::Integer => &self.integer,
-            BaseType::Boolean => &self.boolean,
-            BaseType::String => &self.string,
-        }
-    }
-
-    fn of_mut(&mut self, base: BaseType) -> &mut Vec<usize> {
-        match base {
-            BaseType::Real => &mut self.real,
-            BaseType::Integer => &mut self.integer,
-            BaseType::Boolean => &mut self.boolean,
-            BaseType::String => &mut self.string,
-        }
+        None if !vars.iter().any(|v| v.base_type() == base) => format!(
+            "unknown value reference {vr} (this FMU has no {} variables)",
+            base.as_str()
+        ),
+        None => format!(
+            "unknown value reference {vr} (value references are 0..{})",
+            vars.len() - 1
+        ),
     }
 }
 
@@ -559,20 +557,18 @@ pub struct RealSlot<M> {
 }
 
 impl<M> RealSlot<M> {
-    /// The slot of each Real, by value reference.
-    pub fn table(vars: &[Variable<M>], index: &VrIndex) -> Vec<RealSlot<M>> {
-        index
-            .real
-            .iter()
-            .filter_map(|&i| match vars[i].access {
+    /// The slot of each variable by value reference: `None` where it is not a Real.
+    pub fn table(vars: &[Variable<M>]) -> Vec<Option<RealSlot<M>>> {
+        vars.iter()
+            .map(|v| match v.access {
                 Access::Real {
                     get, set, min, max, ..
                 } => Some(RealSlot {
                     read: Read {
                         get,
-                        derived: vars[i].derived,
+                        derived: v.derived,
                     },
-                    set_input: set.filter(|_| vars[i].causality == Causality::Input),
+                    set_input: set.filter(|_| v.causality == Causality::Input),
                     min,
                     max,
                 }),
@@ -582,26 +578,15 @@ impl<M> RealSlot<M> {
     }
 }
 
-/// How each Boolean is read, by value reference.
-pub fn boolean_reads<M>(vars: &[Variable<M>], index: &VrIndex) -> Vec<Read<M, bool>> {
-    index
-        .boolean
-        .iter()
-        .filter_map(|&i| match vars[i].access {
+/// How each variable is read as a Boolean, by value reference: `None` where it is not one.
+pub fn boolean_reads<M>(vars: &[Variable<M>]) -> Vec<Option<Read<M, bool>>> {
+    vars.iter()
+        .map(|v| match v.access {
             Access::Boolean { get, .. } => Some(Read {
                 get,
-                derived: vars[i].derived,
+                derived: v.derived,
             }),
             _ => None,
         })
         .collect()
-}
-
-/// The value reference of variable `table_index` (its position among variables of its base type).
-pub fn value_reference<M>(vars: &[Variable<M>], table_index: usize) -> u32 {
-    let base = vars[table_index].base_type();
-    vars[..table_index]
-        .iter()
-        .filter(|v| v.base_type() == base)
-        .count() as u32
 }

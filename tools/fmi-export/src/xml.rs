@@ -214,7 +214,7 @@ pub fn model_description<M: Model>() -> Result<String, String> {
     for (i, v) in vars.iter().enumerate() {
         let mut attrs = vec![
             ("name", v.name.to_string()),
-            ("valueReference", value_reference(vars, i).to_string()),
+            ("valueReference", value_reference(i).to_string()),
             ("description", v.description.to_string()),
             ("causality", v.causality.as_str().to_string()),
             ("variability", v.variability.as_str().to_string()),

@@ -166,7 +166,8 @@ pub struct Target {
     pub guid: String,
     pub resource_uri: String,
     pub vars: Vec<Var>,
-    /// Number of value references per base type (they are dense, 0..n).
+    /// One past the largest value reference of each base type: a reference at or above it is
+    /// another type's or unknown, and that type's get and set refuse it either way.
     pub table_len: [u32; 4],
     pub max_step_var: Option<usize>,
     pub default_step: f64,
@@ -613,6 +614,9 @@ enum Want {
     OkOrError,
     /// Unknown phase: anything but a crash (logs are still checked).
     Any,
+    /// A step that can run: OK, Warning (the model reported something and went on, e.g. a
+    /// motor drive without bus voltage), Discard (stopped early) or Error (integration failed).
+    Step,
 }
 
 /// What other FMUs give this one to be refused: their serialized states and live components.
@@ -761,6 +765,7 @@ impl<'a> Seq<'a> {
                 Want::Discard => got == DISCARD,
                 Want::OkOrError => got == OK || got == ERROR,
                 Want::Any => got <= FATAL && got != WARNING,
+                Want::Step => got <= ERROR,
             };
             if got == FATAL && want != Want::Any {
                 self.fail(format!(
@@ -1698,8 +1703,8 @@ impl<'a> Seq<'a> {
         } else if !inst.in_phase(DO_STEP) || !args_ok {
             Want::Error
         } else {
-            // OK, Discard (stopped early) or Error (integration failed): checked below.
-            Want::Any
+            // Checked below.
+            Want::Step
         };
         let c = inst.comp;
         let f = self.t.lib.api.do_step.expect("resolved");
@@ -1721,7 +1726,7 @@ impl<'a> Seq<'a> {
             return;
         }
         match got {
-            OK => {
+            OK | WARNING => {
                 let s = &mut self.insts[k].s;
                 s.time = t + h;
                 s.last_ok = t + h;
