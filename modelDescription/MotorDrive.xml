@@ -233,25 +233,25 @@
       <Unknown index="21" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
-      <Unknown index="11"/>
-      <Unknown index="12"/>
-      <Unknown index="13"/>
-      <Unknown index="14"/>
-      <Unknown index="15"/>
-      <Unknown index="16"/>
-      <Unknown index="17"/>
-      <Unknown index="18"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
-      <Unknown index="21"/>
-      <Unknown index="22"/>
+      <Unknown index="4" dependencies="2 27" dependenciesKind="dependent dependent"/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies="1 3 31 43" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="7" dependencies="1 31 43" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies="1 31 43" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="13" dependencies="1 3 23 24 28 38 39" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="14" dependencies=""/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies="35 36 37" dependenciesKind="dependent dependent dependent"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

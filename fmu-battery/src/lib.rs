@@ -22,6 +22,29 @@ pub struct Battery {
 
 const LOADS: &[&str] = &["i_load_1", "i_load_2"];
 
+/// What the bus outputs depend on in initialization mode (InitialUnknowns).
+const INITIAL_BUS: &[&str] = &[
+    "i_load_1",
+    "i_load_2",
+    "N_s",
+    "N_p",
+    "soc_0",
+    "cell.R_series",
+    "ocv.a0",
+    "ocv.a1",
+    "ocv.a2",
+    "ocv.a3",
+    "ocv.x_mean",
+    "ocv.x_scale",
+    "aux.P_LV",
+    "aux.P_HV",
+    "aux.eta_dcdc",
+    "aux.t_on",
+    "cable.length",
+    "cable.area",
+    "cable.resistivity",
+];
+
 type V = Variable<Battery>;
 
 const VARIABLES: &[V] = &[
@@ -57,23 +80,38 @@ const VARIABLES: &[V] = &[
         "DC bus voltage at the loads (after the battery cable)",
         |m| m.y.v_bus,
     )
+    .initially_depends_on(INITIAL_BUS)
     .depends_on(LOADS),
     V::real("v_terminal", "V", "Pack terminal voltage", |m| {
         m.y.v_terminal
     })
+    .initially_depends_on(INITIAL_BUS)
     .depends_on(LOADS),
-    V::real("v_ocv", "V", "Pack open-circuit voltage", |m| m.y.v_ocv),
-    V::real("soc", "1", "State of charge", |m| m.y.soc).display("%"),
+    V::real("v_ocv", "V", "Pack open-circuit voltage", |m| m.y.v_ocv).initially_depends_on(&[
+        "N_s",
+        "soc_0",
+        "ocv.a0",
+        "ocv.a1",
+        "ocv.a2",
+        "ocv.a3",
+        "ocv.x_mean",
+        "ocv.x_scale",
+    ]),
+    V::real("soc", "1", "State of charge", |m| m.y.soc)
+        .initially_depends_on(&["soc_0"])
+        .display("%"),
     V::real(
         "i_batt",
         "A",
         "Pack current (loads + auxiliaries), positive discharging",
         |m| m.y.i_batt,
     )
+    .initially_depends_on(INITIAL_BUS)
     .depends_on(LOADS),
     V::real("i_aux", "A", "Auxiliary current drawn at the bus", |m| {
         m.y.i_aux
     })
+    .initially_depends_on(INITIAL_BUS)
     .depends_on(LOADS),
     V::boolean(
         "depleted",
@@ -127,6 +165,7 @@ const VARIABLES: &[V] = &[
     V::real("E_nom", "J", "Nominal pack energy N_s N_p C_N V_nom", |m| {
         m.p.e_nom()
     })
+    .initially_depends_on(&["N_s", "N_p", "cell.capacity", "cell.V_nom"])
     .calculated_parameter()
     .display("kWh"),
     V::real(
@@ -135,6 +174,7 @@ const VARIABLES: &[V] = &[
         "Battery cable resistance rho L / A",
         |m| m.p.r_cable(),
     )
+    .initially_depends_on(&["cable.length", "cable.area", "cable.resistivity"])
     .calculated_parameter()
     .display("mOhm"),
     // Parameters

@@ -102,6 +102,7 @@ const VARIABLES: &[V] = &[
         "Torque request to every motor drive (after the torque limiter)",
         |m| m.y.t_ref,
     )
+    .initially_depends_on(&["v", "soc", "Kd", "T_f", "T_gen_max", "soc_regen"])
     .depends_on(FEEDTHROUGH),
     V::real(
         "T_brake",
@@ -109,6 +110,16 @@ const VARIABLES: &[V] = &[
         "Friction brake torque at the wheels (>= 0)",
         |m| m.y.t_brake,
     )
+    .initially_depends_on(&[
+        "v",
+        "soc",
+        "Kp",
+        "Kd",
+        "T_f",
+        "T_gen_max",
+        "soc_regen",
+        "brake_gain",
+    ])
     .depends_on(FEEDTHROUGH),
     V::real(
         "T_request",
@@ -116,6 +127,7 @@ const VARIABLES: &[V] = &[
         "Saturated PID output before the torque limiter",
         |m| m.y.t_request,
     )
+    .initially_depends_on(&["v", "Kp", "Kd", "T_f", "T_gen_max"])
     .depends_on(&["v"]),
     V::real(
         "grade",

@@ -69,20 +69,20 @@ const VARIABLES: &[V] = &[
         // Plausibility bounds: beyond them a finite input still overflows the physics.
         .min(0.0)
         .max(1e5),
-    V::real("T_shaft", "N.m", "Shaft torque to the drivetrain (electromagnetic minus viscous friction)", |m| m.y.t_shaft)
+    V::real("T_shaft", "N.m", "Shaft torque to the drivetrain (electromagnetic minus viscous friction)", |m| m.y.t_shaft).initially_depends_on(&["w_rotor", "B_m"])
         .depends_on(&["w_rotor"]),
     V::real("T_em", "N.m", "Electromagnetic torque 1.5 N psi_f i_q", |m| m.y.t_em),
-    V::real("i_dc", "A", "DC current drawn from the bus (negative when regenerating)", |m| m.y.i_dc)
+    V::real("i_dc", "A", "DC current drawn from the bus (negative when regenerating)", |m| m.y.i_dc).initially_depends_on(&["T_ref", "v_dc", "P_sw", "sw.loss_in_regen"])
         .depends_on(DRIVE_INPUTS),
-    V::real("P_dc", "W", "DC power drawn: P_ac + P_cond + P_sw", |m| m.y.p_dc).depends_on(DRIVE_INPUTS).display("kW"),
+    V::real("P_dc", "W", "DC power drawn: P_ac + P_cond + P_sw", |m| m.y.p_dc).initially_depends_on(&["T_ref", "P_sw", "sw.loss_in_regen"]).depends_on(DRIVE_INPUTS).display("kW"),
     V::real("P_ac", "W", "Power into cables and motor 1.5 (v_d i_d + v_q i_q)", |m| m.y.p_ac)
         .depends_on(DRIVE_INPUTS)
         .display("kW"),
-    V::real("P_loss_switching", "W", "Switching loss power", |m| m.y.p_sw).depends_on(DRIVE_INPUTS),
+    V::real("P_loss_switching", "W", "Switching loss power", |m| m.y.p_sw).initially_depends_on(&["T_ref", "P_sw", "sw.loss_in_regen"]).depends_on(DRIVE_INPUTS),
     V::real("i_d", "A", "d-axis current (amplitude-invariant)", |m| m.y.i_d),
     V::real("i_q", "A", "q-axis current (amplitude-invariant)", |m| m.y.i_q),
     V::real("v_d", "V", "Applied d-axis voltage", |m| m.y.v_d).depends_on(DRIVE_INPUTS),
-    V::real("v_q", "V", "Applied q-axis voltage", |m| m.y.v_q).depends_on(DRIVE_INPUTS),
+    V::real("v_q", "V", "Applied q-axis voltage", |m| m.y.v_q).initially_depends_on(&["T_ref", "v_dc", "pole_pairs", "psi_f", "kp", "T_max", "voltage_limit"]).depends_on(DRIVE_INPUTS),
     V::real("E_dc", "J", "DC energy in", |m| m.y.e_dc).display("kWh"),
     V::real("E_shaft", "J", "Shaft energy out", |m| m.y.e_shaft).display("kWh"),
     V::real("E_loss_copper", "J", "Stator copper loss 1.5 R_s |i|^2", |m| m.y.e_loss_copper).display("kWh"),
@@ -93,7 +93,7 @@ const VARIABLES: &[V] = &[
     V::real("E_loss_cable", "J", "Motor cable loss 1.5 R_cable |i|^2", |m| m.y.e_loss_cable).display("kWh"),
     V::real("E_magnetic", "J", "Energy stored in the stator inductances 0.75 L |i|^2", |m| m.y.e_magnetic)
         .display("kWh"),
-    V::real("cable.resistance", "Ohm", "Motor cable resistance per phase rho L / A", |m| m.p.cable_resistance_phase())
+    V::real("cable.resistance", "Ohm", "Motor cable resistance per phase rho L / A", |m| m.p.cable_resistance_phase()).initially_depends_on(&["cable.length", "cable.area", "cable.resistivity"])
         .calculated_parameter()
         .display("mOhm"),
     V::integer("pole_pairs", "Pole pairs N", |m| m.p.pole_pairs)

@@ -21,6 +21,33 @@ pub struct Vehicle {
 
 const ALL_INPUTS: &[&str] = &["T_motor_1", "T_motor_2", "T_brake", "grade"];
 
+/// What the axle loads depend on in initialization mode (InitialUnknowns).
+const INITIAL_LOADS: &[&str] = &[
+    "T_motor_1",
+    "T_motor_2",
+    "T_brake",
+    "grade",
+    "m",
+    "f",
+    "r",
+    "h",
+    "R_wheel",
+    "v_wind",
+    "v_0",
+    "n_paths",
+    "dt.G_gearbox",
+    "dt.G_diff",
+    "dt.eta_clutch",
+    "dt.eta_gearbox",
+    "dt.eta_diff",
+    "dt.eta_axle",
+    "dt.J_gearbox",
+    "dt.J_diff",
+    "dt.J_axle",
+    "dt.J_wheel",
+    "dt.J_rotor",
+];
+
 type V = Variable<Vehicle>;
 
 macro_rules! param {
@@ -67,14 +94,39 @@ const VARIABLES: &[V] = &[
     .min(-std::f64::consts::FRAC_PI_2)
     .max(std::f64::consts::FRAC_PI_2)
     .display("deg"),
-    V::real("v", "m/s", "Vehicle speed (never negative)", |m| m.y.v).display("km/h"),
+    V::real("v", "m/s", "Vehicle speed (never negative)", |m| m.y.v)
+        .initially_depends_on(&["v_0"])
+        .display("km/h"),
     V::real("s", "m", "Distance driven", |m| m.y.s).display("km"),
     V::real("a", "m/s2", "Acceleration", |m| m.y.a)
+        .initially_depends_on(&[
+            "T_motor_1",
+            "T_motor_2",
+            "T_brake",
+            "grade",
+            "m",
+            "R_wheel",
+            "v_wind",
+            "v_0",
+            "n_paths",
+            "dt.G_gearbox",
+            "dt.G_diff",
+            "dt.eta_clutch",
+            "dt.eta_gearbox",
+            "dt.eta_diff",
+            "dt.eta_axle",
+            "dt.J_gearbox",
+            "dt.J_diff",
+            "dt.J_axle",
+            "dt.J_wheel",
+            "dt.J_rotor",
+        ])
         .depends_on(ALL_INPUTS)
         .derived(),
     V::real("w_motor_1", "rad/s", "Rotor speed on path 1", |m| {
         m.y.w_motor_1
     })
+    .initially_depends_on(&["v_0"])
     .display("rpm"),
     V::real(
         "w_motor_2",
@@ -82,20 +134,27 @@ const VARIABLES: &[V] = &[
         "Rotor speed on path 2 (0 with n_paths = 1)",
         |m| m.y.w_motor_2,
     )
+    .initially_depends_on(&["v_0"])
     .display("rpm"),
     V::real("F_rr", "N", "Rolling resistance, both axles", |m| m.y.f_rr)
+        .initially_depends_on(&["v_0"])
         .depends_on(ALL_INPUTS)
         .derived(),
-    V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero).derived(),
+    V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero)
+        .initially_depends_on(&["v_wind", "v_0"])
+        .derived(),
     V::real("F_grade", "N", "Grade force m g sin(grade)", |m| {
         m.y.f_grade
     })
+    .initially_depends_on(&["grade", "m"])
     .depends_on(&["grade"])
     .derived(),
     V::real("F_zf", "N", "Normal load, front axle", |m| m.y.f_zf)
+        .initially_depends_on(INITIAL_LOADS)
         .depends_on(ALL_INPUTS)
         .derived(),
     V::real("F_zr", "N", "Normal load, rear axle", |m| m.y.f_zr)
+        .initially_depends_on(INITIAL_LOADS)
         .depends_on(ALL_INPUTS)
         .derived(),
     V::real(
@@ -104,6 +163,23 @@ const VARIABLES: &[V] = &[
         "Friction brake force applied (negative while holding against rolling back)",
         |m| m.y.f_brake,
     )
+    .initially_depends_on(&[
+        "T_motor_1",
+        "T_motor_2",
+        "T_brake",
+        "grade",
+        "m",
+        "R_wheel",
+        "v_wind",
+        "v_0",
+        "n_paths",
+        "dt.G_gearbox",
+        "dt.G_diff",
+        "dt.eta_clutch",
+        "dt.eta_gearbox",
+        "dt.eta_diff",
+        "dt.eta_axle",
+    ])
     .depends_on(ALL_INPUTS)
     .derived(),
     V::real(
@@ -112,6 +188,17 @@ const VARIABLES: &[V] = &[
         "Wheel torque from the motors, sum over paths",
         |m| m.y.t_wheel,
     )
+    .initially_depends_on(&[
+        "T_motor_1",
+        "T_motor_2",
+        "n_paths",
+        "dt.G_gearbox",
+        "dt.G_diff",
+        "dt.eta_clutch",
+        "dt.eta_gearbox",
+        "dt.eta_diff",
+        "dt.eta_axle",
+    ])
     .depends_on(&["T_motor_1", "T_motor_2"])
     .derived(),
     V::real(
@@ -120,6 +207,7 @@ const VARIABLES: &[V] = &[
         "Power at the wheels from the motors, T_wheel v / R_wheel",
         |m| m.y.t_wheel * m.y.v / m.p.r_wheel,
     )
+    .initially_depends_on(&["v_0"])
     .depends_on(&["T_motor_1", "T_motor_2"])
     .derived(),
     V::real(
@@ -167,6 +255,7 @@ const VARIABLES: &[V] = &[
         "Kinetic energy including rotating parts, 0.5 m_eq v^2",
         |m| m.y.e_kinetic,
     )
+    .initially_depends_on(&["v_0"])
     .display("kWh"),
     V::real(
         "m_eq",
@@ -174,6 +263,18 @@ const VARIABLES: &[V] = &[
         "Equivalent mass including reflected rotating inertia",
         |m| m.p.m_eq(),
     )
+    .initially_depends_on(&[
+        "m",
+        "R_wheel",
+        "n_paths",
+        "dt.G_gearbox",
+        "dt.G_diff",
+        "dt.J_gearbox",
+        "dt.J_diff",
+        "dt.J_axle",
+        "dt.J_wheel",
+        "dt.J_rotor",
+    ])
     .calculated_parameter(),
     param!("m", "kg", "Vehicle mass (including driver)", m)
         .above(0.0)

@@ -126,9 +126,14 @@ pub struct Variable<M> {
     pub causality: Causality,
     pub variability: Variability,
     pub access: Access<M>,
-    /// For outputs: the names of the inputs it depends on directly (direct feedthrough).
-    /// Empty means the output depends only on the state.
+    /// For outputs: the names of the inputs it depends on directly (direct feedthrough: an
+    /// input set at a communication point shows without a step). Empty means the output
+    /// depends only on the state. The XML's `Outputs` dependencies.
     pub depends_on: &'static [&'static str],
+    /// For outputs and calculated parameters: the inputs and parameters it depends on in
+    /// initialization mode (set there, they show in it before fmi2ExitInitializationMode).
+    /// The XML's `InitialUnknowns` dependencies; empty means none.
+    pub initial_depends_on: &'static [&'static str],
     /// For outputs: computed by `Model::update_derived_outputs`, only when one of them is read
     /// (outputs a master seldom reads and that cost a solve; the XML does not change).
     pub derived: bool,
@@ -156,6 +161,7 @@ impl<M> Variable<M> {
                 max: Bound::None,
             },
             depends_on: &[],
+            initial_depends_on: &[],
             derived: false,
         }
     }
@@ -177,6 +183,7 @@ impl<M> Variable<M> {
                 max: None,
             },
             depends_on: &[],
+            initial_depends_on: &[],
             derived: false,
         }
     }
@@ -193,6 +200,7 @@ impl<M> Variable<M> {
             variability: Variability::Discrete,
             access: Access::Boolean { get, set: None },
             depends_on: &[],
+            initial_depends_on: &[],
             derived: false,
         }
     }
@@ -209,6 +217,7 @@ impl<M> Variable<M> {
             variability: Variability::Fixed,
             access: Access::String { get, set: None },
             depends_on: &[],
+            initial_depends_on: &[],
             derived: false,
         }
     }
@@ -232,6 +241,7 @@ impl<M> Variable<M> {
                 set: None,
             },
             depends_on: &[],
+            initial_depends_on: &[],
             derived: false,
         }
     }
@@ -323,6 +333,13 @@ impl<M> Variable<M> {
 
     pub const fn depends_on(mut self, inputs: &'static [&'static str]) -> Self {
         self.depends_on = inputs;
+        self
+    }
+
+    /// Inputs and parameters this output or calculated parameter depends on directly in
+    /// initialization mode.
+    pub const fn initially_depends_on(mut self, knowns: &'static [&'static str]) -> Self {
+        self.initial_depends_on = knowns;
         self
     }
 

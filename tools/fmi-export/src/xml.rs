@@ -269,7 +269,30 @@ pub fn model_description<M: Model>() -> Result<String, String> {
     close(&mut w, "ModelVariables")?;
 
     open(&mut w, "ModelStructure", &[])?;
-    let index_of = |name: &str| vars.iter().position(|v| v.name == name).map(|i| i + 1);
+    // Every Unknown carries its dependencies: a missing attribute would mean "depends on
+    // every known", and masters would see algebraic loops that are not there.
+    let unknown = |w: &mut W, i: usize, names: &[&str]| -> Result<(), String> {
+        let mut deps: Vec<usize> = names
+            .iter()
+            .filter_map(|n| vars.iter().position(|v| v.name == *n).map(|k| k + 1))
+            .collect();
+        // FMI 2.0: the indices in ascending order.
+        deps.sort_unstable();
+        let mut attrs = vec![
+            ("index", (i + 1).to_string()),
+            (
+                "dependencies",
+                deps.iter()
+                    .map(|k| k.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
+            ),
+        ];
+        if !deps.is_empty() {
+            attrs.push(("dependenciesKind", vec!["dependent"; deps.len()].join(" ")));
+        }
+        empty(w, "Unknown", &attrs)
+    };
     let outputs: Vec<(usize, &Variable<M>)> = vars
         .iter()
         .enumerate()
@@ -278,24 +301,11 @@ pub fn model_description<M: Model>() -> Result<String, String> {
     if !outputs.is_empty() {
         open(&mut w, "Outputs", &[])?;
         for (i, v) in &outputs {
-            let deps: Vec<String> = v
-                .depends_on
-                .iter()
-                .filter_map(|n| index_of(n))
-                .map(|k| k.to_string())
-                .collect();
-            let mut attrs = vec![
-                ("index", (i + 1).to_string()),
-                ("dependencies", deps.join(" ")),
-            ];
-            if !deps.is_empty() {
-                attrs.push(("dependenciesKind", vec!["dependent"; deps.len()].join(" ")));
-            }
-            empty(&mut w, "Unknown", &attrs)?;
+            unknown(&mut w, *i, v.depends_on)?;
         }
         close(&mut w, "Outputs")?;
     }
-    let initial_unknowns: Vec<usize> = vars
+    let initial_unknowns: Vec<(usize, &Variable<M>)> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| {
@@ -304,12 +314,11 @@ pub fn model_description<M: Model>() -> Result<String, String> {
                 Causality::Output | Causality::CalculatedParameter
             )
         })
-        .map(|(i, _)| i + 1)
         .collect();
     if !initial_unknowns.is_empty() {
         open(&mut w, "InitialUnknowns", &[])?;
-        for i in initial_unknowns {
-            empty(&mut w, "Unknown", &[("index", i.to_string())])?;
+        for (i, v) in &initial_unknowns {
+            unknown(&mut w, *i, v.initial_depends_on)?;
         }
         close(&mut w, "InitialUnknowns")?;
     }
@@ -333,6 +342,27 @@ pub fn check_table<M: Model>(vars: &[Variable<M>]) -> Result<(), String> {
                 _ => {
                     return Err(format!(
                         "output '{}' depends on '{dep}', which is not an input",
+                        v.name
+                    ))
+                }
+            }
+        }
+        let initial_unknown = matches!(
+            v.causality,
+            Causality::Output | Causality::CalculatedParameter
+        );
+        if !initial_unknown && !v.initial_depends_on.is_empty() {
+            return Err(format!(
+                "'{}' is no output or calculated parameter and cannot have initial dependencies",
+                v.name
+            ));
+        }
+        for dep in v.initial_depends_on {
+            match vars.iter().find(|o| o.name == *dep) {
+                Some(o) if matches!(o.causality, Causality::Input | Causality::Parameter) => {}
+                _ => {
+                    return Err(format!(
+                        "'{}' depends initially on '{dep}', which is not an input or a parameter",
                         v.name
                     ))
                 }

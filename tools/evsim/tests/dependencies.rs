@@ -1,0 +1,455 @@
+//! The ModelStructure's `dependencies` of every packaged FMU against what the FMU does,
+//! through the C ABI, both ways: each input and parameter is perturbed on its own and every
+//! unknown read back. A declared dependency must move its unknown for some perturbation; an
+//! undeclared one must not move it (bitwise) for any.
+//!
+//! - Outputs (co-simulation, at a communication point): an input set after a few steps and
+//!   read back without fmi2DoStep (direct feedthrough); the FMU state is restored after each.
+//! - InitialUnknowns (initialization mode): every input and parameter set there, and each
+//!   initial unknown read back before fmi2ExitInitializationMode; the value is set back after.
+//!
+//! The operating points below make each FMU do something (the start values leave most of them
+//! at rest, where many dependencies are zero). String parameters are not perturbed.
+
+mod common;
+
+use common::*;
+use evsim::fmu::Instance;
+use evsim::md::{Kind, ScalarVariable};
+use quick_xml::events::Event;
+use quick_xml::Reader;
+use std::collections::BTreeSet;
+
+type Point = &'static [(&'static str, Value)];
+
+/// (FMU, the points to operate at: inputs and parameters other than the start values). A
+/// dependency counts as real if it shows at one of them; several points, because many
+/// dependencies vanish at one operating point (a saturated controller, a current of zero).
+const POINTS: &[(&str, &[Point])] = &[
+    (
+        "Battery",
+        &[&[
+            ("i_load_1", Value::Real(150.0)),
+            ("i_load_2", Value::Real(40.0)),
+        ]],
+    ),
+    (
+        "MotorDrive",
+        &[
+            &[
+                ("T_ref", Value::Real(120.0)),
+                ("w_rotor", Value::Real(300.0)),
+                ("v_dc", Value::Real(170.0)),
+            ],
+            // Unclamped, and regenerating.
+            &[
+                ("T_ref", Value::Real(0.5)),
+                ("w_rotor", Value::Real(30.0)),
+                ("v_dc", Value::Real(170.0)),
+            ],
+            &[
+                ("T_ref", Value::Real(-0.5)),
+                ("w_rotor", Value::Real(30.0)),
+                ("v_dc", Value::Real(170.0)),
+            ],
+            // A request beyond the torque limit.
+            &[
+                ("T_ref", Value::Real(0.5)),
+                ("w_rotor", Value::Real(30.0)),
+                ("v_dc", Value::Real(170.0)),
+                ("T_max", Value::Real(0.3)),
+            ],
+            // Coasting: the idle inverter stops switching once the current has died out.
+            &[
+                ("T_ref", Value::Real(0.0)),
+                ("w_rotor", Value::Real(30.0)),
+                ("v_dc", Value::Real(170.0)),
+            ],
+            // The svpwm limit, saturated: it scales v_d as well.
+            &[
+                ("T_ref", Value::Real(400.0)),
+                ("w_rotor", Value::Real(120.0)),
+                ("v_dc", Value::Real(300.0)),
+                ("voltage_limit", Value::Integer(2)),
+            ],
+            // The scaled switching loss (both or neither > 0, so each can be perturbed).
+            &[
+                ("T_ref", Value::Real(120.0)),
+                ("w_rotor", Value::Real(300.0)),
+                ("v_dc", Value::Real(170.0)),
+                ("sw.V_rated", Value::Real(400.0)),
+                ("sw.I_rated", Value::Real(100.0)),
+            ],
+        ],
+    ),
+    (
+        "Vehicle",
+        &[
+            &[
+                ("T_motor_1", Value::Real(80.0)),
+                ("T_motor_2", Value::Real(70.0)),
+                ("T_brake", Value::Real(30.0)),
+                ("grade", Value::Real(0.02)),
+            ],
+            // Held at standstill on a slope by the brake.
+            &[
+                ("T_motor_1", Value::Real(5.0)),
+                ("T_motor_2", Value::Real(5.0)),
+                ("T_brake", Value::Real(3000.0)),
+                ("grade", Value::Real(0.05)),
+            ],
+        ],
+    ),
+    (
+        "Driver",
+        &[
+            &[
+                ("v", Value::Real(3.0)),
+                ("soc", Value::Real(0.9)),
+                ("depleted", Value::Boolean(false)),
+            ],
+            &[
+                ("v", Value::Real(0.3)),
+                ("soc", Value::Real(0.5)),
+                ("depleted", Value::Boolean(false)),
+            ],
+            // Rolling back: a positive request.
+            &[
+                ("v", Value::Real(-0.5)),
+                ("soc", Value::Real(0.9)),
+                ("depleted", Value::Boolean(false)),
+            ],
+            &[
+                ("v", Value::Real(0.02)),
+                ("soc", Value::Real(0.97)),
+                ("depleted", Value::Boolean(false)),
+            ],
+        ],
+    ),
+];
+
+/// An unknown of the ModelStructure: its 1-based variable index and declared dependencies
+/// (None: the attribute is missing, i.e. it depends on every known).
+struct Unknown {
+    index: usize,
+    dependencies: Option<Vec<usize>>,
+}
+
+/// The `Outputs` and `InitialUnknowns` lists of a modelDescription.xml.
+fn model_structure(xml: &str) -> (Vec<Unknown>, Vec<Unknown>) {
+    let mut reader = Reader::from_str(xml);
+    let (mut outputs, mut initial) = (Vec::new(), Vec::new());
+    let mut section = "";
+    loop {
+        match reader.read_event().expect("modelDescription.xml parses") {
+            Event::Start(e) | Event::Empty(e) => {
+                let name = e.name();
+                match name.as_ref() {
+                    b"Outputs" => section = "Outputs",
+                    b"InitialUnknowns" => section = "InitialUnknowns",
+                    b"Derivatives" => section = "",
+                    b"Unknown" if !section.is_empty() => {
+                        let attr = |key: &[u8]| {
+                            e.attributes()
+                                .flatten()
+                                .find(|a| a.key.as_ref() == key)
+                                .map(|a| String::from_utf8_lossy(&a.value).into_owned())
+                        };
+                        let unknown = Unknown {
+                            index: attr(b"index").unwrap().parse().unwrap(),
+                            dependencies: attr(b"dependencies").map(|d| {
+                                d.split_whitespace().map(|k| k.parse().unwrap()).collect()
+                            }),
+                        };
+                        if section == "Outputs" {
+                            outputs.push(unknown);
+                        } else {
+                            initial.push(unknown);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Event::End(e) if matches!(e.name().as_ref(), b"Outputs" | b"InitialUnknowns") => {
+                section = "";
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    (outputs, initial)
+}
+
+/// Values to try instead of `v`, inside the declared range (strictly: the XML writes an
+/// exclusive bound as the same number as an inclusive one).
+fn perturbations(f: &Fmu, var: &ScalarVariable, v: Value) -> Vec<Value> {
+    match v {
+        Value::Real(x) => {
+            let lo = var
+                .min
+                .as_deref()
+                .map_or(f64::NEG_INFINITY, |s| s.parse().unwrap());
+            let hi = var
+                .max
+                .as_deref()
+                .map_or(f64::INFINITY, |s| s.parse().unwrap());
+            [
+                x * (1.0 + 1e-3) + 1e-3,
+                x * (1.0 - 1e-3) - 1e-3,
+                x * 1.5 + 0.5,
+                x * 0.5,
+                x * 0.1,
+                0.0,
+            ]
+            .into_iter()
+            .filter(|&y| y > lo && y < hi && y != x)
+            .map(Value::Real)
+            .collect()
+        }
+        Value::Integer(k) if var.kind == Kind::Enumeration => {
+            let items =
+                f.md.enumeration_items(var.declared_type.as_deref().unwrap())
+                    .unwrap()
+                    .len() as i32;
+            (1..=items)
+                .filter(|&j| j != k)
+                .map(Value::Integer)
+                .collect()
+        }
+        Value::Integer(k) => {
+            let lo = var.min.as_deref().map_or(i32::MIN, |s| s.parse().unwrap());
+            let hi = var.max.as_deref().map_or(i32::MAX, |s| s.parse().unwrap());
+            [k + 1, k - 1]
+                .into_iter()
+                .filter(|&j| j >= lo && j <= hi)
+                .map(Value::Integer)
+                .collect()
+        }
+        Value::Boolean(b) => vec![Value::Boolean(!b)],
+    }
+}
+
+/// Reads every variable in `unknowns` (by 1-based index) as bits; Err if the FMU refuses.
+fn read_all(f: &Fmu, inst: &Instance, unknowns: &[usize]) -> Result<Vec<u64>, String> {
+    unknowns
+        .iter()
+        .map(|&k| {
+            let v = &f.md.variables[k - 1];
+            let vr = [v.value_reference];
+            match v.kind {
+                Kind::Real => {
+                    let mut out = [0.0];
+                    inst.get_real(&vr, &mut out)
+                        .map(|_| out[0].to_bits())
+                        .map_err(|e| e.to_string())
+                }
+                Kind::Integer | Kind::Enumeration => {
+                    let mut out = [0];
+                    inst.get_integer(&vr, &mut out)
+                        .map(|_| out[0] as u32 as u64)
+                        .map_err(|e| e.to_string())
+                }
+                Kind::Boolean => {
+                    let mut out = [false];
+                    inst.get_boolean(&vr, &mut out)
+                        .map(|_| u64::from(out[0]))
+                        .map_err(|e| e.to_string())
+                }
+                Kind::String => inst
+                    .get_string(v.value_reference)
+                    .map(|s| s.len() as u64)
+                    .map_err(|e| e.to_string()),
+            }
+        })
+        .collect()
+}
+
+/// Which of `knowns` move each of the unknowns (by position) at one operating point, and
+/// the knowns no perturbation of which was accepted. `perturb(known, value)` sets the
+/// value and reads every unknown (None if the FMU refuses the value); `restore(known)`
+/// undoes it.
+fn moved_by(
+    f: &Fmu,
+    n_unknowns: usize,
+    knowns: &[usize],
+    value_of: &dyn Fn(usize) -> Value,
+    baseline: &[u64],
+    mut perturb: impl FnMut(usize, Value) -> Option<Vec<u64>>,
+    mut restore: impl FnMut(usize),
+) -> (Vec<BTreeSet<usize>>, BTreeSet<usize>) {
+    let mut moved: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n_unknowns];
+    let mut refused = BTreeSet::new();
+    for &k in knowns {
+        let var = &f.md.variables[k - 1];
+        let mut tried = 0;
+        for p in perturbations(f, var, value_of(k)) {
+            if let Some(values) = perturb(k, p) {
+                tried += 1;
+                for (u, (a, b)) in values.iter().zip(baseline).enumerate() {
+                    if a != b {
+                        moved[u].insert(k);
+                    }
+                }
+            }
+            restore(k);
+        }
+        if tried == 0 {
+            refused.insert(k);
+        }
+    }
+    (moved, refused)
+}
+
+/// The mismatches between what `unknowns` declare and what moved them, as readable lines.
+fn compare(
+    f: &Fmu,
+    what: &str,
+    unknowns: &[Unknown],
+    knowns: &[usize],
+    moved: &[BTreeSet<usize>],
+) -> Vec<String> {
+    let name = |k: usize| f.md.variables[k - 1].name.clone();
+    let mut problems = Vec::new();
+    for (unknown, moved) in unknowns.iter().zip(moved) {
+        let declared: BTreeSet<usize> = match &unknown.dependencies {
+            Some(d) => d.iter().copied().collect(),
+            None => knowns.iter().copied().collect(),
+        };
+        if declared != *moved {
+            let list = |s: &BTreeSet<usize>| s.iter().map(|&k| name(k)).collect::<Vec<_>>();
+            problems.push(format!(
+                "{} {what} {}: declared {:?}, moved by {:?}",
+                f.id,
+                name(unknown.index),
+                list(&declared),
+                list(moved),
+            ));
+        }
+    }
+    problems
+}
+
+fn set(f: &Fmu, inst: &Instance, k: usize, v: Value) -> bool {
+    f.try_set(inst, &f.md.variables[k - 1].name, v).is_ok()
+}
+
+fn indices(f: &Fmu, pick: impl Fn(&ScalarVariable) -> bool) -> Vec<usize> {
+    (1..=f.md.variables.len())
+        .filter(|&k| pick(&f.md.variables[k - 1]))
+        .collect()
+}
+
+#[test]
+fn declared_dependencies_are_what_the_fmus_do() {
+    let mut problems = Vec::new();
+    for (id, points) in POINTS {
+        let f = fmu(id);
+        let (outputs, initial) = model_structure(&f.xml);
+        let inputs = indices(f, |v| v.causality == "input");
+        let knowns_at_init = indices(f, |v| {
+            (v.causality == "input" || v.causality == "parameter") && v.kind != Kind::String
+        });
+        assert_eq!(
+            outputs.iter().map(|u| u.index).collect::<Vec<_>>(),
+            indices(f, |v| v.causality == "output"),
+            "{id}: Outputs lists every output"
+        );
+        let initial_index: Vec<usize> = initial.iter().map(|u| u.index).collect();
+        let output_index: Vec<usize> = outputs.iter().map(|u| u.index).collect();
+        let mut initial_moved = vec![BTreeSet::new(); initial.len()];
+        let mut output_moved = vec![BTreeSet::new(); outputs.len()];
+        let mut refused: Option<BTreeSet<usize>> = None;
+        for point in points.iter() {
+            let at_point = |k: usize| {
+                let name = &f.md.variables[k - 1].name;
+                point
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map_or_else(|| f.start(name), |(_, v)| *v)
+            };
+
+            // InitialUnknowns, in initialization mode.
+            let inst = f.instantiate("initial");
+            inst.setup_experiment(0.0, None).unwrap();
+            inst.enter_initialization_mode().unwrap();
+            for (n, v) in point.iter() {
+                f.set(&inst, n, *v);
+            }
+            let baseline = read_all(f, &inst, &initial_index).unwrap();
+            let (moved, no_perturbation) = moved_by(
+                f,
+                initial.len(),
+                &knowns_at_init,
+                &at_point,
+                &baseline,
+                |k, v| {
+                    if !set(f, &inst, k, v) {
+                        return None;
+                    }
+                    read_all(f, &inst, &initial_index).ok()
+                },
+                |k| assert!(set(f, &inst, k, at_point(k)), "{id}: restoring {k}"),
+            );
+            assert_eq!(
+                read_all(f, &inst, &initial_index).unwrap(),
+                baseline,
+                "{id}: restored"
+            );
+            drop(inst);
+            for (all, m) in initial_moved.iter_mut().zip(moved) {
+                all.extend(m);
+            }
+            refused = Some(match refused {
+                None => no_perturbation,
+                Some(r) => r.intersection(&no_perturbation).copied().collect(),
+            });
+
+            // Outputs, at a communication point after a few steps.
+            let inst = f.start_instance("outputs", None, point);
+            for k in 0..5 {
+                inst.do_step(k as f64 * 0.1, 0.1).unwrap();
+            }
+            let baseline = read_all(f, &inst, &output_index).unwrap();
+            let state = inst.get_fmu_state().unwrap();
+            let (moved, _) = moved_by(
+                f,
+                outputs.len(),
+                &inputs,
+                &at_point,
+                &baseline,
+                |k, v| {
+                    if !set(f, &inst, k, v) {
+                        return None;
+                    }
+                    read_all(f, &inst, &output_index).ok()
+                },
+                |_| {
+                    inst.set_fmu_state(&state).unwrap();
+                },
+            );
+            inst.free_fmu_state(state).unwrap();
+            for (all, m) in output_moved.iter_mut().zip(moved) {
+                all.extend(m);
+            }
+        }
+        for k in refused.unwrap_or_default() {
+            problems.push(format!(
+                "{id}: no perturbation of {} accepted at any point",
+                f.md.variables[k - 1].name
+            ));
+        }
+        problems.extend(compare(
+            f,
+            "InitialUnknown",
+            &initial,
+            &knowns_at_init,
+            &initial_moved,
+        ));
+        problems.extend(compare(f, "Output", &outputs, &inputs, &output_moved));
+    }
+    assert!(
+        problems.is_empty(),
+        "dependencies that differ from what the FMUs do:\n{}",
+        problems.join("\n")
+    );
+}
