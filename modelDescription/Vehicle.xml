@@ -202,43 +202,43 @@
     <ScalarVariable name="v_0" valueReference="41" description="Initial speed" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" displayUnit="km/h" min="0" max="150" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="n_paths" valueReference="0" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="n_paths" valueReference="42" description="Number of drivetrain paths (1 or 2)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" max="2" start="2"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.G_gearbox" valueReference="42" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.G_gearbox" valueReference="43" description="Gearbox ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="100" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.G_diff" valueReference="43" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.G_diff" valueReference="44" description="Differential ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="100" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_clutch" valueReference="44" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_clutch" valueReference="45" description="Clutch efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0.01" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_gearbox" valueReference="45" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_gearbox" valueReference="46" description="Gearbox efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0.01" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_diff" valueReference="46" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_diff" valueReference="47" description="Differential efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0.01" max="1" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.eta_axle" valueReference="47" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.eta_axle" valueReference="48" description="Axle shaft efficiency" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0.01" max="1" start="0.995"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_gearbox" valueReference="48" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_gearbox" valueReference="49" description="Gearbox inertia (input side, turns at motor speed)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" max="1000" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_diff" valueReference="49" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_diff" valueReference="50" description="Differential inertia (input side, turns G_diff times the wheel)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" max="1000" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_axle" valueReference="50" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_axle" valueReference="51" description="Axle shaft inertia" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" max="1000" start="0.000615"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_wheel" valueReference="51" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_wheel" valueReference="52" description="Inertia of the wheels this path drives" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" max="1000" start="1.06"/>
     </ScalarVariable>
-    <ScalarVariable name="dt.J_rotor" valueReference="52" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt.J_rotor" valueReference="53" description="Rotor inertia of the motor on this path (turns G times the wheel)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" max="1000" start="0.368"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.max_step" valueReference="53" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.max_step" valueReference="54" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.1"/>
     </ScalarVariable>
   </ModelVariables>
@@ -266,27 +266,27 @@
       <Unknown index="24" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
-      <Unknown index="11"/>
-      <Unknown index="12"/>
-      <Unknown index="13"/>
-      <Unknown index="14"/>
-      <Unknown index="15"/>
-      <Unknown index="16"/>
-      <Unknown index="17"/>
-      <Unknown index="18"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
-      <Unknown index="21"/>
-      <Unknown index="22"/>
-      <Unknown index="23"/>
-      <Unknown index="24"/>
-      <Unknown index="25"/>
+      <Unknown index="5" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies="1 2 3 4 26 37 41 42 43 44 45 46 47 48 49 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="8" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="9" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="10" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="11" dependencies="41 42" dependenciesKind="dependent dependent"/>
+      <Unknown index="12" dependencies="4 26" dependenciesKind="dependent dependent"/>
+      <Unknown index="13" dependencies="1 2 3 4 26 27 28 29 37 41 42 43 44 45 46 47 48 49 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="14" dependencies="1 2 3 4 26 27 28 29 37 41 42 43 44 45 46 47 48 49 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="15" dependencies="1 2 3 4 26 37 41 42 43 44 45 46 47 48 49" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="16" dependencies="1 2 43 44 45 46 47 48 49" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="17" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="25" dependencies="26 37 43 44 45 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
