@@ -98,8 +98,27 @@ pub struct Library {
 impl Library {
     pub fn load(path: &Path) -> Result<Arc<Library>, String> {
         // SAFETY: loading runs the library's initialisers; our FMUs have none beyond Rust's.
-        let lib = unsafe { libloading::Library::new(path) }
-            .map_err(|e| format!("cannot load {}: {e}", path.display()))?;
+        let lib = match unsafe { libloading::Library::new(path) } {
+            Ok(lib) => lib,
+            // An FMU that embeds Python (PythonFMU) calls the C API of the process it is
+            // loaded into without linking libpython: provide one and try again.
+            Err(e) if python_symbol_missing(&e.to_string()) => {
+                let python = preload_libpython().map_err(|why| {
+                    format!(
+                        "cannot load {}: {e} (it needs libpython in the process: {why})",
+                        path.display()
+                    )
+                })?;
+                // SAFETY: as above.
+                unsafe { libloading::Library::new(path) }.map_err(|e| {
+                    format!(
+                        "cannot load {} even with {python} loaded: {e}",
+                        path.display()
+                    )
+                })?
+            }
+            Err(e) => return Err(format!("cannot load {}: {e}", path.display())),
+        };
         // SAFETY: the symbols are FMI 2.0 functions with the standard's signatures.
         let api = unsafe { Api::resolve(&lib) }.map_err(|e| format!("{}: {e}", path.display()))?;
         Ok(Arc::new(Library {
@@ -129,6 +148,85 @@ impl Library {
             String::from_utf8(buffer).map_err(|e| format!("{symbol}: not UTF-8: {e}"))
         }
     }
+}
+
+fn python_symbol_missing(error: &str) -> bool {
+    error.contains("undefined symbol: Py") || error.contains("undefined symbol: _Py")
+}
+
+/// Loads a shared libpython into the process with RTLD_GLOBAL (once; it stays loaded), so
+/// that FMUs embedding an interpreter find the Python C API. Where from, first hit wins:
+/// `$EVSIM_LIBPYTHON` (a path); the shared library of the first of `$EVSIM_PYTHON`,
+/// `python3`, `python` on PATH that reports one (sysconfig LIBDIR/INSTSONAME: the
+/// interpreter the user works with, whose standard library is where it was built); the
+/// newest `libpython3.*.so*` that `ldconfig -p` lists. Returns the path loaded.
+pub fn preload_libpython() -> Result<String, String> {
+    static LOADED: Mutex<Option<String>> = Mutex::new(None);
+    let mut loaded = LOADED.lock().map_err(|_| "poisoned lock".to_string())?;
+    if let Some(path) = loaded.as_ref() {
+        return Ok(path.clone());
+    }
+    let mut tried = Vec::new();
+    for candidate in libpython_candidates() {
+        // SAFETY: libpython's initialisers only set up its own globals; RTLD_GLOBAL makes its
+        // symbols visible to the FMU binaries loaded after it. It is never unloaded.
+        match unsafe {
+            libloading::os::unix::Library::open(
+                Some(&candidate),
+                libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_GLOBAL,
+            )
+        } {
+            Ok(lib) => {
+                std::mem::forget(lib);
+                *loaded = Some(candidate.clone());
+                return Ok(candidate);
+            }
+            Err(e) => tried.push(format!("{candidate}: {e}")),
+        }
+    }
+    Err(if tried.is_empty() {
+        "no libpython found: set EVSIM_LIBPYTHON=/path/to/libpython3.X.so.1.0, or put a python3 with a shared libpython on PATH".into()
+    } else {
+        format!("no libpython would load ({})", tried.join("; "))
+    })
+}
+
+fn libpython_candidates() -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(p) = std::env::var_os("EVSIM_LIBPYTHON") {
+        // An explicit choice is the only candidate: a wrong one must not be papered over.
+        return vec![p.to_string_lossy().into_owned()];
+    }
+    let mut interpreters: Vec<String> = Vec::new();
+    if let Some(p) = std::env::var_os("EVSIM_PYTHON") {
+        interpreters.push(p.to_string_lossy().into_owned());
+    }
+    interpreters.extend(["python3".to_string(), "python".to_string()]);
+    let script = "import sysconfig as s, os; d, n = s.get_config_var('LIBDIR'), s.get_config_var('INSTSONAME'); print(os.path.join(d, n) if d and n and s.get_config_var('Py_ENABLE_SHARED') else '')";
+    for python in interpreters {
+        if let Ok(o) = std::process::Command::new(&python)
+            .args(["-c", script])
+            .output()
+        {
+            let path = String::from_utf8_lossy(&o.stdout).trim().to_string();
+            if o.status.success() && !path.is_empty() && Path::new(&path).is_file() {
+                out.push(path);
+            }
+        }
+    }
+    if let Ok(o) = std::process::Command::new("ldconfig").arg("-p").output() {
+        let mut listed: Vec<String> = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter_map(|l| l.split(" => ").nth(1))
+            .filter(|p| p.contains("/libpython3.") && p.contains(".so"))
+            .map(|p| p.trim().to_string())
+            .collect();
+        listed.sort();
+        listed.reverse();
+        out.extend(listed);
+    }
+    out.dedup();
+    out
 }
 
 /// One message an FMU logged.

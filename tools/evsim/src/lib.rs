@@ -1,8 +1,11 @@
 //! evsim: packages the project's FMUs and runs them as a system through the FMI C ABI.
 
+pub mod check;
+pub mod contract;
 pub mod fmu;
 pub mod md;
 pub mod package;
 pub mod runner;
 pub mod ssp;
+pub mod swap;
 pub mod sweep;

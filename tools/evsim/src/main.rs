@@ -15,7 +15,15 @@ usage:
               (--grid instance.parameter=v1,v2,... ... | --list VARIANTS.csv)
               [--set instance.parameter=value ...] [--jobs N] --out FILE.csv
       run every variant (the grids' cartesian product, or each row of the list) as its own
-      system on N threads (default: the available cores); one CSV row per variant";
+      system on N threads (default: the available cores); one CSV row per variant
+  evsim check VENDOR.fmu --role battery|motor-drive|vehicle|driver
+              [--map contract_name=vendor_name | --map FILE ...] [--json OUT]
+      a vendor FMU against the role's contract: variables, units, a proposed name mapping,
+      behaviour probes; exit 0 compatible, 2 once the proposed mapping is confirmed, 1 refused
+  evsim swap --ssp DIR/Mamba.ssp --replace INSTANCE=VENDOR.fmu [--replace ...]
+             [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] --out NEW.ssp
+      a copy of the SSP with the instance's FMU replaced, connections mapped and converted
+      (ssc:LinearTransformation), the study's observables as system connectors";
 
 fn value_of(args: &[String], flag: &str) -> Result<Option<String>, String> {
     match args.iter().position(|a| a == flag) {
@@ -48,6 +56,7 @@ fn run(args: &[String]) -> Result<(), String> {
         }
         Some("range") => range(&args[1..]),
         Some("sweep") => evsim::sweep::command(&args[1..]),
+        Some("swap") => evsim::swap::command(&args[1..]),
         Some("-h" | "--help" | "help") => {
             println!("{USAGE}");
             Ok(())
@@ -118,6 +127,16 @@ fn range(rest: &[String]) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("check") {
+        // check's verdict is its exit code (0, 1 or 2)
+        return match evsim::check::command(&args[1..]) {
+            Ok(code) => ExitCode::from(code),
+            Err(msg) => {
+                eprintln!("evsim: {msg}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(msg) => {

@@ -16,6 +16,7 @@
 //! vehicle a full step after the motors produce it, and that lag alone leaves a 0.8 %
 //! hole in the energy balance of a WLTC at 0.1 s steps; in this order it is gone.
 
+use crate::contract::Conversion;
 use crate::fmu::{self, Instance, Library};
 use crate::md::{Kind, ModelDescription};
 use crate::ssp::{self, Value};
@@ -114,6 +115,8 @@ pub struct TraceProbe {
     /// (component, value references, their columns).
     reads: Vec<(usize, Vec<u32>, Vec<usize>)>,
     columns: usize,
+    /// Columns read through a system connector's transformation.
+    transforms: Vec<(usize, Conversion)>,
 }
 
 /// A connection resolved to buffer slots: (from component, from slot, to component, to slot).
@@ -124,6 +127,18 @@ struct Link {
     to: usize,
     to_slot: usize,
     boolean: bool,
+    /// The SSD's transformation (identity for a plain link).
+    transform: Conversion,
+}
+
+/// A system connector of the SSD (an observable such as `battery.E_ocv`) resolved to the
+/// component variable that feeds it.
+struct Observable {
+    name: String,
+    component: usize,
+    vr: u32,
+    kind: Kind,
+    transform: Conversion,
 }
 
 /// The loaded, parameterized system, ready to step.
@@ -131,6 +146,7 @@ pub struct System {
     components: Vec<Component>,
     /// The connections into each component, by component index (set before each of its steps).
     links_to: Vec<Vec<Link>>,
+    observables: Vec<Observable>,
     pub time: f64,
     _dir: TempDir,
 }
@@ -312,7 +328,7 @@ impl System {
 
         // Connections, checked against the model descriptions.
         let mut links = Vec::new();
-        for (from, out, to, inp) in &ssd.connections {
+        for ((from, out, to, inp), &transform) in ssd.connections.iter().zip(&ssd.transforms) {
             let what = format!("connection {from}.{out} -> {to}.{inp}");
             let fi = index_of(&components, from)
                 .ok_or_else(|| format!("{what}: no instance '{from}'"))?;
@@ -353,6 +369,11 @@ impl System {
                 Kind::Boolean => true,
                 k => return Err(format!("{what}: {k:?} connections are not supported")),
             };
+            if boolean && !transform.is_identity() {
+                return Err(format!(
+                    "{what}: a LinearTransformation on a Boolean connection"
+                ));
+            }
             let slot = |list: &mut Vec<u32>, vr: u32| {
                 list.iter().position(|&x| x == vr).unwrap_or_else(|| {
                     list.push(vr);
@@ -376,6 +397,41 @@ impl System {
                 to: ti,
                 to_slot,
                 boolean,
+                transform,
+            });
+        }
+        let mut observables = Vec::new();
+        for (name, from, out, transform) in &ssd.observables {
+            let what = format!("system connector {name} (from {from}.{out})");
+            let component = index_of(&components, from)
+                .ok_or_else(|| format!("{what}: no instance '{from}'"))?;
+            let md = &components[component].md;
+            let v = md.variable(out).ok_or_else(|| {
+                format!(
+                    "{what}: {from} ({}.fmu) has no variable '{out}'",
+                    md.model_identifier
+                )
+            })?;
+            if !matches!(
+                v.causality.as_str(),
+                "output" | "calculatedParameter" | "parameter"
+            ) {
+                return Err(format!(
+                    "{what}: {from}.{out} is not an output (causality {})",
+                    v.causality
+                ));
+            }
+            if v.kind != Kind::Real && !(v.kind == Kind::Boolean && transform.is_identity()) {
+                return Err(format!(
+                    "{what}: only Real (and untransformed Boolean) observables are supported"
+                ));
+            }
+            observables.push(Observable {
+                name: name.clone(),
+                component,
+                vr: v.value_reference,
+                kind: v.kind,
+                transform: *transform,
             });
         }
         for c in &mut components {
@@ -445,6 +501,7 @@ impl System {
             links_to: (0..n_components)
                 .map(|i| links.iter().copied().filter(|l| l.to == i).collect())
                 .collect(),
+            observables,
             time: 0.0,
             _dir: dir,
         };
@@ -482,7 +539,7 @@ impl System {
                 self.components[i].bool_in_values[link.to_slot] = v;
             } else {
                 let v = self.components[link.from].real_out_values[link.from_slot];
-                self.components[i].real_in_values[link.to_slot] = v;
+                self.components[i].real_in_values[link.to_slot] = link.transform.apply(v);
             }
         }
         let c = &mut self.components[i];
@@ -541,8 +598,22 @@ impl System {
         Ok(&self.components[self.component_index(name)?])
     }
 
-    /// Reads `instance.variable` (Real).
+    /// The system connector `qualified` (an observable), if the SSD declares one.
+    fn observable(&self, qualified: &str) -> Option<&Observable> {
+        self.observables.iter().find(|o| o.name == qualified)
+    }
+
+    /// Reads `instance.variable` (Real): the system connector of that name if the SSD has
+    /// one (through its connection's transformation), else the component's variable.
     pub fn real(&self, qualified: &str) -> Result<f64, String> {
+        if let Some(o) = self.observable(qualified).filter(|o| o.kind == Kind::Real) {
+            let mut out = [0.0];
+            self.components[o.component]
+                .fmu
+                .get_real(&[o.vr], &mut out)
+                .map_err(|e| format!("{qualified}: {e}"))?;
+            return Ok(o.transform.apply(out[0]));
+        }
         let (inst, var) = split_name(qualified)?;
         self.component(inst)?.real(var)
     }
@@ -569,6 +640,16 @@ impl System {
 
     /// Resolves `instance.variable` (Boolean) once, for a value read at every step.
     pub fn boolean_probe(&self, qualified: &str) -> Result<BooleanProbe, String> {
+        if let Some(o) = self
+            .observable(qualified)
+            .filter(|o| o.kind == Kind::Boolean)
+        {
+            return Ok(BooleanProbe {
+                component: o.component,
+                vr: o.vr,
+                name: qualified.to_string(),
+            });
+        }
         let (inst, var) = split_name(qualified)?;
         let component = self.component_index(inst)?;
         let vr = self.components[component].md.vr(var)?;
@@ -582,15 +663,24 @@ impl System {
     /// Resolves `instance.variable` names (Real) for [`Self::sample`].
     pub fn trace_probe(&self, qualified: &[&str]) -> TraceProbe {
         let mut reads: Vec<(usize, Vec<u32>, Vec<usize>)> = Vec::new();
+        let mut transforms = Vec::new();
         for (column, q) in qualified.iter().enumerate() {
-            let Ok((inst, var)) = split_name(q) else {
-                continue;
-            };
-            let Some(i) = index_of(&self.components, inst) else {
-                continue;
-            };
-            let Ok(vr) = self.components[i].md.vr(var) else {
-                continue;
+            let (i, vr) = if let Some(o) = self.observable(q).filter(|o| o.kind == Kind::Real) {
+                if !o.transform.is_identity() {
+                    transforms.push((column, o.transform));
+                }
+                (o.component, o.vr)
+            } else {
+                let Ok((inst, var)) = split_name(q) else {
+                    continue;
+                };
+                let Some(i) = index_of(&self.components, inst) else {
+                    continue;
+                };
+                let Ok(vr) = self.components[i].md.vr(var) else {
+                    continue;
+                };
+                (i, vr)
             };
             match reads.iter_mut().find(|r| r.0 == i) {
                 Some(r) => {
@@ -603,6 +693,7 @@ impl System {
         TraceProbe {
             reads,
             columns: qualified.len(),
+            transforms,
         }
     }
 
@@ -625,6 +716,9 @@ impl System {
             for (&column, &v) in columns.iter().zip(&values) {
                 row[start + column] = v;
             }
+        }
+        for (column, t) in &probe.transforms {
+            row[start + column] = t.apply(row[start + column]);
         }
     }
 

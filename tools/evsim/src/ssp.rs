@@ -2,6 +2,7 @@
 //! the connections of interface.md, the FMUs under resources/, and the parameter sets as .ssv
 //! files. The SSD is the one description of the wiring: the runners read it back.
 
+use crate::contract::{Conversion, Dimension};
 use crate::md::{self, Kind, ModelDescription};
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
@@ -262,6 +263,22 @@ pub struct SystemStructure {
     pub connections: Vec<(String, String, String, String)>,
     /// .ssv paths inside the SSP
     pub parameter_bindings: Vec<String>,
+    /// Per connection, in the order of `connections`: value set at the end = factor *
+    /// value read at the start + offset (ssc:LinearTransformation, or the unit conversion
+    /// between the connectors' ssd:Units; identity when there is neither).
+    pub transforms: Vec<Conversion>,
+    /// Connections to the system's own connectors (no endElement): the observables a
+    /// master reads by the system connector's name (`instance.variable`) rather than from
+    /// the component. (system connector, from instance, output, transform)
+    pub observables: Vec<(String, String, String, Conversion)>,
+}
+
+/// A connection as written, before it is sorted into links and observables.
+#[derive(Default)]
+struct RawConnection {
+    ends: [Option<String>; 4],
+    transform: Option<Conversion>,
+    suppress_unit_conversion: bool,
 }
 
 fn attributes(e: &quick_xml::events::BytesStart) -> BTreeMap<String, String> {
@@ -283,6 +300,13 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
     let mut reader = quick_xml::Reader::from_str(xml);
     let mut ssd = SystemStructure::default();
     let mut depth_in_component = 0usize;
+    let mut element = String::new(); // the component whose connectors are being read ("" = system)
+    let mut connector: Option<String> = None;
+    let mut units: BTreeMap<(String, String), String> = BTreeMap::new();
+    let mut definitions: BTreeMap<String, (Dimension, f64, f64)> = BTreeMap::new();
+    let mut unit: Option<String> = None;
+    let mut raw: Vec<RawConnection> = Vec::new();
+    let mut in_connection = false;
     loop {
         let event = reader
             .read_event()
@@ -291,8 +315,15 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
             Event::Start(e) => (e, false),
             Event::Empty(e) => (e, true),
             Event::End(e) => {
-                if e.local_name().as_ref() == b"Component" {
-                    depth_in_component = depth_in_component.saturating_sub(1);
+                match e.local_name().as_ref() {
+                    b"Component" => {
+                        depth_in_component = depth_in_component.saturating_sub(1);
+                        element.clear();
+                    }
+                    b"Connection" => in_connection = false,
+                    b"Connector" => connector = None,
+                    b"Unit" => unit = None,
+                    _ => {}
                 }
                 continue;
             }
@@ -313,20 +344,141 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
                 ssd.components.push((need("name")?, need("source")?));
                 if !empty {
                     depth_in_component += 1;
+                    element = need("name")?;
                 }
             }
-            b"Connection" => ssd.connections.push((
-                need("startElement")?,
-                need("startConnector")?,
-                need("endElement")?,
-                need("endConnector")?,
-            )),
+            b"Connector" => {
+                if !empty {
+                    connector = Some(need("name")?);
+                }
+            }
+            b"Real" => {
+                if let (Some(c), Some(u)) = (&connector, a.get("unit")) {
+                    units.insert((element.clone(), c.clone()), u.clone());
+                }
+            }
+            b"Unit" => {
+                let name = need("name")?;
+                definitions.insert(name.clone(), ([0; 8], 1.0, 0.0));
+                unit = Some(name);
+            }
+            b"BaseUnit" => {
+                if let Some(d) = unit.as_ref().and_then(|u| definitions.get_mut(u)) {
+                    for (k, key) in ["kg", "m", "s", "A", "K", "mol", "cd", "rad"]
+                        .iter()
+                        .enumerate()
+                    {
+                        if let Some(v) = a.get(*key) {
+                            d.0[k] = v.trim().parse().map_err(|_| {
+                                format!("SystemStructure.ssd: BaseUnit {key}=\"{v}\"")
+                            })?;
+                        }
+                    }
+                    let num = |k: &str, def: f64| {
+                        a.get(k).map_or(Ok(def), |v| {
+                            v.trim()
+                                .parse::<f64>()
+                                .map_err(|_| format!("SystemStructure.ssd: BaseUnit {k}=\"{v}\""))
+                        })
+                    };
+                    d.1 = num("factor", 1.0)?;
+                    d.2 = num("offset", 0.0)?;
+                }
+            }
+            b"Connection" => {
+                raw.push(RawConnection {
+                    ends: [
+                        a.get("startElement").cloned(),
+                        Some(need("startConnector")?),
+                        a.get("endElement").cloned(),
+                        Some(need("endConnector")?),
+                    ],
+                    transform: None,
+                    suppress_unit_conversion: a
+                        .get("suppressUnitConversion")
+                        .is_some_and(|v| v == "true" || v == "1"),
+                });
+                in_connection = !empty;
+            }
+            b"LinearTransformation" if in_connection => {
+                let num = |k: &str, def: f64| {
+                    a.get(k).map_or(Ok(def), |v| {
+                        v.trim().parse::<f64>().map_err(|_| {
+                            format!("SystemStructure.ssd: LinearTransformation {k}=\"{v}\" is not a number")
+                        })
+                    })
+                };
+                let t = Conversion {
+                    factor: num("factor", 1.0)?,
+                    offset: num("offset", 0.0)?,
+                };
+                raw.last_mut().expect("in a connection").transform = Some(t);
+            }
+            other if in_connection && other.ends_with(b"Transformation") => {
+                let c = raw.last().expect("in a connection");
+                return Err(format!(
+                    "SystemStructure.ssd: connection {}.{} -> {}.{}: ssc:{} is not supported (only ssc:LinearTransformation on Real connections)",
+                    c.ends[0].as_deref().unwrap_or(""),
+                    c.ends[1].as_deref().unwrap_or(""),
+                    c.ends[2].as_deref().unwrap_or(""),
+                    c.ends[3].as_deref().unwrap_or(""),
+                    String::from_utf8_lossy(other)
+                ));
+            }
             b"ParameterBinding" if depth_in_component == 0 => {
                 if let Some(source) = a.get("source") {
                     ssd.parameter_bindings.push(source.clone());
                 }
             }
             _ => {}
+        }
+    }
+    for c in raw {
+        let [from, out, to, inp] = c.ends;
+        let (out, inp) = (out.expect("required"), inp.expect("required"));
+        let what = format!(
+            "connection {}.{out} -> {}.{inp}",
+            from.as_deref().unwrap_or("(system)"),
+            to.as_deref().unwrap_or("(system)")
+        );
+        let from = from.ok_or_else(|| {
+            format!("SystemStructure.ssd: {what}: connections from the system's own connectors are not supported")
+        })?;
+        // Units: an explicit transformation, or the conversion between the connectors'
+        // declared units, never both (SSP leaves their order to the tool: say so instead).
+        let start_unit = units.get(&(from.clone(), out.clone()));
+        let end_unit = units.get(&(to.clone().unwrap_or_default(), inp.clone()));
+        let mut t = c.transform.unwrap_or(Conversion::IDENTITY);
+        if let (Some(u), Some(v), false) = (start_unit, end_unit, c.suppress_unit_conversion) {
+            if u != v {
+                if c.transform.is_some() {
+                    return Err(format!("SystemStructure.ssd: {what}: a LinearTransformation between connectors of different units ({u}, {v}) without suppressUnitConversion=\"true\" is ambiguous; evsim does not guess the order"));
+                }
+                let (du, dv) = match (definitions.get(u), definitions.get(v)) {
+                    (Some(du), Some(dv)) => (du, dv),
+                    _ => return Err(format!("SystemStructure.ssd: {what}: connector units {u} and {v} differ and ssd:Units does not define both")),
+                };
+                if du.0 != dv.0 {
+                    return Err(format!("SystemStructure.ssd: {what}: connector units {u} and {v} have different dimensions"));
+                }
+                let to_base = Conversion {
+                    factor: du.1,
+                    offset: du.2,
+                };
+                let from_base = Conversion {
+                    factor: dv.1,
+                    offset: dv.2,
+                }
+                .inverse();
+                t = from_base.after(to_base);
+            }
+        }
+        match to {
+            Some(to) => {
+                ssd.connections.push((from, out, to, inp));
+                ssd.transforms.push(t);
+            }
+            None => ssd.observables.push((inp, from, out, t)),
         }
     }
     Ok(ssd)

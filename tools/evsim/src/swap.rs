@@ -1,0 +1,792 @@
+//! `evsim swap`: a copy of an SSP with one component's FMU replaced by a vendor's.
+//!
+//! The SSD is parsed and rewritten as a generic XML tree (not regenerated), so whatever
+//! else it holds stays as it is. For the replaced instance:
+//! - its `source` points at the vendor FMU (added under `resources/`), and its
+//!   `<ssd:Connectors>` are regenerated from the vendor's modelDescription.xml;
+//! - every connection at it uses the vendor's names (the mapping) and, where the vendor's
+//!   unit differs from the contract's, carries an `ssc:LinearTransformation` with
+//!   `suppressUnitConversion="true"` (the conversion is explicit, so a master that also
+//!   converts by units does not convert twice);
+//! - the study's observables of the role (the contract's outputs: energies, trace columns)
+//!   become connectors of the system, `instance.name` in the contract's unit, fed by a
+//!   connection from the vendor's variable with the same transformation, so that every
+//!   master reads the same observables whatever FMU sits inside;
+//! - each parameter-set entry for it is kept, mapped (renamed, Real values converted) or
+//!   dropped, and reported.
+
+use crate::check::{self, NameMap, Severity, Vendor};
+use crate::contract::{self, Conversion};
+use crate::md::{Kind, ModelDescription};
+use quick_xml::events::Event;
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+// ---------------------------------------------------------------------------------------
+// A small XML tree: enough to read and rewrite SSD and SSV files faithfully.
+
+#[derive(Clone, Debug)]
+pub enum Node {
+    Element(Element),
+    Text(String),
+    Comment(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct Element {
+    /// The qualified name, as written (`ssd:Connection`).
+    pub name: String,
+    pub attrs: Vec<(String, String)>,
+    pub children: Vec<Node>,
+}
+
+impl Element {
+    pub fn new(name: &str, attrs: &[(&str, &str)]) -> Element {
+        Element {
+            name: name.into(),
+            attrs: attrs
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+            children: Vec::new(),
+        }
+    }
+
+    pub fn local(&self) -> &str {
+        self.name.rsplit(':').next().unwrap_or(&self.name)
+    }
+
+    pub fn attr(&self, key: &str) -> Option<&str> {
+        self.attrs
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+
+    pub fn set_attr(&mut self, key: &str, value: &str) {
+        match self.attrs.iter_mut().find(|(k, _)| k == key) {
+            Some(a) => a.1 = value.to_string(),
+            None => self.attrs.push((key.to_string(), value.to_string())),
+        }
+    }
+
+    pub fn elements(&self) -> impl Iterator<Item = &Element> {
+        self.children.iter().filter_map(|n| match n {
+            Node::Element(e) => Some(e),
+            _ => None,
+        })
+    }
+
+    pub fn elements_mut(&mut self) -> impl Iterator<Item = &mut Element> {
+        self.children.iter_mut().filter_map(|n| match n {
+            Node::Element(e) => Some(e),
+            _ => None,
+        })
+    }
+
+    pub fn child(&self, local: &str) -> Option<&Element> {
+        self.elements().find(|e| e.local() == local)
+    }
+
+    pub fn child_mut(&mut self, local: &str) -> Option<&mut Element> {
+        self.elements_mut().find(|e| e.local() == local)
+    }
+
+    pub fn push(&mut self, e: Element) {
+        self.children.push(Node::Element(e));
+    }
+
+    fn write(&self, out: &mut String, depth: usize) {
+        let pad = "  ".repeat(depth);
+        out.push_str(&format!("{pad}<{}", self.name));
+        for (k, v) in &self.attrs {
+            out.push_str(&format!(" {k}=\"{}\"", escape(v)));
+        }
+        if self.children.is_empty() {
+            out.push_str("/>\n");
+            return;
+        }
+        let only_text = self.children.iter().all(|n| matches!(n, Node::Text(_)));
+        if only_text {
+            out.push('>');
+            for n in &self.children {
+                if let Node::Text(t) = n {
+                    out.push_str(&escape(t));
+                }
+            }
+            out.push_str(&format!("</{}>\n", self.name));
+            return;
+        }
+        out.push_str(">\n");
+        for n in &self.children {
+            match n {
+                Node::Element(e) => e.write(out, depth + 1),
+                Node::Text(t) => out.push_str(&format!("{pad}  {}\n", escape(t.trim()))),
+                Node::Comment(c) => out.push_str(&format!("{pad}  <!--{c}-->\n")),
+            }
+        }
+        out.push_str(&format!("{pad}</{}>\n", self.name));
+    }
+
+    pub fn to_document(&self) -> String {
+        let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+        self.write(&mut out, 0);
+        out
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+pub fn parse_xml(xml: &str, file: &str) -> Result<Element, String> {
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let mut stack: Vec<Element> = Vec::new();
+    let mut root = None;
+    let element = |e: &quick_xml::events::BytesStart| -> Result<Element, String> {
+        let mut attrs = Vec::new();
+        for a in e.attributes() {
+            let a = a.map_err(|e| format!("{file}: {e}"))?;
+            let v = a.unescape_value().map_err(|e| format!("{file}: {e}"))?;
+            attrs.push((
+                String::from_utf8_lossy(a.key.as_ref()).into_owned(),
+                v.into_owned(),
+            ));
+        }
+        Ok(Element {
+            name: String::from_utf8_lossy(e.name().as_ref()).into_owned(),
+            attrs,
+            children: Vec::new(),
+        })
+    };
+    loop {
+        let event = reader.read_event().map_err(|e| format!("{file}: {e}"))?;
+        let done = |el: Element, stack: &mut Vec<Element>, root: &mut Option<Element>| match stack
+            .last_mut()
+        {
+            Some(parent) => parent.children.push(Node::Element(el)),
+            None => *root = Some(el),
+        };
+        match event {
+            Event::Start(e) => stack.push(element(&e)?),
+            Event::Empty(e) => {
+                let el = element(&e)?;
+                done(el, &mut stack, &mut root);
+            }
+            Event::End(_) => {
+                let el = stack
+                    .pop()
+                    .ok_or_else(|| format!("{file}: unbalanced end tag"))?;
+                done(el, &mut stack, &mut root);
+            }
+            Event::Text(t) => {
+                let text = t.unescape().map_err(|e| format!("{file}: {e}"))?;
+                if let (Some(parent), false) = (stack.last_mut(), text.trim().is_empty()) {
+                    parent.children.push(Node::Text(text.into_owned()));
+                }
+            }
+            Event::Comment(c) => {
+                if let Some(parent) = stack.last_mut() {
+                    parent
+                        .children
+                        .push(Node::Comment(String::from_utf8_lossy(&c).into_owned()));
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    root.ok_or_else(|| format!("{file}: no root element"))
+}
+
+// ---------------------------------------------------------------------------------------
+// The rewrite
+
+/// One replacement: the instance and the vendor FMU, with its mapping.
+pub struct Replacement {
+    pub instance: String,
+    pub fmu: PathBuf,
+    pub map: NameMap,
+}
+
+/// What the swap did, line by line, for the user.
+#[derive(Default)]
+pub struct SwapReport {
+    pub lines: Vec<String>,
+}
+
+impl SwapReport {
+    fn say(&mut self, s: String) {
+        self.lines.push(s);
+    }
+}
+
+/// How the instance's contract names become the vendor's.
+struct Translation<'a> {
+    instance: &'a str,
+    md: &'a ModelDescription,
+    /// contract name -> (vendor name, vendor unit -> contract unit).
+    names: BTreeMap<String, (String, Conversion)>,
+}
+
+impl Translation<'_> {
+    /// The vendor name and conversion for a connector name of the SSD (a contract name, or
+    /// a name the vendor FMU has as it is).
+    fn resolve(&self, name: &str) -> Result<(String, Conversion), String> {
+        if let Some(t) = self.names.get(name) {
+            return Ok(t.clone());
+        }
+        if self.md.variable(name).is_some() {
+            return Ok((name.to_string(), Conversion::IDENTITY));
+        }
+        Err(format!(
+            "{}.{name}: the vendor FMU {} has no such variable and the mapping does not name one",
+            self.instance, self.md.model_identifier
+        ))
+    }
+}
+
+fn transform_of(connection: &Element) -> Result<Conversion, String> {
+    let mut t = Conversion::IDENTITY;
+    for e in connection.elements() {
+        match e.local() {
+            "LinearTransformation" => {
+                let num = |k: &str, d: f64| -> Result<f64, String> {
+                    e.attr(k).map_or(Ok(d), |v| {
+                        v.trim().parse().map_err(|_| {
+                            format!("LinearTransformation {k}=\"{v}\" is not a number")
+                        })
+                    })
+                };
+                t = Conversion {
+                    factor: num("factor", 1.0)?,
+                    offset: num("offset", 0.0)?,
+                };
+            }
+            other if other.ends_with("Transformation") => {
+                return Err(format!(
+                    "a connection with an ssc:{other} cannot be rewritten"
+                ))
+            }
+            _ => {}
+        }
+    }
+    Ok(t)
+}
+
+fn fmt_number(x: f64) -> String {
+    format!("{x:?}")
+}
+
+fn set_transform(connection: &mut Element, t: Conversion) {
+    connection
+        .children
+        .retain(|n| !matches!(n, Node::Element(e) if e.local() == "LinearTransformation"));
+    if t.is_identity() {
+        connection
+            .attrs
+            .retain(|(k, _)| k != "suppressUnitConversion");
+        return;
+    }
+    connection.set_attr("suppressUnitConversion", "true");
+    connection.children.insert(
+        0,
+        Node::Element(Element::new(
+            "ssc:LinearTransformation",
+            &[
+                ("factor", &fmt_number(t.factor)),
+                ("offset", &fmt_number(t.offset)),
+            ],
+        )),
+    );
+}
+
+fn type_element(kind: Kind, unit: Option<&str>, declared: Option<&str>) -> Element {
+    match kind {
+        Kind::Real => match unit {
+            Some(u) => Element::new("ssc:Real", &[("unit", u)]),
+            None => Element::new("ssc:Real", &[]),
+        },
+        Kind::Integer => Element::new("ssc:Integer", &[]),
+        Kind::Boolean => Element::new("ssc:Boolean", &[]),
+        Kind::String => Element::new("ssc:String", &[]),
+        Kind::Enumeration => Element::new("ssc:Enumeration", &[("name", declared.unwrap_or(""))]),
+    }
+}
+
+/// The vendor's connectors: its inputs, outputs and parameters, with their units.
+fn connectors(vendor: &Vendor) -> Element {
+    let mut list = Element::new("ssd:Connectors", &[]);
+    for v in &vendor.md.variables {
+        if !matches!(
+            v.causality.as_str(),
+            "input" | "output" | "parameter" | "calculatedParameter"
+        ) {
+            continue;
+        }
+        let mut c = Element::new(
+            "ssd:Connector",
+            &[("name", &v.name), ("kind", &v.causality)],
+        );
+        let unit = vendor.units.variable_units.get(&v.name).map(String::as_str);
+        c.push(type_element(v.kind, unit, v.declared_type.as_deref()));
+        list.push(c);
+    }
+    list
+}
+
+fn ssv_kind(local: &str) -> Option<Kind> {
+    Some(match local {
+        "Real" => Kind::Real,
+        "Integer" => Kind::Integer,
+        "Boolean" => Kind::Boolean,
+        "String" => Kind::String,
+        "Enumeration" => Kind::Enumeration,
+        _ => return None,
+    })
+}
+
+/// Keeps, maps or drops the `prefix + name` entries of one .ssv for the instance.
+fn rewrite_ssv(
+    set: &mut Element,
+    prefix: &str,
+    file: &str,
+    tr: &Translation,
+    report: &mut SwapReport,
+) -> Result<(), String> {
+    let inst_prefix = format!("{}.", tr.instance);
+    let Some(params) = set.child_mut("Parameters") else {
+        return Ok(());
+    };
+    let mut kept = Vec::new();
+    for node in std::mem::take(&mut params.children) {
+        let Node::Element(mut p) = node else {
+            kept.push(node);
+            continue;
+        };
+        let full = format!("{prefix}{}", p.attr("name").unwrap_or(""));
+        let Some(ours) = full.strip_prefix(&inst_prefix).map(str::to_string) else {
+            kept.push(Node::Element(p));
+            continue;
+        };
+        let value = p
+            .elements()
+            .find(|e| ssv_kind(e.local()).is_some())
+            .cloned();
+        let Some(mut value) = value else {
+            kept.push(Node::Element(p));
+            continue;
+        };
+        let kind = ssv_kind(value.local()).expect("checked");
+        let target = tr.resolve(&ours).ok().and_then(|(name, c)| {
+            let v = tr.md.variable(&name)?;
+            (v.causality == "parameter"
+                && (v.kind == kind || (v.kind == Kind::Real && kind == Kind::Integer)))
+                .then(|| (name, c, v.clone()))
+        });
+        let Some((theirs, c, var)) = target else {
+            report.say(format!(
+                "{file}: dropped {full} = {} (the vendor FMU has no {:?} parameter for it)",
+                value.attr("value").unwrap_or("?"),
+                kind
+            ));
+            continue;
+        };
+        if kind == Kind::Enumeration {
+            let item = value.attr("value").unwrap_or("");
+            let items = var
+                .declared_type
+                .as_deref()
+                .and_then(|t| tr.md.enumeration_items(t))
+                .unwrap_or(&[]);
+            if !items.iter().any(|i| i == item) {
+                report.say(format!(
+                    "{file}: dropped {full} = {item} (the vendor's {theirs} has items {})",
+                    items.join(", ")
+                ));
+                continue;
+            }
+        }
+        if kind == Kind::Real && !c.is_identity() {
+            let x: f64 = value
+                .attr("value")
+                .unwrap_or("")
+                .trim()
+                .parse()
+                .map_err(|_| format!("{file}: {full} is not a number"))?;
+            let converted = c.inverse().apply(x);
+            value.set_attr("value", &fmt_number(converted));
+            *p.elements_mut()
+                .find(|e| e.local() == "Real")
+                .expect("the value element") = value.clone();
+            report.say(format!(
+                "{file}: mapped {full} = {x} -> {}.{theirs} = {converted} (unit conversion)",
+                tr.instance
+            ));
+        } else if theirs != ours {
+            report.say(format!("{file}: mapped {full} -> {}.{theirs}", tr.instance));
+        } else {
+            report.say(format!("{file}: kept {full}"));
+        }
+        let name = format!("{}.{theirs}", tr.instance);
+        p.set_attr("name", name.strip_prefix(prefix).unwrap_or(&name));
+        kept.push(Node::Element(p));
+    }
+    params.children = kept;
+    Ok(())
+}
+
+/// Applies one replacement to the SSD tree and the .ssv files; returns the FMU entry name.
+fn replace(
+    ssd: &mut Element,
+    ssvs: &mut BTreeMap<String, Element>,
+    r: &Replacement,
+    vendor: &Vendor,
+    entry: &str,
+    report: &mut SwapReport,
+) -> Result<(), String> {
+    let role = contract::role_of_instance(&r.instance)?;
+    let (lines, notes) = check::compare(vendor, role, &r.map);
+    let mut problems: Vec<String> = notes
+        .iter()
+        .filter(|(s, _)| *s == Severity::Error)
+        .map(|(_, n)| n.clone())
+        .collect();
+    for l in &lines {
+        match (l.severity, l.found) {
+            (Severity::Error, _) => problems.push(format!("{}: {}", l.entry.name, l.message)),
+            (_, check::Found::Proposed) => problems.push(format!(
+                "{}: not confirmed; the name differs and check proposes {} (add --map {}:{}={})",
+                l.entry.name,
+                l.vendor.as_deref().unwrap_or("?"),
+                r.instance,
+                l.entry.name,
+                l.vendor.as_deref().unwrap_or("?")
+            )),
+            _ => {}
+        }
+    }
+    if !problems.is_empty() {
+        return Err(format!(
+            "{} as {} ({}):\n  {}",
+            r.fmu.display(),
+            r.instance,
+            role.name,
+            problems.join("\n  ")
+        ));
+    }
+    let tr = Translation {
+        instance: &r.instance,
+        md: &vendor.md,
+        names: lines
+            .iter()
+            .filter_map(|l| Some((l.entry.name.to_string(), (l.vendor.clone()?, l.conversion))))
+            .collect(),
+    };
+    for l in &lines {
+        if let check::Found::Missing = l.found {
+            report.say(format!("{}.{}: {}", r.instance, l.entry.name, l.message));
+        }
+    }
+
+    let system = ssd
+        .child_mut("System")
+        .ok_or_else(|| "SystemStructure.ssd has no ssd:System".to_string())?;
+    // the component
+    let component = system
+        .child_mut("Elements")
+        .and_then(|els| {
+            els.elements_mut()
+                .find(|c| c.local() == "Component" && c.attr("name") == Some(r.instance.as_str()))
+        })
+        .ok_or_else(|| format!("the SSD has no component '{}'", r.instance))?;
+    let old_source = component.attr("source").unwrap_or("").to_string();
+    component.set_attr("source", entry);
+    component
+        .children
+        .retain(|n| !matches!(n, Node::Element(e) if e.local() == "Connectors"));
+    component
+        .children
+        .insert(0, Node::Element(connectors(vendor)));
+    report.say(format!(
+        "{}: {old_source} -> {entry} ({}), connectors from its modelDescription.xml",
+        r.instance, vendor.md.model_identifier
+    ));
+    let mut component_bindings = Vec::new();
+    if let Some(b) = component.child("ParameterBindings") {
+        for pb in b.elements() {
+            if let Some(src) = pb.attr("source") {
+                component_bindings
+                    .push((src.to_string(), pb.attr("prefix").unwrap_or("").to_string()));
+            }
+        }
+    }
+
+    // connections at it
+    let mut system_observables = Vec::new();
+    if let Some(connections) = system.child_mut("Connections") {
+        // the observables a previous swap made for this instance are rebuilt below
+        connections.children.retain(|n| {
+            !matches!(n, Node::Element(c) if c.local() == "Connection"
+                && c.attr("endElement").is_none()
+                && c.attr("startElement") == Some(r.instance.as_str()))
+        });
+        for c in connections
+            .elements_mut()
+            .filter(|c| c.local() == "Connection")
+        {
+            let mut t = transform_of(c)?;
+            let mut touched = false;
+            if c.attr("startElement") == Some(r.instance.as_str()) {
+                let ours = c.attr("startConnector").unwrap_or("").to_string();
+                let (theirs, conv) = tr.resolve(&ours)?;
+                c.set_attr("startConnector", &theirs);
+                t = t.after(conv);
+                touched = true;
+            }
+            if c.attr("endElement") == Some(r.instance.as_str()) {
+                let ours = c.attr("endConnector").unwrap_or("").to_string();
+                let (theirs, conv) = tr.resolve(&ours)?;
+                c.set_attr("endConnector", &theirs);
+                t = conv.inverse().after(t);
+                touched = true;
+            }
+            if touched {
+                set_transform(c, t);
+                report.say(format!(
+                    "connection {}.{} -> {}.{}{}",
+                    c.attr("startElement").unwrap_or("?"),
+                    c.attr("startConnector").unwrap_or("?"),
+                    c.attr("endElement").unwrap_or("?"),
+                    c.attr("endConnector").unwrap_or("?"),
+                    if t.is_identity() {
+                        String::new()
+                    } else {
+                        format!(
+                            " with LinearTransformation factor {} offset {}",
+                            t.factor, t.offset
+                        )
+                    }
+                ));
+            }
+        }
+        // the study's observables: every output of the contract the vendor has
+        for l in &lines {
+            let e = l.entry;
+            let Some(theirs) = &l.vendor else { continue };
+            if !matches!(e.causality, "output" | "calculatedParameter")
+                || !matches!(e.kind, Kind::Real | Kind::Boolean)
+            {
+                continue;
+            }
+            let name = format!("{}.{}", r.instance, e.name);
+            let mut c = Element::new(
+                "ssd:Connection",
+                &[
+                    ("startElement", &r.instance),
+                    ("startConnector", theirs),
+                    ("endConnector", &name),
+                ],
+            );
+            set_transform(&mut c, l.conversion);
+            connections.push(c);
+            system_observables.push((name, e.kind, e.unit));
+        }
+    }
+    // the system's connectors: the observables, in the contract's units
+    if !system.elements().any(|e| e.local() == "Connectors") {
+        system
+            .children
+            .insert(0, Node::Element(Element::new("ssd:Connectors", &[])));
+    }
+    let list = system.child_mut("Connectors").expect("inserted");
+    let prefix = format!("{}.", r.instance);
+    list.children.retain(|n| {
+        !matches!(n, Node::Element(c) if c.attr("name").is_some_and(|x| x.starts_with(&prefix)))
+    });
+    for (name, kind, unit) in &system_observables {
+        let mut c = Element::new("ssd:Connector", &[("name", name), ("kind", "output")]);
+        c.push(type_element(
+            *kind,
+            (!unit.is_empty()).then_some(*unit),
+            None,
+        ));
+        list.push(c);
+    }
+    report.say(format!(
+        "{}: {} observables as system connectors ({}.*)",
+        r.instance,
+        system_observables.len(),
+        r.instance
+    ));
+
+    // parameter sets: the system's bindings (names qualified by instance), the component's
+    let mut bindings: Vec<(String, String)> = Vec::new();
+    if let Some(b) = system.child("ParameterBindings") {
+        for pb in b.elements() {
+            if let Some(src) = pb.attr("source") {
+                bindings.push((src.to_string(), pb.attr("prefix").unwrap_or("").to_string()));
+            }
+        }
+    }
+    for (src, prefix) in component_bindings {
+        bindings.push((src, format!("{}.{prefix}", r.instance)));
+    }
+    for (src, prefix) in bindings {
+        let set = ssvs
+            .get_mut(&src)
+            .ok_or_else(|| format!("parameter binding {src} is not in the SSP"))?;
+        rewrite_ssv(set, &prefix, &src, &tr, report)?;
+    }
+    Ok(())
+}
+
+fn read_entries(ssp: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let file = std::fs::File::open(ssp).map_err(|e| format!("{}: {e}", ssp.display()))?;
+    let mut zip = zip::ZipArchive::new(file)
+        .map_err(|e| format!("{}: not a zip archive: {e}", ssp.display()))?;
+    let mut out = Vec::new();
+    for i in 0..zip.len() {
+        let mut f = zip.by_index(i).map_err(|e| e.to_string())?;
+        if f.is_dir() {
+            continue;
+        }
+        let mut bytes = Vec::new();
+        f.read_to_end(&mut bytes).map_err(|e| e.to_string())?;
+        out.push((f.name().to_string(), bytes));
+    }
+    Ok(out)
+}
+
+/// Writes `out` from `ssp` with the replacements; returns what was done.
+pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<SwapReport, String> {
+    let mut entries = read_entries(ssp)?;
+    let text = |name: &str, entries: &[(String, Vec<u8>)]| -> Result<String, String> {
+        let (_, b) = entries
+            .iter()
+            .find(|(n, _)| n == name)
+            .ok_or_else(|| format!("{}: no {name}", ssp.display()))?;
+        String::from_utf8(b.clone()).map_err(|_| format!("{name}: not UTF-8"))
+    };
+    let mut ssd = parse_xml(
+        &text("SystemStructure.ssd", &entries)?,
+        "SystemStructure.ssd",
+    )?;
+    let mut ssvs = BTreeMap::new();
+    for (name, _) in entries.iter().filter(|(n, _)| n.ends_with(".ssv")) {
+        ssvs.insert(name.clone(), parse_xml(&text(name, &entries)?, name)?);
+    }
+    let mut report = SwapReport::default();
+    for r in replacements {
+        let vendor = Vendor::open(&r.fmu)?;
+        let bytes = std::fs::read(&r.fmu).map_err(|e| format!("{}: {e}", r.fmu.display()))?;
+        let file = r
+            .fmu
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .ok_or_else(|| format!("{}: not a file", r.fmu.display()))?;
+        let entry = format!("resources/{file}");
+        match entries.iter().find(|(n, _)| *n == entry) {
+            Some((_, old)) if *old != bytes => {
+                return Err(format!(
+                    "{}: the SSP already has a different {entry}: rename the vendor file",
+                    r.fmu.display()
+                ))
+            }
+            Some(_) => {}
+            None => entries.push((entry.clone(), bytes)),
+        }
+        replace(&mut ssd, &mut ssvs, r, &vendor, &entry, &mut report)?;
+    }
+    // FMUs no component refers to any more
+    let mut sources = Vec::new();
+    if let Some(els) = ssd.child("System").and_then(|s| s.child("Elements")) {
+        sources.extend(
+            els.elements()
+                .filter_map(|c| c.attr("source").map(str::to_string)),
+        );
+    }
+    entries.retain(|(n, _)| {
+        let unused = n.ends_with(".fmu") && !sources.contains(n);
+        if unused {
+            report
+                .lines
+                .push(format!("{n}: removed (no component uses it)"));
+        }
+        !unused
+    });
+    for (name, bytes) in entries.iter_mut() {
+        if name == "SystemStructure.ssd" {
+            *bytes = ssd.to_document().into_bytes();
+        } else if let Some(set) = ssvs.get(name) {
+            *bytes = set.to_document().into_bytes();
+        }
+    }
+    crate::package::write_zip(out, &entries)?;
+    Ok(report)
+}
+
+/// `evsim swap` on the command line.
+pub fn command(args: &[String]) -> Result<(), String> {
+    let usage = "usage: evsim swap --ssp DIR/Mamba.ssp --replace INSTANCE=VENDOR.fmu [--replace ...] [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] --out NEW.ssp";
+    let (mut ssp, mut out) = (None, None);
+    let mut replaces: Vec<(String, PathBuf)> = Vec::new();
+    let mut maps: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < args.len() {
+        let flag = args[i].as_str();
+        let value = args
+            .get(i + 1)
+            .cloned()
+            .ok_or_else(|| format!("swap: {flag} needs a value\n{usage}"));
+        match flag {
+            "--ssp" => ssp = Some(PathBuf::from(value?)),
+            "--out" => out = Some(PathBuf::from(value?)),
+            "--replace" => {
+                let v = value?;
+                let (inst, path) = v
+                    .split_once('=')
+                    .ok_or_else(|| format!("swap: --replace {v} is not INSTANCE=VENDOR.fmu"))?;
+                contract::role_of_instance(inst)
+                    .map_err(|e| format!("swap: --replace {v}: {e}"))?;
+                replaces.push((inst.to_string(), PathBuf::from(path)));
+            }
+            "--map" => maps.push(value?),
+            other => return Err(format!("swap: unknown option {other}\n{usage}")),
+        }
+        i += 2;
+    }
+    let ssp = ssp.ok_or_else(|| format!("swap: --ssp is required\n{usage}"))?;
+    let out = out.ok_or_else(|| format!("swap: --out is required\n{usage}"))?;
+    if replaces.is_empty() {
+        return Err(format!("swap: nothing to --replace\n{usage}"));
+    }
+    // `INSTANCE:a=b` binds a pair to one instance; a plain pair or a file to all of them
+    let mut replacements = Vec::new();
+    for (inst, fmu) in replaces {
+        let mine: Vec<String> = maps
+            .iter()
+            .filter_map(|m| match m.split_once(':') {
+                Some((who, pair)) if pair.contains('=') && !who.contains('=') => {
+                    (who == inst).then(|| pair.to_string())
+                }
+                _ => Some(m.clone()),
+            })
+            .collect();
+        replacements.push(Replacement {
+            instance: inst,
+            fmu,
+            map: check::parse_maps(&mine)?,
+        });
+    }
+    let report = swap(&ssp, &replacements, &out)?;
+    for l in &report.lines {
+        println!("{l}");
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}
