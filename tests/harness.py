@@ -97,6 +97,35 @@ class SystemStructure:
     components: list  # [(name, source)]
     connections: list  # [(from, output, to, input)]
     parameter_sets: dict  # name -> [(instance.parameter, type, text)]
+    # per connection: (factor, offset) of its ssc:LinearTransformation, end = factor * start + offset
+    transforms: list = field(default_factory=list)
+    # the system's own connectors fed by a component (evsim swap's observables):
+    # name -> (instance, variable, factor, offset)
+    observables: dict = field(default_factory=dict)
+
+
+def _read_transformations(ssp_path: str):
+    """The connections' LinearTransformations (by connection, in document order) and the
+    connections to system connectors, read with ElementTree (FMPy's reader keeps neither)."""
+    with zipfile.ZipFile(ssp_path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    system = root.find("ssd:System", _NS)
+    transforms, observables = [], {}
+    for c in system.findall("ssd:Connections/ssd:Connection", _NS):
+        factor, offset = 1.0, 0.0
+        for t in c:
+            kind = t.tag.split("}")[1]
+            if kind == "LinearTransformation":
+                factor, offset = float(t.get("factor", "1")), float(t.get("offset", "0"))
+            elif kind.endswith("Transformation"):
+                raise HarnessError(f"connection {c.get('startElement')}.{c.get('startConnector')}: ssc:{kind} is not supported")
+        if c.get("startElement") is None:
+            raise HarnessError(f"connection from the system connector {c.get('startConnector')} is not supported")
+        if c.get("endElement") is None:
+            observables[c.get("endConnector")] = (c.get("startElement"), c.get("startConnector"), factor, offset)
+        else:
+            transforms.append((factor, offset))
+    return transforms, observables
 
 
 def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
@@ -111,10 +140,8 @@ def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
     connections = [
         (c.startElement, c.startConnector, c.endElement, c.endConnector)
         for c in system.connections
+        if c.endElement is not None
     ]
-    for c in system.connections:
-        if getattr(c, "linearTransformation", None) is not None:
-            raise HarnessError("connections with a LinearTransformation are not supported")
     sets = {}
     for binding in system.parameterBindings:
         prefix = binding.prefix or ""
@@ -150,16 +177,21 @@ def _read_ssp_etree(ssp_path: str) -> SystemStructure:
                 for child in p:
                     values.append((p.get("name"), child.tag.split("}")[1], child.get("value")))
             sets[ps.get("name")] = values
+    connections = [c for c in connections if c[2] is not None]
     return SystemStructure(components, connections, sets)
 
 
 def read_ssp(ssp_path: str) -> SystemStructure:
     try:
-        return _read_ssp_fmpy(ssp_path)
+        ssd = _read_ssp_fmpy(ssp_path)
     except HarnessError:
         raise
     except Exception:
-        return _read_ssp_etree(ssp_path)
+        ssd = _read_ssp_etree(ssp_path)
+    ssd.transforms, ssd.observables = _read_transformations(ssp_path)
+    if len(ssd.transforms) != len(ssd.connections):
+        raise HarnessError("the SSD's connections and their transformations do not line up")
+    return ssd
 
 
 # ---------------------------------------------------------------------------------------
@@ -323,7 +355,7 @@ class System:
 
         # connections -> (from instance, from slot, to instance, to slot, boolean)
         links = []
-        for (fi, fo, ti, tin) in ssd.connections:
+        for (fi, fo, ti, tin), (factor, offset) in zip(ssd.connections, ssd.transforms):
             a, b = self.instance(fi), self.instance(ti)
             src, dst = a.variable(fo), b.variable(tin)
             boolean = src.type == "Boolean"
@@ -331,15 +363,25 @@ class System:
                 raise HarnessError(f"{fi}.{fo} -> {ti}.{tin}: Boolean connected to non-Boolean")
             if src.type not in ("Real", "Boolean") or dst.type not in ("Real", "Boolean"):
                 raise HarnessError(f"{fi}.{fo} -> {ti}.{tin}: only Real and Boolean connections")
+            if boolean and (factor, offset) != (1.0, 0.0):
+                raise HarnessError(f"{fi}.{fo} -> {ti}.{tin}: a LinearTransformation on a Boolean connection")
             if boolean:
-                links.append((a, Instance.slot(a.bool_out, src.valueReference), b, Instance.slot(b.bool_in, dst.valueReference), True))
+                links.append((a, Instance.slot(a.bool_out, src.valueReference), b, Instance.slot(b.bool_in, dst.valueReference), True, None))
             else:
-                links.append((a, Instance.slot(a.real_out, src.valueReference), b, Instance.slot(b.real_in, dst.valueReference), False))
+                t = None if (factor, offset) == (1.0, 0.0) else (factor, offset)
+                links.append((a, Instance.slot(a.real_out, src.valueReference), b, Instance.slot(b.real_in, dst.valueReference), False, t))
         for i in self.instances:
             i.freeze()
         for i in self.instances:  # each instance's incoming links: (source values, slot, my slot)
-            i.real_links = [(a.real_out_val, fs, ts) for (a, fs, b, ts, bo) in links if b is i and not bo]
-            i.bool_links = [(a.bool_out_val, fs, ts) for (a, fs, b, ts, bo) in links if b is i and bo]
+            i.real_links = [(a.real_out_val, fs, ts) for (a, fs, b, ts, bo, t) in links if b is i and not bo and t is None]
+            i.real_transformed = [(a.real_out_val, fs, ts, t[0], t[1]) for (a, fs, b, ts, bo, t) in links
+                                  if b is i and not bo and t is not None]
+            i.bool_links = [(a.bool_out_val, fs, ts) for (a, fs, b, ts, bo, t) in links if b is i and bo]
+        for name, (inst, var, _, _) in ssd.observables.items():
+            v = self.instance(inst).variable(var)
+            if v.causality not in ("output", "calculatedParameter", "parameter"):
+                raise HarnessError(f"system connector {name}: {inst}.{var} is not an output")
+        self.observables = ssd.observables
 
         # parameters: the set, then driver.procedure, then the overrides
         assignments = [(q, typ, text) for (q, typ, text) in ssd.parameter_sets[parameter_set]]
@@ -392,6 +434,8 @@ class System:
             dst = i.real_in_val
             for src, fs, ts in i.real_links:
                 dst[ts] = src[fs]
+            for src, fs, ts, factor, offset in i.real_transformed:
+                dst[ts] = factor * src[fs] + offset
             st = i._set_real(i.c, i.real_in_vr, i.n_real_in, dst)
             if st > FMI2_WARNING:
                 i.check("fmi2SetReal", st)
@@ -443,6 +487,11 @@ class System:
         return stop
 
     def real(self, qualified):
+        """instance.variable: the system connector of that name if the SSD has one (through
+        its transformation), else the component's variable."""
+        if qualified in self.observables:
+            inst, var, factor, offset = self.observables[qualified]
+            return factor * self.instance(inst).real(var) + offset
         inst, var = qualified.split(".", 1)
         return self.instance(inst).real(var)
 
@@ -453,6 +502,9 @@ class System:
             return 0.0
 
     def value_or_zero(self, qualified):
+        if qualified in self.observables and self.instance(self.observables[qualified][0]).variable(
+                self.observables[qualified][1]).type == "Real":
+            return self.real(qualified)
         inst, var = qualified.split(".", 1)
         try:
             return self.instance(inst).value(var)
@@ -460,6 +512,9 @@ class System:
             return 0.0
 
     def boolean(self, qualified):
+        if qualified in self.observables:
+            inst, var, _, _ = self.observables[qualified]
+            return self.instance(inst).boolean(var)
         inst, var = qualified.split(".", 1)
         return self.instance(inst).boolean(var)
 
@@ -574,7 +629,9 @@ def run(
         rows = []
         next_sample = 0.0
         driver = system.instance("driver")
-        finished_vr = (fmi2ValueReference * 1)(driver.variable("finished").valueReference)
+        finished_inst, finished_var = system.observables.get("driver.finished", ("driver", "finished"))[:2]
+        driver = system.instance(finished_inst)
+        finished_vr = (fmi2ValueReference * 1)(driver.variable(finished_var).valueReference)
         finished_val = (fmi2Boolean * 1)()
         get_boolean, dc = driver._get_boolean, driver.c
         fmu_stop = None
