@@ -7,9 +7,12 @@ keeps the file name resources/Battery.fmu, so the SSD is unchanged. docs/swappin
 through the same steps.
 
 A PythonFMU binary does not link libpython: it expects the Python C API in the process. FMPy
-(a Python process) provides it; the native runner needs it preloaded, so `evsim range` is
-started with LD_PRELOAD=<libpython of this interpreter> (without it, loading fails with
-"undefined symbol: _Py_NoneStruct", checked below).
+(a Python process) provides it; `evsim range` loads a shared libpython itself (RTLD_GLOBAL)
+when a binary lacks it (fmu.rs `preload_libpython`: $EVSIM_LIBPYTHON, else the python3 on
+PATH, else ldconfig), checked below without and with LD_PRELOAD.
+
+This is the manual route of docs/swapping.md (the vendor file under our file name, the SSD
+unchanged); tests/test_check_swap.py does the same with `evsim check` and `evsim swap`.
 
 Run: python -m pytest tests/test_vendor_swap.py -q   (EVSIM_LONG=1 adds the run to depletion)
 """
@@ -79,7 +82,8 @@ def vendor_ssp(ssp, vendor_fmu, tmp_path_factory) -> Path:
     return swap_fmu(ssp, vendor_fmu, tmp_path_factory.mktemp("vendor-ssp") / "Mamba-vendor-battery.ssp")
 
 
-def run_native(command, ssp_path: Path, out: Path, procedure="city", max_time=None, preload=True, sets=()):
+def run_native(command, ssp_path: Path, out: Path, procedure="city", max_time=None, preload=False, sets=(),
+               env_extra=()):
     args = [*command, "range", "--ssp", str(ssp_path), "--parameter-set", SEED, "--procedure", procedure,
             "--out", str(out), "--step", repr(H)]
     if max_time is not None:
@@ -90,6 +94,7 @@ def run_native(command, ssp_path: Path, out: Path, procedure="city", max_time=No
     env.pop("LD_PRELOAD", None)
     if preload:
         env["LD_PRELOAD"] = libpython()
+    env.update(env_extra)
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
 
 
@@ -143,12 +148,18 @@ def test_vendor_fmu_implements_the_battery_interface(vendor_fmu, vendor_ssp):
     assert all("InitialUnknowns" in p for p in problems), problems
 
 
-def test_native_runner_needs_libpython_preloaded(evsim_command, vendor_ssp, tmp_path):
-    """Without libpython in the process the vendor binary cannot be loaded: a clear error, no crash."""
-    p = run_native(evsim_command, vendor_ssp, tmp_path / "out", max_time=1.0, preload=False)
+def test_native_runner_loads_libpython_itself(evsim_command, vendor_ssp, tmp_path):
+    """Without LD_PRELOAD the runner finds and loads a libpython for the PythonFMU; with it
+    (the old manual route) nothing changes; a wrong EVSIM_LIBPYTHON is a clear error."""
+    for preload in (False, True):
+        finish(run_native(evsim_command, vendor_ssp, tmp_path / f"out-{preload}", max_time=1.0, preload=preload),
+               tmp_path / f"out-{preload}")
+    p = run_native(evsim_command, vendor_ssp, tmp_path / "out", max_time=1.0,
+                   env_extra={"EVSIM_LIBPYTHON": str(tmp_path / "no-libpython.so")})
     _, stderr = p.communicate()
     assert p.returncode == 1, stderr
     assert "component battery: cannot load" in stderr and "undefined symbol" in stderr, stderr
+    assert "it needs libpython in the process" in stderr and "no-libpython.so" in stderr, stderr
 
 
 def test_native_and_fmpy_agree_on_one_city_cycle(evsim_command, ssp, vendor_ssp, tmp_path):

@@ -795,13 +795,24 @@ fn battery_probes(vendor: &Vendor, lines: &[Line]) -> Result<Vec<Probe>, String>
 }
 
 fn motor_probes(vendor: &Vendor, lines: &[Line]) -> Result<Vec<Probe>, String> {
-    let (w, v_dc) = (300.0, 370.0);
+    // a city operating point: 100 rad/s (about 40 km/h through the Mamba's gearing) on the
+    // pack's bus (42 cells in series, about 160 V), well inside the drive's base speed
+    let (w, v_dc) = (100.0, 160.0);
     let (p, mut out) = start(
         vendor,
         lines,
         &[("T_ref", 0.0), ("w_rotor", w), ("v_dc", v_dc)],
     )?;
     p.set("T_ref", 50.0)?;
+    // the current loop settles within the first steps; the master's samples cannot
+    // resolve that rise, so the balance is taken over the 2 s after it
+    let t0 = p.run(0.0, 5, |_, _| Ok(()))?;
+    let has_energies = ["E_dc", "E_shaft"].iter().all(|n| p.has(n));
+    let (fd0, fs0) = if has_energies {
+        (p.get("E_dc")?, p.get("E_shaft")?)
+    } else {
+        (0.0, 0.0)
+    };
     let (mut e_dc, mut e_shaft) = (0.0, 0.0);
     let (mut i_prev, mut t_prev) = (p.get("i_dc")?, p.get("T_shaft")?);
     let mut integrate = |p: &Probed, _t: f64| -> Result<(), String> {
@@ -811,7 +822,7 @@ fn motor_probes(vendor: &Vendor, lines: &[Line]) -> Result<Vec<Probe>, String> {
         (i_prev, t_prev) = (i, tq);
         Ok(())
     };
-    let t = p.run(0.0, 20, &mut integrate)?;
+    let t = p.run(t0, 20, &mut integrate)?;
     let (tq, i) = (p.get("T_shaft")?, p.get("i_dc")?);
     out.push(probe(
         "positive torque request propels and draws current",
@@ -820,13 +831,14 @@ fn motor_probes(vendor: &Vendor, lines: &[Line]) -> Result<Vec<Probe>, String> {
             "T_ref 50 N.m at {w} rad/s, {v_dc} V, after {t} s: T_shaft {tq:.2} N.m, i_dc {i:.2} A"
         ),
     ));
-    if ["E_dc", "E_shaft"].iter().all(|n| p.has(n)) {
-        let (fd, fs) = (p.get("E_dc")?, p.get("E_shaft")?);
+    if has_energies {
+        let (dd, ds) = (p.get("E_dc")? - fd0, p.get("E_shaft")? - fs0);
         out.push(probe(
             "own E_dc and E_shaft close against the power it exchanges",
-            rel(fd, e_dc) <= BALANCE_TOL && rel(fs, e_shaft) <= BALANCE_TOL,
-            format!("E_dc {fd:.1} J (master {e_dc:.1}), E_shaft {fs:.1} J (master {e_shaft:.1}), tolerance {BALANCE_TOL}"),
+            rel(dd, e_dc) <= BALANCE_TOL && rel(ds, e_shaft) <= BALANCE_TOL,
+            format!("over {:.1} s: E_dc {dd:.1} J (master {e_dc:.1}), E_shaft {ds:.1} J (master {e_shaft:.1}), tolerance {BALANCE_TOL}", t - t0),
         ));
+        let (fd, fs) = (p.get("E_dc")?, p.get("E_shaft")?);
         let losses: f64 = [
             "E_loss_copper",
             "E_loss_friction",

@@ -21,7 +21,8 @@ usage:
       a vendor FMU against the role's contract: variables, units, a proposed name mapping,
       behaviour probes; exit 0 compatible, 2 once the proposed mapping is confirmed, 1 refused
   evsim swap --ssp DIR/Mamba.ssp --replace INSTANCE=VENDOR.fmu [--replace ...]
-             [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] --out NEW.ssp
+             [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] [--no-observables]
+             --out NEW.ssp
       a copy of the SSP with the instance's FMU replaced, connections mapped and converted
       (ssc:LinearTransformation), the study's observables as system connectors";
 

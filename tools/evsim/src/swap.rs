@@ -211,6 +211,9 @@ pub struct Replacement {
     pub instance: String,
     pub fmu: PathBuf,
     pub map: NameMap,
+    /// Write the study's observables as system connectors (`--no-observables`: not; for
+    /// masters such as Ecos 0.7.2 that refuse connections to the system's own connectors).
+    pub observables: bool,
 }
 
 /// What the swap did, line by line, for the user.
@@ -575,7 +578,7 @@ fn replace(
             }
         }
         // the study's observables: every output of the contract the vendor has
-        for l in &lines {
+        for l in lines.iter().filter(|_| r.observables) {
             let e = l.entry;
             let Some(theirs) = &l.vendor else { continue };
             if !matches!(e.causality, "output" | "calculatedParameter")
@@ -598,24 +601,25 @@ fn replace(
         }
     }
     // the system's connectors: the observables, in the contract's units
-    if !system.elements().any(|e| e.local() == "Connectors") {
+    if !system.elements().any(|e| e.local() == "Connectors") && r.observables {
         system
             .children
             .insert(0, Node::Element(Element::new("ssd:Connectors", &[])));
     }
-    let list = system.child_mut("Connectors").expect("inserted");
-    let prefix = format!("{}.", r.instance);
-    list.children.retain(|n| {
-        !matches!(n, Node::Element(c) if c.attr("name").is_some_and(|x| x.starts_with(&prefix)))
-    });
-    for (name, kind, unit) in &system_observables {
-        let mut c = Element::new("ssd:Connector", &[("name", name), ("kind", "output")]);
-        c.push(type_element(
-            *kind,
-            (!unit.is_empty()).then_some(*unit),
-            None,
-        ));
-        list.push(c);
+    if let Some(list) = system.child_mut("Connectors") {
+        let prefix = format!("{}.", r.instance);
+        list.children.retain(|n| {
+            !matches!(n, Node::Element(c) if c.attr("name").is_some_and(|x| x.starts_with(&prefix)))
+        });
+        for (name, kind, unit) in &system_observables {
+            let mut c = Element::new("ssd:Connector", &[("name", name), ("kind", "output")]);
+            c.push(type_element(
+                *kind,
+                (!unit.is_empty()).then_some(*unit),
+                None,
+            ));
+            list.push(c);
+        }
     }
     report.say(format!(
         "{}: {} observables as system connectors ({}.*)",
@@ -732,13 +736,19 @@ pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<Swap
 
 /// `evsim swap` on the command line.
 pub fn command(args: &[String]) -> Result<(), String> {
-    let usage = "usage: evsim swap --ssp DIR/Mamba.ssp --replace INSTANCE=VENDOR.fmu [--replace ...] [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] --out NEW.ssp";
+    let usage = "usage: evsim swap --ssp DIR/Mamba.ssp --replace INSTANCE=VENDOR.fmu [--replace ...] [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] [--no-observables] --out NEW.ssp";
     let (mut ssp, mut out) = (None, None);
     let mut replaces: Vec<(String, PathBuf)> = Vec::new();
     let mut maps: Vec<String> = Vec::new();
+    let mut observables = true;
     let mut i = 0;
     while i < args.len() {
         let flag = args[i].as_str();
+        if flag == "--no-observables" {
+            observables = false;
+            i += 1;
+            continue;
+        }
         let value = args
             .get(i + 1)
             .cloned()
@@ -781,6 +791,7 @@ pub fn command(args: &[String]) -> Result<(), String> {
             instance: inst,
             fmu,
             map: check::parse_maps(&mine)?,
+            observables,
         });
     }
     let report = swap(&ssp, &replacements, &out)?;
