@@ -600,11 +600,7 @@ pub fn read_units(xml: &str) -> Result<FmuUnits, String> {
                 }
             }
             b"SimpleType" => simple_type = attrs.get("name").cloned(),
-            b"ScalarVariable" => {
-                if open {
-                    variable = attrs.get("name").cloned();
-                }
-            }
+            b"ScalarVariable" if open => variable = attrs.get("name").cloned(),
             b"Real" => {
                 if let Some(v) = &variable {
                     if let Some(u) = attrs.get("unit") {

@@ -347,11 +347,7 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
                     element = need("name")?;
                 }
             }
-            b"Connector" => {
-                if !empty {
-                    connector = Some(need("name")?);
-                }
-            }
+            b"Connector" if !empty => connector = Some(need("name")?),
             b"Real" => {
                 if let (Some(c), Some(u)) = (&connector, a.get("unit")) {
                     units.insert((element.clone(), c.clone()), u.clone());
