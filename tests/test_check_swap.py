@@ -346,3 +346,117 @@ def test_ecos_applies_the_transformations(swapped):
 
 if __name__ == "__main__" and sys.argv[1:2] == ["ecos"]:
     print(json.dumps(ecos_run({"vendor": sys.argv[2], "supplier": sys.argv[3]})))
+
+
+# ---------------------------------------------------------------------------------------
+# a vendor motor drive: quasi-static, from an efficiency map of our own drive
+
+NOMINAL_BUS_V = 42 * 3.6  # N_s V_nom: the pack's nominal voltage
+# The map's grid: the drive's torque range, and speeds up to 110 rad/s (the three-phase
+# WLTC's 97 km/h is 85 rad/s at the wheel); above about 112 rad/s the back-EMF exceeds the
+# nominal bus voltage and our drive cannot hold a steady state.
+MAP_TORQUES = [float(t) for t in range(-400, 401, 20)]
+MAP_SPEEDS = [float(w) for w in range(0, 111, 5)]
+MAP_DRIVE_MAPPING = {"T_ref": "TorqueDemand", "w_rotor": "Speed", "v_dc": "Udc", "T_shaft": "Torque", "i_dc": "Idc",
+                     "E_loss_copper": "E_loss", "E_dc": "E_elec", "E_shaft": "E_mech"}
+
+
+def tabulate_drive(fmu, v_dc, torques, speeds, settle_steps=5, h=H):
+    """Our MotorDrive's steady state on the grid: the shaft torque and the DC power for each
+    torque request and speed at the bus voltage v_dc (after 0.5 s: the current loop settles
+    within milliseconds)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(fmu, validate=False)
+    d = extract(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="map")
+    s.instantiate()
+    table = {"T_ref": torques, "w": speeds, "v_dc": v_dc, "T_shaft": [], "P_dc": []}
+    try:
+        for t in torques:
+            row_t, row_p = [], []
+            for w in speeds:
+                s.reset()
+                s.setupExperiment(startTime=0.0)
+                s.enterInitializationMode()
+                s.setReal([vr["T_ref"], vr["w_rotor"], vr["v_dc"]], [t, w, v_dc])
+                s.exitInitializationMode()
+                for k in range(settle_steps):
+                    s.doStep(k * h, h)
+                torque, p_dc = s.getReal([vr["T_shaft"], vr["P_dc"]])
+                assert abs(torque) <= abs(t) + 2.0, f"no steady state at T_ref {t} N.m, {w} rad/s: {torque} N.m"
+                row_t.append(torque)
+                row_p.append(p_dc)
+            table["T_shaft"].append(row_t)
+            table["P_dc"].append(row_p)
+    finally:
+        s.terminate()
+        s.freeInstance()
+    return table
+
+
+@pytest.fixture(scope="module")
+def map_drive(dist, tmp_path_factory):
+    d = tmp_path_factory.mktemp("map-drive")
+    table = tabulate_drive(fmu_file(dist, "MotorDrive"), NOMINAL_BUS_V, MAP_TORQUES, MAP_SPEEDS)
+    (d / "loss_map.json").write_text(json.dumps(table))
+    p = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(VENDOR / "MapDrive.py"),
+                        str(d / "loss_map.json"), "-d", str(d / "out")], capture_output=True, text=True, cwd=d)
+    assert p.returncode == 0, f"pythonfmu build failed:\n{p.stdout}\n{p.stderr}"
+    [fmu] = list((d / "out").glob("*.fmu"))
+    return fmu
+
+
+def test_map_drive_check_and_swap_into_one_and_both_motors(evsim_command, ssp, map_drive, tmp_path):
+    """check proposes the map drive's names (its speed in rpm converts to rad/s, its
+    energies in kWh to J; its one total loss is proposed as the copper loss, which keeps
+    the balance closed); swapped into motor_1 and into both, one three-phase WLTC runs.
+    The finding: the consumption (and so the range) against our dynamic drive."""
+    p, report = check(evsim_command, map_drive, "motor-drive", tmp_path)
+    print("\n" + p.stdout)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert report["mapping"] == MAP_DRIVE_MAPPING
+    by_name = {v["name"]: v for v in report["variables"]}
+    assert by_name["w_rotor"]["factor"] == pytest.approx(2 * 3.141592653589793 / 60, rel=1e-15)
+    assert by_name["E_dc"]["factor"] == 3.6e6
+    assert all(x["passed"] for x in report["probes"]), report["probes"]
+
+    maps = [a for x, y in MAP_DRIVE_MAPPING.items() for a in ("--map", f"{x}={y}")]
+    one, both = tmp_path / "map-motor_1.ssp", tmp_path / "map-both.ssp"
+    for out, instances in ((one, ["motor_1"]), (both, ["motor_1", "motor_2"])):
+        args = [a for i in instances for a in ("--replace", f"{i}={map_drive}")]
+        q = evsim(evsim_command, "swap", "--ssp", ssp, *args, *maps, "--out", out)
+        assert q.returncode == 0, q.stdout + q.stderr
+    with zipfile.ZipFile(one) as z:
+        assert {"resources/MotorDrive.fmu", "resources/MapDrive.fmu"} <= set(z.namelist())
+    with zipfile.ZipFile(both) as z:
+        assert "resources/MotorDrive.fmu" not in z.namelist()
+
+    wltc = 1477.0  # one three-phase WLTC (mamba-seed)
+    runs = {}
+    for k, path in (("ours", ssp), ("motor_1", one), ("both", both)):
+        args = ["range", "--ssp", path, "--parameter-set", SEED, "--procedure", "wltc", "--out", tmp_path / k,
+                "--max-time", repr(wltc)]
+        q = evsim(evsim_command, *args)
+        assert q.returncode == 0, q.stderr[-3000:]
+        runs[k] = json.loads((tmp_path / k / "summary.json").read_text())
+    ours = runs["ours"]
+    lines = []
+    for k in ("motor_1", "both"):
+        r = runs[k]
+        # the driver follows the same trace: the distance agrees; the energy decides the range
+        assert rel(r["range_km"], ours["range_km"]) <= 1e-3
+        # the map drive holds w_rotor over each step (no midpoint extrapolation, as ours does):
+        # about 0.15 % of the energy per such motor lands in the residual at 0.1 s
+        # (docs/swapping.md, coupling quality); first order in the step
+        assert abs(r["energy_balance_residual"]) <= 5e-3, r["energy_balance_residual"]
+        change = ours["ocv_energy_kwh"] / r["ocv_energy_kwh"] - 1.0
+        lines.append(f"map drive in {k}: E_ocv {r['ocv_energy_kwh']:.5f} kWh over one WLTC (ours"
+                     f" {ours['ocv_energy_kwh']:.5f}), consumption {r['consumption_wh_per_km']:.2f} Wh/km (ours"
+                     f" {ours['consumption_wh_per_km']:.2f}): range {100 * change:+.2f} %, motor group"
+                     f" {r['energy_kwh']['motor']:.5f} kWh (ours {ours['energy_kwh']['motor']:.5f} +"
+                     f" inverter {ours['energy_kwh']['inverter']:.5f}), residual {r['energy_balance_residual']:.1e}")
+        assert abs(change) <= 0.05  # the map is of the same drive: a few per cent at most
+    print("\n" + "\n".join(lines))
