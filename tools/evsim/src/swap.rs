@@ -446,7 +446,7 @@ fn rewrite_ssv(
 /// Applies one replacement to the SSD tree and the .ssv files; returns the FMU entry name.
 fn replace(
     ssd: &mut Element,
-    ssvs: &mut BTreeMap<String, Element>,
+    ssvs: &mut BTreeMap<String, (Element, bool)>,
     r: &Replacement,
     vendor: &Vendor,
     entry: &str,
@@ -641,10 +641,14 @@ fn replace(
         bindings.push((src, format!("{}.{prefix}", r.instance)));
     }
     for (src, prefix) in bindings {
-        let set = ssvs
+        let (set, done) = ssvs
             .get_mut(&src)
             .ok_or_else(|| format!("parameter binding {src} is not in the SSP"))?;
-        rewrite_ssv(set, &prefix, &src, &tr, report)?;
+        // an .ssv bound from several .ssd files (variants) is rewritten once
+        if !*done {
+            rewrite_ssv(set, &prefix, &src, &tr, report)?;
+            *done = true;
+        }
     }
     Ok(())
 }
@@ -676,13 +680,24 @@ pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<Swap
             .ok_or_else(|| format!("{}: no {name}", ssp.display()))?;
         String::from_utf8(b.clone()).map_err(|_| format!("{name}: not UTF-8"))
     };
-    let mut ssd = parse_xml(
-        &text("SystemStructure.ssd", &entries)?,
-        "SystemStructure.ssd",
-    )?;
+    // SystemStructure.ssd first, then any other .ssd (variants of the system): each gets the
+    // same replacement, and the report is of the first
+    let mut ssd_names: Vec<String> = entries
+        .iter()
+        .map(|(n, _)| n.clone())
+        .filter(|n| n.ends_with(".ssd") && n != "SystemStructure.ssd")
+        .collect();
+    ssd_names.insert(0, "SystemStructure.ssd".into());
+    let mut ssds = Vec::new();
+    for name in &ssd_names {
+        ssds.push(parse_xml(&text(name, &entries)?, name)?);
+    }
     let mut ssvs = BTreeMap::new();
     for (name, _) in entries.iter().filter(|(n, _)| n.ends_with(".ssv")) {
-        ssvs.insert(name.clone(), parse_xml(&text(name, &entries)?, name)?);
+        ssvs.insert(
+            name.clone(),
+            (parse_xml(&text(name, &entries)?, name)?, false),
+        );
     }
     let mut report = SwapReport::default();
     for r in replacements {
@@ -704,15 +719,25 @@ pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<Swap
             Some(_) => {}
             None => entries.push((entry.clone(), bytes)),
         }
-        replace(&mut ssd, &mut ssvs, r, &vendor, &entry, &mut report)?;
+        for (k, ssd) in ssds.iter_mut().enumerate() {
+            let mut scratch = SwapReport::default();
+            let said = if k == 0 { &mut report } else { &mut scratch };
+            replace(ssd, &mut ssvs, r, &vendor, &entry, said)
+                .map_err(|e| format!("{}: {e}", ssd_names[k]))?;
+        }
+        for (_, done) in ssvs.values_mut() {
+            *done = false;
+        }
     }
-    // FMUs no component refers to any more
+    // FMUs no component of any .ssd refers to any more
     let mut sources = Vec::new();
-    if let Some(els) = ssd.child("System").and_then(|s| s.child("Elements")) {
-        sources.extend(
-            els.elements()
-                .filter_map(|c| c.attr("source").map(str::to_string)),
-        );
+    for ssd in &ssds {
+        if let Some(els) = ssd.child("System").and_then(|s| s.child("Elements")) {
+            sources.extend(
+                els.elements()
+                    .filter_map(|c| c.attr("source").map(str::to_string)),
+            );
+        }
     }
     entries.retain(|(n, _)| {
         let unused = n.ends_with(".fmu") && !sources.contains(n);
@@ -724,9 +749,9 @@ pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<Swap
         !unused
     });
     for (name, bytes) in entries.iter_mut() {
-        if name == "SystemStructure.ssd" {
-            *bytes = ssd.to_document().into_bytes();
-        } else if let Some(set) = ssvs.get(name) {
+        if let Some(k) = ssd_names.iter().position(|n| n == name) {
+            *bytes = ssds[k].to_document().into_bytes();
+        } else if let Some((set, _)) = ssvs.get(name) {
             *bytes = set.to_document().into_bytes();
         }
     }
