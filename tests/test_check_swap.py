@@ -12,8 +12,8 @@ connectors); the two batteries must then give the same range and energy groups t
 relative in the native runner, the FMPy harness and Ecos. The comparison runs the city
 procedure from SOC 2 % to the end of discharge (772 s simulated, about 3 s per run): the
 same code paths as a run from full charge (the depletion flag, the driver's stop, every
-energy group) at 1/70 of the time; EVSIM_LONG=1 adds the run from full charge (about 1 min
-per battery natively). Then `check` must refuse a dimension error, a wrong causality and
+energy group) at 1/70 of the time; EVSIM_LONG=1 adds the run from full charge (416 km; both
+batteries natively took 4.7 min on the shared 2-core machine, too long for CI). Then `check` must refuse a dimension error, a wrong causality and
 a Model-Exchange-only FMU, naming the variable and what was expected.
 
 Run: python -m pytest tests/test_check_swap.py -q
@@ -290,7 +290,7 @@ def test_supplier_battery_runs_like_ours_natively_and_in_fmpy(evsim_command, swa
     assert_identical(native["supplier"], fmpy["supplier"], tol=1e-6)
 
 
-@pytest.mark.skipif(not os.environ.get("EVSIM_LONG"), reason="long (about 1 min per battery natively): EVSIM_LONG=1")
+@pytest.mark.skipif(not os.environ.get("EVSIM_LONG"), reason="long (4.7 min for both batteries natively): EVSIM_LONG=1")
 def test_supplier_battery_city_to_depletion_from_full(evsim_command, swapped, tmp_path):
     paths, _ = swapped
     native = {k: run_native(evsim_command, paths[k], tmp_path / k) for k in ("vendor", "supplier")}
