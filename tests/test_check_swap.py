@@ -13,8 +13,8 @@ relative in the native runner, the FMPy harness and Ecos. The comparison runs th
 procedure from SOC 2 % to the end of discharge (772 s simulated, about 3 s per run): the
 same code paths as a run from full charge (the depletion flag, the driver's stop, every
 energy group) at 1/70 of the time; EVSIM_LONG=1 adds the run from full charge (416 km; both
-batteries natively took 4.7 min on the shared 2-core machine, too long for CI). Then `check` must refuse a dimension error, a wrong causality and
-a Model-Exchange-only FMU, naming the variable and what was expected.
+batteries natively took 4.7 min on the shared 2-core machine, too long for CI). Then `check`
+must refuse a dimension error, a wrong causality and a Model-Exchange-only FMU, naming the variable and what was expected.
 
 Run: python -m pytest tests/test_check_swap.py -q
 """
