@@ -215,7 +215,8 @@ def swapped(evsim_command, ssp, vendors, tmp_path_factory):
 def test_swap_writes_the_mapping_the_ssp_way(evsim_command, ssp, vendors, swapped, tmp_path):
     paths, report = swapped
     print("\n" + report)
-    assert "resources/mamba-seed.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
+    assert "resources/mamba-seed/battery.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
+    assert "resources/mamba-wltp/battery.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
     assert "resources/Battery.fmu: removed (no component uses it)" in report
     import xml.etree.ElementTree as ET
     ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -224,7 +225,7 @@ def test_swap_writes_the_mapping_the_ssp_way(evsim_command, ssp, vendors, swappe
     with zipfile.ZipFile(paths["supplier"]) as z:
         names = z.namelist()
         root = ET.fromstring(z.read("SystemStructure.ssd"))
-        seed = ET.fromstring(z.read("resources/mamba-seed.ssv"))
+        seed = ET.fromstring(z.read("resources/mamba-seed/battery.ssv"))
     assert "resources/SupplierBattery.fmu" in names and "resources/Battery.fmu" not in names
     system = root.find("ssd:System", ns)
     battery = [c for c in system.findall("ssd:Elements/ssd:Component", ns) if c.get("name") == "battery"][0]
@@ -241,7 +242,8 @@ def test_swap_writes_the_mapping_the_ssp_way(evsim_command, ssp, vendors, swappe
     assert float(e_ocv.find("ssc:LinearTransformation", ns).get("factor")) == 3600.0
     observables = {c.get("name") for c in system.findall("ssd:Connectors/ssd:Connector", ns)}
     assert {"battery.E_ocv", "battery.E_nom", "battery.soc", "battery.v_bus", "battery.i_batt"} <= observables
-    assert "battery.stopAtEOD" in [p.get("name") for p in seed.findall("ssv:Parameters/ssv:Parameter", ns)]
+    # a component-level binding: bare names
+    assert "stopAtEOD" in [p.get("name") for p in seed.findall("ssv:Parameters/ssv:Parameter", ns)]
 
     # without the mapping confirmed, swap refuses and says what to add
     p = evsim(evsim_command, "swap", "--ssp", ssp, "--replace", f"battery={vendors['supplier']}",
