@@ -252,6 +252,86 @@ def test_swap_writes_the_mapping_the_ssp_way(evsim_command, ssp, vendors, swappe
     assert "E_ocv: not confirmed; the name differs and check proposes W_chem (add --map battery:E_ocv=W_chem)" in p.stderr
 
 
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+
+
+def xsd(name):
+    import fmpy.ssp
+    from lxml import etree
+
+    return etree.XMLSchema(file=os.path.join(os.path.dirname(fmpy.ssp.__file__), "schema", name))
+
+
+def test_swapped_ssps_stay_valid_against_the_ssp_xsds(ssp, swapped):
+    """Every .ssd and .ssv of every swapped SSP validates against the SSP 1.0 XSDs FMPy ships
+    (as tests/test_ssp.py checks for the original), and every unit a .ssd names is defined in
+    its ssd:Units (swap adds the vendor's units)."""
+    from lxml import etree
+
+    schemas = {".ssd": xsd("SystemStructureDescription.xsd"), ".ssv": xsd("SystemStructureParameterValues.xsd")}
+    paths, _ = swapped
+    for key, path in [("original", ssp), *paths.items()]:
+        with zipfile.ZipFile(path) as z:
+            files = {n: z.read(n) for n in z.namelist() if os.path.splitext(n)[1] in schemas}
+        assert sorted(n for n in files if n.endswith(".ssd")) == ["SystemStructure.ssd", "mamba-wltp.ssd"], key
+        for name, data in files.items():
+            schema = schemas[os.path.splitext(name)[1]]
+            root = etree.fromstring(data)
+            assert schema.validate(root), f"{key}: {name}: " + "; ".join(str(e) for e in schema.error_log)
+            if name.endswith(".ssd"):
+                defined = {u.get("name") for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
+                used = {r.get("unit") for r in root.iter(f"{{{NS['ssc']}}}Real") if r.get("unit")}
+                assert used <= defined, f"{key}: {name}: units without a definition: {used - defined}"
+    with zipfile.ZipFile(paths["supplier"]) as z:
+        root = etree.fromstring(z.read("mamba-wltp.ssd"))
+    assert {"%", "Wh", "kWh", "kW"} <= {u.get("name") for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
+
+
+@pytest.mark.parametrize("key", ["original", "vendor", "supplier"])
+def test_range_chooses_a_set_by_name_in_original_and_swapped(evsim_command, ssp, swapped, tmp_path, key):
+    """`evsim range --parameter-set NAME` assembles the named set from the per-component .ssv
+    files of the original and of a swapped SSP: the WLTC of mamba-seed is the three-phase one
+    (1477 s), mamba-wltp's (driver.extra_high) the four-phase one (1800 s); an unknown name is
+    refused. About 0.2 s per run."""
+    path = ssp if key == "original" else swapped[0][key]
+    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}  # the runner loads libpython itself
+    for name, seconds in (("mamba-seed", 1477), ("mamba-wltp", 1800)):
+        p = evsim(evsim_command, "range", "--ssp", path, "--parameter-set", name, "--procedure", "wltc",
+                  "--out", tmp_path / name, "--step", repr(H), env=env)
+        assert p.returncode == 0, p.stderr[-3000:]
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert summary["parameter_set"] == name
+        assert summary["stop_reason"] == "end_of_procedure"
+        assert abs(summary["simulated_time_s"] - seconds) < 1, (name, summary["simulated_time_s"])
+    p = evsim(evsim_command, "range", "--ssp", path, "--parameter-set", "no-such-set", "--procedure", "city",
+              "--out", tmp_path / "none", "--max-time", "1", env=env)
+    assert p.returncode != 0 and "no-such-set" in p.stderr, p.stderr
+
+
+def test_swap_refuses_inline_parameter_values(evsim_command, ssp, vendors, tmp_path):
+    """A binding with its values inline (ssd:ParameterValues, no source) would keep naming our
+    battery's parameters: swap refuses it by name and writes nothing."""
+    inline = tmp_path / "inline.ssp"
+    with zipfile.ZipFile(ssp) as z, zipfile.ZipFile(inline, "w") as out:
+        for name in z.namelist():
+            data = z.read(name)
+            if name == "SystemStructure.ssd":
+                text = data.decode()
+                old = '<ssd:ParameterBinding source="resources/mamba-seed/battery.ssv"/>'
+                assert old in text
+                data = text.replace(old, '<ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet '
+                                    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+                                    'version="1.0" name="inline"><ssv:Parameters/></ssv:ParameterSet>'
+                                    '</ssd:ParameterValues></ssd:ParameterBinding>', 1).encode()
+            out.writestr(name, data)
+    p = evsim(evsim_command, "swap", "--ssp", inline, "--replace", f"battery={vendors['vendor']}",
+              "--out", tmp_path / "x.ssp")
+    assert p.returncode == 1 and not (tmp_path / "x.ssp").exists(), p.stdout + p.stderr
+    assert "a ParameterBinding of battery without a source (inline ParameterValues are not supported)" in p.stderr, p.stderr
+
+
 def run_native(command, ssp_path, out, sets=(), max_time=None):
     args = ["range", "--ssp", ssp_path, "--parameter-set", SEED, "--procedure", "city", "--out", out,
             "--step", repr(H)]

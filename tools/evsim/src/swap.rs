@@ -321,14 +321,17 @@ fn type_element(kind: Kind, unit: Option<&str>, declared: Option<&str>) -> Eleme
     }
 }
 
-/// The vendor's connectors: its inputs, outputs and parameters, with their units.
+/// The vendor's connectors: its inputs, outputs and parameters, with their units; none for
+/// String and Enumeration variables, as the SSP writer does (ssp::connector_variables:
+/// libcosim aborts on ssc:Enumeration connectors, OMSimulator cannot import ssc:String).
 fn connectors(vendor: &Vendor) -> Element {
     let mut list = Element::new("ssd:Connectors", &[]);
     for v in &vendor.md.variables {
         if !matches!(
             v.causality.as_str(),
             "input" | "output" | "parameter" | "calculatedParameter"
-        ) {
+        ) || matches!(v.kind, Kind::String | Kind::Enumeration)
+        {
             continue;
         }
         let mut c = Element::new(
@@ -340,6 +343,69 @@ fn connectors(vendor: &Vendor) -> Element {
         list.push(c);
     }
     list
+}
+
+/// Adds to the SSD's ssd:Units the vendor's definition of every unit its connectors name
+/// that the SSD does not define yet, so that the SSD keeps defining every unit it references
+/// (the unit conversions of `evsim range` read them). A unit already defined is left alone.
+fn add_units(ssd: &mut Element, vendor: &Vendor, report: &mut SwapReport) {
+    let mut used: Vec<&str> = Vec::new();
+    for v in vendor.md.variables.iter().filter(|v| v.kind == Kind::Real) {
+        if let Some(u) = vendor.units.variable_units.get(&v.name) {
+            if !used.contains(&u.as_str()) {
+                used.push(u);
+            }
+        }
+    }
+    let defined: Vec<String> = ssd
+        .child("Units")
+        .map(|us| {
+            us.elements()
+                .filter_map(|u| u.attr("name").map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut added = Vec::new();
+    for name in used.into_iter().filter(|u| !defined.iter().any(|d| d == u)) {
+        let Some((_, base)) = vendor.md.units.iter().find(|(n, _)| n == name) else {
+            report.say(format!(
+                "unit {name}: not in the vendor's UnitDefinitions, so not in ssd:Units"
+            ));
+            continue;
+        };
+        let attrs: Vec<(&str, &str)> = base.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        let mut unit = Element::new("ssc:Unit", &[("name", name)]);
+        unit.push(Element::new("ssc:BaseUnit", &attrs));
+        added.push(unit);
+    }
+    if added.is_empty() {
+        return;
+    }
+    report.say(format!(
+        "ssd:Units: added {} from the vendor's UnitDefinitions",
+        added
+            .iter()
+            .filter_map(|u| u.attr("name"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
+    if ssd.child("Units").is_none() {
+        // the XSD's order: System, Enumerations, Units, DefaultExperiment, MetaData, ...
+        let at = ssd
+            .children
+            .iter()
+            .position(|n| {
+                matches!(n, Node::Element(e) if matches!(e.local(),
+                    "DefaultExperiment" | "MetaData" | "SignatureReferences" | "Annotations"))
+            })
+            .unwrap_or(ssd.children.len());
+        ssd.children
+            .insert(at, Node::Element(Element::new("ssd:Units", &[])));
+    }
+    let units = ssd.child_mut("Units").expect("just ensured");
+    for u in added {
+        units.push(u);
+    }
 }
 
 fn ssv_kind(local: &str) -> Option<Kind> {
@@ -443,6 +509,28 @@ fn rewrite_ssv(
     Ok(())
 }
 
+/// The (source, prefix) of an element's parameter bindings. A binding without a source holds
+/// its values inline (ssd:ParameterValues), which swap does not rewrite (nor `evsim range`
+/// read): refused rather than left naming the replaced FMU's parameters.
+fn bindings_of(element: &Element) -> Result<Vec<(String, String)>, String> {
+    let mut out = Vec::new();
+    for pb in element
+        .child("ParameterBindings")
+        .into_iter()
+        .flat_map(|b| b.elements())
+        .filter(|pb| pb.local() == "ParameterBinding")
+    {
+        let src = pb.attr("source").filter(|s| !s.is_empty()).ok_or_else(|| {
+            format!(
+                "a ParameterBinding of {} without a source (inline ParameterValues are not supported)",
+                element.attr("name").unwrap_or("the system")
+            )
+        })?;
+        out.push((src.to_string(), pb.attr("prefix").unwrap_or("").to_string()));
+    }
+    Ok(out)
+}
+
 /// Applies one replacement to the SSD tree and the .ssv files; returns the FMU entry name.
 fn replace(
     ssd: &mut Element,
@@ -496,6 +584,7 @@ fn replace(
         }
     }
 
+    add_units(ssd, vendor, report);
     let system = ssd
         .child_mut("System")
         .ok_or_else(|| "SystemStructure.ssd has no ssd:System".to_string())?;
@@ -519,15 +608,7 @@ fn replace(
         "{}: {old_source} -> {entry} ({}), connectors from its modelDescription.xml",
         r.instance, vendor.md.model_identifier
     ));
-    let mut component_bindings = Vec::new();
-    if let Some(b) = component.child("ParameterBindings") {
-        for pb in b.elements() {
-            if let Some(src) = pb.attr("source") {
-                component_bindings
-                    .push((src.to_string(), pb.attr("prefix").unwrap_or("").to_string()));
-            }
-        }
-    }
+    let component_bindings = bindings_of(component)?;
 
     // connections at it
     let mut system_observables = Vec::new();
@@ -629,14 +710,7 @@ fn replace(
     ));
 
     // parameter sets: the system's bindings (names qualified by instance), the component's
-    let mut bindings: Vec<(String, String)> = Vec::new();
-    if let Some(b) = system.child("ParameterBindings") {
-        for pb in b.elements() {
-            if let Some(src) = pb.attr("source") {
-                bindings.push((src.to_string(), pb.attr("prefix").unwrap_or("").to_string()));
-            }
-        }
-    }
+    let mut bindings = bindings_of(system)?;
     for (src, prefix) in component_bindings {
         bindings.push((src, format!("{}.{prefix}", r.instance)));
     }
