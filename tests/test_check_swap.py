@@ -9,7 +9,7 @@ vendor's exporter), into a temporary directory:
 `check` must propose the mapping and the conversions; `swap` writes them into a new SSP
 (ssc:LinearTransformation on the connections, the study's observables as system
 connectors); the two batteries must then give the same range and energy groups to 1e-9
-relative in the native runner, the FMPy harness and Ecos. The comparison runs the city
+relative in the native runner, the FMPy harness, Ecos and libcosim. The comparison runs the city
 procedure from SOC 2 % to the end of discharge (772 s simulated, about 3 s per run): the
 same code paths as a run from full charge (the depletion flag, the driver's stop, every
 energy group) at 1/70 of the time; EVSIM_LONG=1 adds the run from full charge (416 km; both
@@ -203,8 +203,9 @@ def swapped(evsim_command, ssp, vendors, tmp_path_factory):
     out = {}
     report = swap(evsim_command, ssp, vendors["supplier"], d / "supplier.ssp", *maps)
     swap(evsim_command, ssp, vendors["vendor"], d / "vendor.ssp")
-    # Ecos 0.7.2 refuses connections to the system's own connectors ("No element named"):
-    # for it the observables are read from the components (see test_ecos_...)
+    # Ecos 0.7.2 refuses connections to the system's own connectors ("No element named"), and
+    # libcosim 0.0.6 makes no execution of them: for both the observables are read from the
+    # components (see test_ecos_... and test_libcosim_...)
     swap(evsim_command, ssp, vendors["supplier"], d / "supplier-ecos.ssp", *maps, "--no-observables")
     swap(evsim_command, ssp, vendors["vendor"], d / "vendor-ecos.ssp", "--no-observables")
     for k in ("vendor", "supplier", "vendor-ecos", "supplier-ecos"):
@@ -428,6 +429,63 @@ def test_ecos_applies_the_transformations(swapped):
 
 if __name__ == "__main__" and sys.argv[1:2] == ["ecos"]:
     print(json.dumps(ecos_run({"vendor": sys.argv[2], "supplier": sys.argv[3]})))
+
+
+def libcosim_run(paths):
+    """Both swapped SSPs in libcosim for the first 300 s (SystemStructure.ssd, mamba-seed: libcosim
+    applies each component's first binding, so the battery's rewritten .ssv): the driver's SOC
+    input (after libcosim's LinearTransformation), the distance, the battery's energies (read
+    from the component, converted to J here) and its stop flag read back (the set's false, the
+    FMU's default true)."""
+    import tempfile
+
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    read = {"vendor": [("E_ocv", 1.0), ("E_loss_internal", 1.0), ("E_aux", 1.0)],
+            "supplier": [("W_chem", 3600.0), ("W_loss_pack", 3600.0), ("W_aux", 3600.0)]}
+    stop = {"vendor": "stop_on_depletion", "supplier": "stopAtEOD"}
+    results = {}
+    for k in ("vendor", "supplier"):
+        with tempfile.TemporaryDirectory() as d:
+            zipfile.ZipFile(paths[k]).extractall(d)
+            ex = CosimExecution.from_ssp_file(ssp_path=os.path.join(d, "SystemStructure.ssd"), step_size=round(H * 1e9))
+            slaves = {s.name.decode(): s.index for s in ex.slave_infos()}
+            refs = {(i, v.name.decode()): v.reference for i in slaves for v in ex.slave_variables(slaves[i])}
+            observer = CosimObserver.create_last_value()
+            ex.add_observer(observer)
+            assert ex.simulate_until(target_time=round(300e9))
+
+            def real(i, n):
+                return observer.last_real_values(slaves[i], [refs[(i, n)]])[0]
+
+            results[k] = [real("driver", "soc"), real("vehicle", "s")] + [f * real("battery", n) for n, f in read[k]]
+            results[k].append(bool(observer.last_boolean_values(slaves["battery"], [refs[("battery", stop[k])]])[0]))
+    return results
+
+
+def test_libcosim_applies_the_transformations(swapped):
+    """libcosim (libcosimpy 0.0.6, a second third-party master) runs both swapped SSPs
+    (libcosim_run) with the same numbers to 1e-9. It gets the SSPs without observables, as
+    Ecos does: it refuses connections to the system's own connectors (no execution is made).
+    In a process of its own: libcosim aborts the process when it refuses a system."""
+    paths, _ = swapped
+    p = subprocess.run([sys.executable, __file__, "libcosim", str(paths["vendor-ecos"]), str(paths["supplier-ecos"])],
+                       capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, p.stderr[-3000:]
+    results = json.loads(p.stdout.strip().splitlines()[-1])
+    print(f"\nlibcosim, 300 s (soc, s, E_ocv, E_loss_internal, E_aux, stop flag): vendor {results['vendor']},"
+          f" supplier {results['supplier']}")
+    assert results["vendor"][0] < 1.0 and results["vendor"][1] > 1000.0
+    assert results["vendor"][-1] is False and results["supplier"][-1] is False
+    for a, b in zip(results["vendor"][:-1], results["supplier"][:-1]):
+        assert rel(a, b) <= 1e-9, (results["vendor"], results["supplier"])
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["libcosim"]:
+    print(json.dumps(libcosim_run({"vendor": sys.argv[2], "supplier": sys.argv[3]})))
 
 
 # ---------------------------------------------------------------------------------------
