@@ -16,7 +16,16 @@ usage:
       write OUT/summary.json (with a verdict and its warnings), OUT/trace.csv; an untrusted
       result exits with status 2 unless --accept-untrusted
 {SWEEP}
-{TRIP}";
+{TRIP}
+  evsim check VENDOR.fmu --role battery|motor-drive|vehicle|driver
+              [--map contract_name=vendor_name | --map FILE ...] [--json OUT]
+      a vendor FMU against the role's contract: variables, units, a proposed name mapping,
+      behaviour probes; exit 0 compatible, 2 once the proposed mapping is confirmed, 1 refused
+  evsim swap --ssp DIR/Mamba.ssp --replace INSTANCE=VENDOR.fmu [--replace ...]
+             [--map [INSTANCE:]contract_name=vendor_name | --map FILE ...] [--no-observables]
+             --out NEW.ssp
+      a copy of the SSP with the instance's FMU replaced, connections mapped and converted
+      (ssc:LinearTransformation), the study's observables as system connectors";
 
 fn usage() -> String {
     USAGE_HEAD
@@ -70,6 +79,7 @@ fn run(args: &[String]) -> Result<ExitCode, String> {
         Some("range") => range(&args[1..]),
         Some("sweep") => evsim::sweep::command(&args[1..]),
         Some("trip") => evsim::trip::command(&args[1..]).map(|()| ExitCode::SUCCESS),
+        Some("swap") => evsim::swap::command(&args[1..]).map(|()| ExitCode::SUCCESS),
         Some("-h" | "--help" | "help") => {
             println!("{}", usage());
             Ok(ExitCode::SUCCESS)
@@ -170,6 +180,16 @@ fn range(rest: &[String]) -> Result<ExitCode, String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("check") {
+        // check's verdict is its exit code (0, 1 or 2)
+        return match evsim::check::command(&args[1..]) {
+            Ok(code) => ExitCode::from(code),
+            Err(msg) => {
+                eprintln!("evsim: {msg}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     match run(&args) {
         Ok(code) => code,
         Err(msg) => {
