@@ -54,8 +54,11 @@ fn run(args: &[String]) -> Result<ExitCode, String> {
             let rest = &args[1..];
             for a in rest.iter().filter(|a| a.starts_with("--")) {
                 if !matches!(a.as_str(), "--out" | "--no-build" | "--platforms") {
-                    return Err(format!("package: unknown option {a}
-{}", usage()));
+                    return Err(format!(
+                        "package: unknown option {a}
+{}",
+                        usage()
+                    ));
                 }
             }
             let out = value_of(rest, "--out")?
