@@ -943,12 +943,6 @@ fn fmu_state_get_set_gives_bitwise_equal_continuations() {
     );
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
 /// The blob with its GUID replaced (and the checksum made valid again), per the layout in
 /// fmi-export/src/blob.rs: magic(8) | format u32 | guid len u16 | guid | payload len u64 |
 /// payload | FNV-1a 64.
@@ -959,7 +953,7 @@ fn with_guid(blob: &[u8], guid: &str) -> Vec<u8> {
     out.extend_from_slice(&(guid.len() as u16).to_le_bytes());
     out.extend_from_slice(guid.as_bytes());
     out.extend_from_slice(&blob[14 + glen..blob.len() - 8]);
-    let sum = fnv1a(&out);
+    let sum = common::fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
 }

@@ -457,15 +457,6 @@ fn the_fuzzers_non_finite_outputs_are_refused_up_front() {
 
 // ---- forged FMU states ---------------------------------------------------------------------
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    for &b in bytes {
-        hash ^= u64::from(b);
-        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    hash
-}
-
 /// `blob` with the one occurrence of `old`'s bytes in its payload replaced by `new`'s and the
 /// checksum recomputed (the layout of tools/fmi-export/src/blob.rs): it passes every integrity
 /// check, as a state edited by hand or assembled by a tool would.
@@ -483,7 +474,7 @@ fn forge(blob: &[u8], old: f64, new: f64) -> Vec<u8> {
     let mut out = blob.to_vec();
     out[at[0]..at[0] + 8].copy_from_slice(&new.to_le_bytes());
     let body = out.len() - 8;
-    let sum = fnv1a(&out[..body]);
+    let sum = common::fnv1a(&out[..body]);
     out[body..].copy_from_slice(&sum.to_le_bytes());
     out
 }
@@ -610,7 +601,7 @@ fn a_forged_state_is_refused_by_name() {
     let mut forged = blob.clone();
     forged[at[0]..at[0] + 8].copy_from_slice(&0.0f64.to_le_bytes());
     let body = forged.len() - 8;
-    let sum = fnv1a(&forged[..body]);
+    let sum = common::fnv1a(&forged[..body]);
     forged[body..].copy_from_slice(&sum.to_le_bytes());
     expect_refused(
         m,

@@ -46,7 +46,8 @@ pub fn fmu_path(id: &str) -> PathBuf {
     path
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
+/// The FNV-1a hash the runtime checksums FMU states with (tools/fmi-export/src/blob.rs).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
     let mut hash = 0xcbf2_9ce4_8422_2325u64;
     for &b in bytes {
         hash ^= u64::from(b);
