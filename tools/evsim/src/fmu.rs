@@ -168,16 +168,8 @@ pub fn preload_libpython() -> Result<String, String> {
     }
     let mut tried = Vec::new();
     for candidate in libpython_candidates() {
-        // SAFETY: libpython's initialisers only set up its own globals; RTLD_GLOBAL makes its
-        // symbols visible to the FMU binaries loaded after it. It is never unloaded.
-        match unsafe {
-            libloading::os::unix::Library::open(
-                Some(&candidate),
-                libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_GLOBAL,
-            )
-        } {
-            Ok(lib) => {
-                std::mem::forget(lib);
+        match open_global(&candidate) {
+            Ok(()) => {
                 *loaded = Some(candidate.clone());
                 return Ok(candidate);
             }
@@ -189,6 +181,25 @@ pub fn preload_libpython() -> Result<String, String> {
     } else {
         format!("no libpython would load ({})", tried.join("; "))
     })
+}
+
+/// Loads `path` for the life of the process with its symbols visible to the libraries loaded
+/// after it (RTLD_GLOBAL).
+#[cfg(unix)]
+fn open_global(path: &str) -> Result<(), String> {
+    use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_NOW};
+    // SAFETY: libpython's initialisers only set up its own globals; it is never unloaded.
+    let lib =
+        unsafe { Library::open(Some(path), RTLD_NOW | RTLD_GLOBAL) }.map_err(|e| e.to_string())?;
+    std::mem::forget(lib);
+    Ok(())
+}
+
+/// Windows has no RTLD_GLOBAL and needs none: a PythonFMU's DLL imports python3X.dll itself,
+/// which the loader finds on PATH, so an undefined Python symbol cannot arise there.
+#[cfg(not(unix))]
+fn open_global(_path: &str) -> Result<(), String> {
+    Err("preloading libpython applies to ELF platforms only".into())
 }
 
 fn libpython_candidates() -> Vec<String> {
