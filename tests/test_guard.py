@@ -74,7 +74,9 @@ def test_step_5_is_untrusted_and_exits_2_unless_accepted(evsim_command, ssp, tmp
 
 
 def test_a_broken_controller_is_untrusted(evsim_command, ssp, tmp_path):
-    p = range_run(evsim_command, ssp, tmp_path / "kp", "--procedure", "wltc", "--set", "driver.Kp=1e12")
+    # Kp at its declared maximum (1e6 N.s; issue 19 refuses larger gains when set), far beyond a
+    # gain the 0.1 s step resolves: a fifth of the OCV energy goes unaccounted
+    p = range_run(evsim_command, ssp, tmp_path / "kp", "--procedure", "wltc", "--set", "driver.Kp=1e6")
     assert p.returncode == 2, p.stderr
     s = summary_of(tmp_path / "kp")
     assert [w["check"] for w in s["warnings"] if w["severity"] == "untrusted"] == ["energy_balance"]
