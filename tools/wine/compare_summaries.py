@@ -12,7 +12,9 @@ step-sized ones: on Linux alone, vehicle.m = 657 nudged by one ulp moves the ran
 4.4e-6 relative and the depletion by one 0.1 s step, exactly as Wine does, and the inverter
 energy by 0.8 Wh (Wine: 1.8 Wh). So the city summary is held to that sensitivity instead:
 distances and times 1e-5 relative, energies within 2e-4 of the OCV energy (4 Wh of 20 kWh),
-the consumption 2e-4 relative and the energy-balance residual 1e-7 absolute.
+the consumption 2e-4 relative, the energy-balance residual 1e-7 absolute, and the state of
+charge (soc_min, soc_max: the charge drawn as a share of the capacity) within the same 2e-4
+share, absolute (Wine: 1.0e-4, the depletion one step apart).
 Usage: compare_summaries.py LINUX_DIR WINE_DIR [LINUX_DIR WINE_DIR ...]
 """
 
@@ -41,6 +43,8 @@ def city_tolerance(key, linux):
         return 2e-4, 0.0
     if key == "energy_balance_residual":
         return 0.0, 1e-7
+    if key in ("soc_min", "soc_max"):
+        return 0.0, 2e-4
     return 1e-5, 0.0
 
 
