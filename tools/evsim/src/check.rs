@@ -323,20 +323,9 @@ impl Report {
     }
 }
 
+/// `s` as a JSON string literal (quoted and escaped).
 pub fn json_string(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
+    format!("\"{}\"", crate::verdict::json_escape(s))
 }
 
 fn causality_fits(want: &str, have: &str) -> bool {
