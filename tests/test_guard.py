@@ -18,9 +18,8 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / "tools"))
 
-import dask_sweep  # noqa: E402
+from evsim import dask_sweep  # noqa: E402
 
 SEED = "mamba-seed"
 
@@ -165,7 +164,7 @@ def test_unwritable_out_is_refused_before_the_run(evsim_command, ssp, tmp_path):
         p = evsim(evsim_command, "sweep", *args)
         assert p.returncode == 1 and reason in p.stderr and "variant 1:" not in p.stderr, p.stderr
         # the Dask sweep: a message, no traceback, before a cluster starts
-        d = subprocess.run([sys.executable, str(REPO / "tools" / "dask_sweep.py"), "--evsim",
+        d = subprocess.run([sys.executable, "-m", "evsim.dask_sweep", "--evsim",
                             " ".join(evsim_command)] + [str(a) for a in args], capture_output=True, text=True)
         assert d.returncode == 1 and reason in d.stderr and "Traceback" not in d.stderr, d.stderr
 
@@ -248,7 +247,7 @@ def test_an_interrupted_sweep_resumes_to_the_same_csv(evsim_command, ssp, tmp_pa
 
 
 def dask_command(evsim_command, ssp, out, *extra):
-    return [sys.executable, str(REPO / "tools" / "dask_sweep.py"), "--evsim", " ".join(evsim_command),
+    return [sys.executable, "-m", "evsim.dask_sweep", "--evsim", " ".join(evsim_command),
             "--ssp", str(ssp), "--parameter-set", SEED, "--procedure", "wltc", "--out", str(out)] + GRID + list(extra)
 
 

@@ -1,4 +1,4 @@
-"""tools/report.py on synthetic runs: report.md, tables, and every referenced PNG."""
+"""evsim.report on synthetic runs: report.md, tables, and every referenced PNG."""
 import csv
 import json
 import re
@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-REPORT = Path(__file__).resolve().parents[1] / "tools" / "report.py"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 COLUMNS = ["time", "v", "v_ref", "s", "soc", "v_bus", "v_terminal", "i_batt",
            "T_ref", "T_brake", "T_shaft_1", "T_shaft_2", "P_wheel"]
@@ -71,8 +70,8 @@ def make_run(run_dir, duration_s=55000, e_nom=60.0, nan_cells=False):
 
 
 def run_report(out, run_dirs, *extra):
-    """Run tools/report.py with this interpreter; return the completed process."""
-    cmd = [sys.executable, str(REPORT), "--out", str(out), *extra, *map(str, run_dirs)]
+    """Run evsim.report with this interpreter; return the completed process."""
+    cmd = [sys.executable, "-m", "evsim.report", "--out", str(out), *extra, *map(str, run_dirs)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     return proc

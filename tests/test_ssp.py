@@ -25,7 +25,7 @@ import zipfile
 import pytest
 from lxml import etree
 
-import harness
+from evsim import harness
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",

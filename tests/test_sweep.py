@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / "tools"))
 
-import dask_sweep  # noqa: E402
+from evsim import dask_sweep  # noqa: E402
 
 GRIDS = ["vehicle.m=600,800", "vehicle.C_d=0.3,0.337"]
 NAMES = ["vehicle.m", "vehicle.C_d"]

@@ -24,8 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import harness  # noqa: E402
+from evsim import harness  # noqa: E402
 from conftest import REPO  # noqa: E402
 
 SEED = "mamba-seed"

@@ -31,8 +31,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import harness  # noqa: E402
+from evsim import harness  # noqa: E402
 from conftest import REPO  # noqa: E402
 
 SEED = "mamba-seed"

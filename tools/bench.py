@@ -2,7 +2,7 @@
 """Throughput benchmark: simulated seconds per wall second and peak RSS of
 
   - the native runner (`evsim range`, release build, mamba-seed, default step),
-  - the FMPy harness (tests/harness.py, the same master algorithm in Python over FMPy),
+  - the FMPy harness (evsim.harness in tools/python, the same master algorithm in Python over FMPy),
     on the same run,
   - FASTSim 3 (NREL; PyPI `fastsim`), its 2022 Renault Zoe ZE50 R135 over UDDS repeated
     --udds-repeats times, as a peer vehicle simulator (quasi-static, 1 s steps),
@@ -141,8 +141,8 @@ def native_once(evsim, ssp, procedure):
 
 FMPY_CHILD = r"""
 import json, sys, time
-sys.path.insert(0, sys.argv[1])
-import harness
+sys.path.insert(0, sys.argv[1])  # this checkout's package, not an installed one
+from evsim import harness
 ssp, procedure = sys.argv[2], sys.argv[3]
 max_time = float(sys.argv[4]) if len(sys.argv) > 4 else 1e6
 cpu = time.process_time()
@@ -154,7 +154,7 @@ print(json.dumps(summary))
 
 def fmpy_once(ssp, procedure, max_time):
     def once():
-        cmd = [sys.executable, "-c", FMPY_CHILD, str(REPO / "tests"), ssp, procedure]
+        cmd = [sys.executable, "-c", FMPY_CHILD, str(REPO / "tools" / "python"), ssp, procedure]
         if max_time is not None:
             cmd.append(str(max_time))
         rc, out, err, rss, _ = run_child(cmd)

@@ -22,6 +22,6 @@ study city city
 study consecutive consecutive
 study stp stp
 study stp-mass-150 stp --set "vehicle.m=$mass"
-.venv/bin/python tools/report.py --out report --title "Mamba over WLTP (mamba-seed)" \
+.venv/bin/python -m evsim.report --out report --title "Mamba over WLTP (mamba-seed)" \
     "$runs/city" "$runs/consecutive" "$runs/stp" "$runs/stp-mass-150"
 echo "report written to report/report.md"

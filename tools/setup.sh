@@ -28,10 +28,15 @@ fi
 venv="$root/.venv"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 stamp="$venv/.requirements.sha256"
-want=$(sha256sum "$root/tests/requirements.txt" | cut -d' ' -f1)
+# The stamp covers the pins, the package's pyproject and where the package is (an editable
+# install points at this checkout).
+want=$( (cat "$root/tests/requirements.txt" "$root/tools/python/pyproject.toml"; echo "$root") \
+    | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-    echo "setup: installing Python requirements into .venv"
+    echo "setup: installing Python requirements and the evsim package into .venv"
     "$venv/bin/pip" install -q --disable-pip-version-check -r "$root/tests/requirements.txt"
+    # The package's own dependencies are the pins above.
+    "$venv/bin/pip" install -q --disable-pip-version-check --no-deps -e "$root/tools/python"
     echo "$want" >"$stamp"
 fi
 

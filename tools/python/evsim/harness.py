@@ -24,7 +24,7 @@ The hot loop calls the FMI functions through FMPy's loaded ctypes function point
 preallocated value-reference and value arrays: one fmi2SetReal (and Boolean) before and one
 fmi2GetReal (and Boolean) after each FMU's fmi2DoStep.
 
-Command line:  python tests/harness.py dist/Mamba.ssp mamba-seed --procedure wltc [--step 0.1]
+Command line:  python -m evsim.harness dist/Mamba.ssp mamba-seed --procedure wltc [--step 0.1]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Report generator for `evsim range` runs (model.md section 5, energy accounting).
 
-Usage: python tools/report.py --out REPORT_DIR [--title TEXT] RUN_DIR [RUN_DIR ...]
+Usage: python -m evsim.report --out REPORT_DIR [--title TEXT] RUN_DIR [RUN_DIR ...]
 
 Each RUN_DIR holds summary.json and trace.csv (1 Hz) written by the native runner.
 Writes REPORT_DIR/report.md, one set of PNG plots and a Sankey diagram per run, and a

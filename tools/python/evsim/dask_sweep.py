@@ -20,7 +20,7 @@ Cluster: a LocalCluster of --workers processes with one thread each (default: th
 an existing scheduler (--scheduler tcp://host:8786), whose workers must see the same paths.
 Run it with the project's Python (.venv/bin/python, which has dask):
 
-    .venv/bin/python tools/dask_sweep.py --ssp dist/Mamba.ssp --parameter-set mamba-seed \
+    .venv/bin/python -m evsim.dask_sweep --ssp dist/Mamba.ssp --parameter-set mamba-seed \
         --procedure wltc --grid vehicle.m=600,800 --grid vehicle.C_d=0.3,0.337 --out sweep.csv
 
 Exit status as `evsim sweep`: 1 if a variant failed, 2 if one is untrusted (unless
