@@ -1,0 +1,235 @@
+"""What the report reads from a run directory and derives from it, without drawing anything:
+summary.json, trace.csv (either header form), the energy groups, the Sankey's flows, and
+the run cut into drive cycles."""
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+# The trace columns the plots use; a trace without one of them gets NaN there.
+TRACE_COLUMNS = ("time", "v", "v_ref", "s", "soc", "v_bus", "v_terminal", "i_batt",
+                 "T_ref", "T_brake", "T_shaft_1", "T_shaft_2", "P_wheel")
+# A flow below this share of the Sankey's source is listed in the table under it, not drawn:
+# at 0.5 % a band is under 3 pixels thick in a 110-dpi figure, too thin to see or to label.
+SANKEY_MIN_SHARE = 0.005
+# A drive cycle starts again wherever the reference speed repeats the run's first CYCLE_SIG_S
+# seconds to within CYCLE_TOL_MPS. Not exactly: a segment that follows a constant-speed hold
+# (stp's DS2) starts between two 1 Hz rows, which shifts its samples by up to 1 s. Two minutes
+# of the WLTC's start (idle, then three micro-trips) recur nowhere else in the cycle.
+CYCLE_SIG_S = 120.0
+CYCLE_TOL_MPS = 1.0
+
+
+class RunError(Exception):
+    """A run directory the report cannot use (no readable summary.json)."""
+
+
+def num(x):
+    """Return x as a float, or NaN when it is null, non-numeric or missing."""
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def load_summary(run_dir):
+    """RUN_DIR/summary.json as a dict; RunError when it is missing or not JSON."""
+    path = run_dir / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise RunError(f"{path}: {err}") from err
+    if not isinstance(summary, dict):
+        raise RunError(f"{path}: not a JSON object")
+    return summary
+
+
+def split_header(cell):
+    """('v', 'm/s') from 'v [m/s]' (the runner's header), ('v', None) from a plain 'v'."""
+    cell = cell.strip()
+    name, sep, unit = cell.rpartition(" [")
+    if sep and unit.endswith("]"):
+        return name.strip(), unit[:-1]
+    return cell, None
+
+
+@dataclass
+class Trace:
+    """The trace's columns as float arrays (every name of TRACE_COLUMNS present, NaN where the
+    file lacks it) and the units its header declares (name -> unit; empty for a plain header)."""
+    columns: dict
+    units: dict
+
+    def __getitem__(self, name):
+        return self.columns[name]
+
+    @property
+    def rows(self):
+        return self.columns["time"].size
+
+
+def load_trace(run_dir):
+    """RUN_DIR/trace.csv; an empty Trace (with a warning) when it is missing."""
+    path = run_dir / "trace.csv"
+    try:
+        text = path.read_text()
+    except OSError as err:
+        print(f"warning: {path}: {err}", file=sys.stderr)
+        text = ""
+    return parse_trace(text)
+
+
+def parse_trace(text):
+    """A Trace from the text of a trace.csv with a `NAME [UNIT]` or a plain header."""
+    lines = text.splitlines()
+    cells = next(csv.reader(lines[:1]), [])
+    header = [split_header(c) for c in cells]
+    names = [n for n, _ in header]
+    units = {n: u for n, u in header if u is not None}
+    try:
+        # The runner's own files have a number in every cell: numpy's C parser reads a city
+        # run's 56,000 rows in 0.3 s, four times faster than cell by cell.
+        body = lines[1:]
+        data = np.loadtxt(body, delimiter=",", ndmin=2) if body else np.empty((0, len(names)))
+        data = data.reshape(-1, len(names))
+        columns = {c: data[:, j] for j, c in enumerate(names)}
+    except ValueError:
+        # Empty, non-numeric or missing cells: cell by cell, NaN where there is no number.
+        rows = list(csv.reader(lines[1:]))
+        columns = {c: np.array([num(r[j]) if j < len(r) else math.nan for r in rows], dtype=float)
+                   for j, c in enumerate(names)}
+    n = len(next(iter(columns.values()))) if columns else 0
+    full = {c: columns[c] if c in columns else np.full(n, math.nan) for c in TRACE_COLUMNS}
+    return Trace(full, units)
+
+
+@dataclass
+class Group:
+    """One energy group of a run: summary.json's key, label and kind, and its value."""
+    key: str
+    label: str
+    kind: str       # "loss", "other", or "–" when the summary does not say
+    kwh: float
+    drawn_from_source: bool  # part of what the OCV source delivered (false: the unused energy)
+
+
+def energy_groups(summary):
+    """The run's energy groups in summary.json's table order.
+
+    Their metadata come from the summary's `energy_groups` (written from the study definition);
+    a summary without it (an older runner) has its `energy_kwh` keys as labels and no kind.
+    The source of the Sankey is E_ocv, the energy drawn from the OCV source: a group with
+    `in_balance` false, or, where the summary does not say, one whose value is E_nom - E_ocv,
+    is the energy left in the pack and not part of that flow."""
+    values = summary.get("energy_kwh") or {}
+    meta = summary.get("energy_groups")
+    if not isinstance(meta, list):
+        meta = [{"key": k, "label": k.replace("_", " ")} for k in values]
+    e_nom, e_ocv = num(summary.get("nominal_energy_kwh")), num(summary.get("ocv_energy_kwh"))
+    left = e_nom - e_ocv
+    groups = []
+    for g in meta:
+        key = g.get("key")
+        e = num(values.get(key))
+        in_balance = g.get("in_balance")
+        if in_balance is None:
+            in_balance = not (math.isfinite(e) and math.isfinite(left)
+                              and abs(e - left) <= 1e-9 * max(abs(e_nom), 1.0))
+        groups.append(Group(key, g.get("label") or key, g.get("kind") or "–", e, bool(in_balance)))
+    return groups
+
+
+@dataclass
+class SankeyFlows:
+    """The Sankey of one run: the source (E_ocv), the flows drawn (outflows positive, inflows such
+    as downhill grade work negative) and those too small to draw, each as a Group."""
+    source_kwh: float
+    drawn: list
+    small: list
+
+    def share(self, group):
+        return group.kwh / self.source_kwh
+
+
+def sankey_flows(summary, min_share=SANKEY_MIN_SHARE):
+    """The Sankey's flows, or None when the summary has no usable energies."""
+    source = num(summary.get("ocv_energy_kwh"))
+    if not math.isfinite(source) or source <= 0:
+        return None
+    drawn, small = [], []
+    for g in energy_groups(summary):
+        if not g.drawn_from_source:
+            continue
+        if math.isfinite(g.kwh) and abs(g.kwh) >= min_share * source:
+            drawn.append(g)
+        else:
+            small.append(g)
+    return SankeyFlows(source, drawn, small)
+
+
+def time_step(trace):
+    """The trace's row spacing in seconds (its median), or NaN with fewer than two rows."""
+    t = trace["time"]
+    return float(np.median(np.diff(t))) if t.size > 1 else math.nan
+
+
+def cycle_starts(trace, sig_s=CYCLE_SIG_S):
+    """Row indices where the drive cycle starts again: the run's first sig_s seconds of v_ref
+    recur there (within CYCLE_TOL_MPS). [0] when the reference never repeats (or the trace is too short)."""
+    v_ref = trace["v_ref"]
+    dt = time_step(trace)
+    if not math.isfinite(dt) or dt <= 0:
+        return [0] if v_ref.size else []
+    n = int(round(sig_s / dt))
+    if v_ref.size < 2 * n or not np.nanmax(v_ref[:n]) > 0:  # a standstill start says nothing
+        return [0]
+    sig = v_ref[:n]
+    windows = np.lib.stride_tricks.sliding_window_view(v_ref, n)
+    hits = np.flatnonzero(np.max(np.abs(windows - sig), axis=1) <= CYCLE_TOL_MPS)
+    starts = [0]
+    for i in hits[1:]:
+        if i >= starts[-1] + n:
+            starts.append(int(i))
+    return starts
+
+
+@dataclass
+class Cycle:
+    """One drive cycle of a run: rows [i0, i1), its start time, distance, SOC at its start, and
+    the energy at the battery terminals (integral of v_terminal * i_batt over the 1 Hz rows)."""
+    index: int
+    i0: int
+    i1: int
+    t0_s: float
+    duration_s: float
+    distance_km: float
+    soc0: float
+    battery_kwh: float
+
+    @property
+    def wh_per_km(self):
+        return 1000.0 * self.battery_kwh / self.distance_km if self.distance_km > 0 else math.nan
+
+
+def cycles(trace):
+    """The run cut at cycle_starts, each with its energy at the battery terminals."""
+    t, s = trace["time"], trace["s"]
+    if t.size < 2:
+        return []
+    starts = cycle_starts(trace)
+    power = trace["v_terminal"] * trace["i_batt"]  # W, positive when discharging
+    dt = np.diff(t, append=t[-1] + time_step(trace))
+    energy = np.cumsum(np.nan_to_num(power * dt)) / 3.6e6  # kWh after each row's interval
+    energy = np.concatenate(([0.0], energy))
+    bounds = starts + [t.size]
+    out = []
+    for k, (i0, i1) in enumerate(zip(bounds[:-1], bounds[1:])):
+        last = i1 - 1 if i1 < t.size else t.size - 1
+        end_s = s[i1] if i1 < t.size else s[last]
+        out.append(Cycle(k, i0, i1, float(t[i0]), float(t[last] - t[i0] + dt[last]),
+                         float((end_s - s[i0]) / 1000.0), float(trace["soc"][i0]),
+                         float(energy[i1] - energy[i0])))
+    return out
