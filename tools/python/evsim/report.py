@@ -1,51 +1,30 @@
 #!/usr/bin/env python3
-"""Report generator for `evsim range` runs (model.md section 5, energy accounting).
+"""The report of `evsim range` runs: report.md with PNG plots, and report.html beside it.
 
 Usage: python -m evsim.report --out REPORT_DIR [--title TEXT] RUN_DIR [RUN_DIR ...]
+From Python: evsim.report.write_report(out_dir, run_dirs, title=...).
 
-Each RUN_DIR holds summary.json and trace.csv (1 Hz) written by the native runner.
-Writes REPORT_DIR/report.md, one set of PNG plots and a Sankey diagram per run, and a
-copy of each run's summary.json in REPORT_DIR/<run name>/summary.json.
+Each RUN_DIR holds summary.json and trace.csv (1 Hz) written by the native runner; the energy
+groups (key, label, kind) come from summary.json. Writes REPORT_DIR/report.md, its PNGs,
+REPORT_DIR/report.html (self-contained: interactive plots, the tables, the Sankey diagrams) and
+a copy of each run's summary.json in REPORT_DIR/<run name>/summary.json. docs/report.md says
+what each part shows.
 """
 import argparse
-import csv
-import json
 import math
 import os
 import shutil
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-import matplotlib
+from . import report_html as rh
+from . import report_plots as rp
+from .report_data import (SANKEY_MIN_SHARE, RunError, cycles, energy_groups, load_summary,
+                          load_trace, num, sankey_flows)
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.sankey import Sankey  # noqa: E402
-
-DPI = 110
-ZOOM_S = 1800.0           # first-cycle zoom and wheel-power window
-CYCLE_S = 1022.0          # city-cycle length for the regeneration comparison
-REGEN_SOC = 0.95          # SOC a later cycle must start below to regenerate
-SANKEY_MIN_SHARE = 0.0005  # flows below 0.05 % of E_nom are listed but not drawn
-TRACE_COLUMNS = ("time", "v", "v_ref", "s", "soc", "v_bus", "v_terminal", "i_batt",
-                 "T_ref", "T_brake", "T_shaft_1", "T_shaft_2", "P_wheel")
-# (summary key, label); losses first, then the non-loss terms.
-LOSS_GROUPS = (("rolling_resistance", "rolling resistance"), ("aerodynamic_drag", "aerodynamic drag"),
-               ("motor", "motor"), ("drivetrain", "drivetrain"), ("braking", "braking"),
-               ("inverter", "inverter"), ("hv_cable", "HV cable"), ("auxiliary", "auxiliary"),
-               ("battery", "battery"))
-OTHER_GROUPS = (("unused", "unused (left in pack)"), ("kinetic_final", "final kinetic energy"),
-                ("grade", "grade work"))
-
-
-def num(x):
-    """Return x as a float, or NaN when it is null, non-numeric or missing."""
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        return math.nan
+DEFAULT_TITLE = "Battery-electric vehicle range report"
 
 
 def fmt(x, digits=1):
@@ -63,300 +42,200 @@ def fmt_hmm(seconds):
     return f"{minutes // 60}:{minutes % 60:02d}"
 
 
-def load_summary(run_dir):
-    """Read RUN_DIR/summary.json into a dict ({} when missing or unreadable)."""
-    try:
-        return json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError) as err:
-        print(f"warning: {run_dir}: summary.json: {err}", file=sys.stderr)
-        return {}
-
-
-def load_trace(run_dir):
-    """Read RUN_DIR/trace.csv into {column: float array}; missing columns/cells are NaN."""
-    path = run_dir / "trace.csv"
-    try:
-        text = path.read_text()
-    except OSError as err:
-        print(f"warning: {path}: {err}", file=sys.stderr)
-        text = ""
-    lines = text.splitlines()
-    header = next(csv.reader(lines[:1]), [])
-    try:
-        # The runner's own files have a number in every cell: numpy's C parser reads a city
-        # run's 56,000 rows in 0.3 s, four times faster than cell by cell.
-        body = lines[1:]
-        data = np.loadtxt(body, delimiter=",", ndmin=2) if body else np.empty((0, len(header)))
-        data = data.reshape(-1, len(header))
-        columns = {c: data[:, j] for j, c in enumerate(header)}
-    except ValueError:
-        # Empty, non-numeric or missing cells: cell by cell, NaN where there is no number.
-        rows = list(csv.DictReader(lines))
-        columns = {c: np.array([num(r.get(c)) for r in rows], dtype=float) for c in header}
-    n = len(next(iter(columns.values()))) if columns else 0
-    return {c: columns[c] if c in columns else np.full(n, math.nan) for c in TRACE_COLUMNS}
-
-
-def window(trace, t0, t1):
-    """Boolean mask of trace rows with t0 <= time < t1."""
-    t = trace["time"]
-    return (t >= t0) & (t < t1)
-
-
-def save(fig, path):
-    """Save a figure as PNG at DPI and close it; return the file name."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path.name
-
-
-def plot_speed(trace, name, out, zoom):
-    """Reference and actual speed (km/h) versus distance (km); `zoom` limits to ZOOM_S."""
-    m = window(trace, -np.inf, ZOOM_S) if zoom else np.ones_like(trace["time"], bool)
-    s_km = trace["s"][m] / 1000.0
-    fig, ax = plt.subplots(figsize=(11, 4.2))
-    ax.plot(s_km, trace["v_ref"][m] * 3.6, lw=1.4, color="0.55", label="reference v_ref")
-    ax.plot(s_km, trace["v"][m] * 3.6, lw=0.8, color="tab:blue", label="actual v")
-    ax.set_xlabel("distance (km)")
-    ax.set_ylabel("speed (km/h)")
-    what = f"first {ZOOM_S:.0f} s" if zoom else "whole run"
-    ax.set_title(f"{name}: reference and actual speed ({what})")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper right")
-    return save(fig, out / f"{name}_speed{'_zoom' if zoom else ''}.png")
-
-
-def plot_battery(trace, name, out):
-    """Terminal and bus voltage (V) and SOC (%) over time (h), on twin axes."""
-    t_h = trace["time"] / 3600.0
-    fig, ax = plt.subplots(figsize=(11, 4.2))
-    ax.plot(t_h, trace["v_terminal"], lw=0.8, color="tab:blue", label="terminal voltage")
-    ax.plot(t_h, trace["v_bus"], lw=0.8, color="tab:orange", alpha=0.8, label="bus voltage")
-    ax.set_xlabel("time (h)")
-    ax.set_ylabel("voltage (V)")
-    ax.grid(alpha=0.3)
-    ax2 = ax.twinx()
-    ax2.plot(t_h, trace["soc"] * 100.0, lw=1.6, color="tab:green", label="SOC")
-    ax2.set_ylabel("SOC (%)")
-    ax2.set_ylim(0, 105)
-    lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower left")
-    ax.set_title(f"{name}: battery voltage and state of charge")
-    return save(fig, out / f"{name}_battery.png")
-
-
-def regen_window_start(trace):
-    """Start of the first CYCLE_S window at a multiple of CYCLE_S whose start SOC < REGEN_SOC."""
-    t, soc = trace["time"], trace["soc"]
-    if t.size == 0 or not np.isfinite(t).any():
-        return None
-    k = 1
-    while k * CYCLE_S + CYCLE_S <= np.nanmax(t) + 1.0:
-        i = np.searchsorted(t, k * CYCLE_S)
-        if i < t.size and soc[i] < REGEN_SOC:
-            return k * CYCLE_S
-        k += 1
-    return None
-
-
-def plot_regen(trace, name, out, t_later):
-    """Torque request, motor-1 shaft torque and battery current over one city cycle:
-    the first (no regeneration) and, when t_later is not None, a later regenerating one."""
-    starts = [0.0] + ([t_later] if t_later is not None else [])
-    fig, axes = plt.subplots(len(starts), 1, figsize=(11, 4.0 * len(starts)), squeeze=False)
-    for ax, t0 in zip(axes[:, 0], starts):
-        m = window(trace, t0, t0 + CYCLE_S)
-        t = trace["time"][m]
-        soc0 = trace["soc"][m][0] * 100 if m.any() else math.nan
-        ax.plot(t, trace["T_ref"][m], lw=0.9, color="0.5", label="torque request T_ref")
-        ax.plot(t, trace["T_shaft_1"][m], lw=0.9, color="tab:blue", label="shaft torque motor 1")
-        ax.axhline(0.0, color="k", lw=0.5)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("torque (N·m)")
-        ax.grid(alpha=0.3)
-        ax2 = ax.twinx()
-        ax2.plot(t, trace["i_batt"][m], lw=0.7, color="tab:red", alpha=0.7, label="battery current")
-        ax2.set_ylabel("battery current (A)")
-        kind = "without regeneration" if t0 == 0.0 else "with regeneration"
-        ax.set_title(f"{name}: cycle {t0:.0f}–{t0 + CYCLE_S:.0f} s, {kind} (SOC at start {fmt(soc0)} %)")
-        lines = ax.get_lines()[:2] + ax2.get_lines()
-        ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=9)
-    return save(fig, out / f"{name}_regen.png")
-
-
-def plot_wheel_power(trace, name, out):
-    """Power at the wheels (kW) over the first ZOOM_S seconds."""
-    m = window(trace, -np.inf, ZOOM_S)
-    fig, ax = plt.subplots(figsize=(11, 4.0))
-    ax.plot(trace["time"][m], trace["P_wheel"][m] / 1000.0, lw=0.8, color="tab:purple")
-    ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("power at the wheels (kW)")
-    ax.set_title(f"{name}: power at the wheels (first {ZOOM_S:.0f} s)")
-    ax.grid(alpha=0.3)
-    return save(fig, out / f"{name}_wheel_power.png")
-
-
-def plot_sankey(summary, name, out):
-    """Sankey of the energy delivered by the OCV source into losses, kinetic and grade.
-    Returns (png name or None, labels of flows too small to draw)."""
-    e_nom = num(summary.get("nominal_energy_kwh"))
-    groups = summary.get("energy_kwh") or {}
-    delivered = e_nom - num(groups.get("unused"))
-    if not math.isfinite(delivered) or delivered <= 0 or not math.isfinite(e_nom):
-        return None, []
-    flows, labels, small = [delivered], [f"OCV source\n{delivered:.2f} kWh"], []
-    for key, label in LOSS_GROUPS + OTHER_GROUPS[1:]:
-        e = num(groups.get(key))
-        if not math.isfinite(e):
-            continue
-        if abs(e) < SANKEY_MIN_SHARE * e_nom:
-            small.append(f"{label} ({e:.4f} kWh)")
-            continue
-        flows.append(-e)  # outflow; a negative energy (e.g. downhill grade) becomes an inflow
-        labels.append(f"{label}\n{e:.2f} kWh")
-    outs = sorted(range(1, len(flows)), key=lambda i: flows[i])  # largest outflow first
-    orient = [0] * len(flows)
-    length = [0.3] * len(flows)
-    for rank, i in enumerate(outs[1:]):
-        orient[i] = 1 if rank % 2 == 0 else -1
-        length[i] = 0.25 + 0.12 * (rank // 2)
-    fig = plt.figure(figsize=(11, 7.5))
-    ax = fig.add_subplot(1, 1, 1, xticks=[], yticks=[], frameon=False)
-    sk = Sankey(ax=ax, scale=1.0 / delivered, unit=None, gap=0.35, margin=0.5, format="%.2f",
-                tolerance=0.02 * delivered)
-    sk.add(flows=flows, labels=labels, orientations=orient, pathlengths=length,
-           facecolor="#9ecae1", edgecolor="#3182bd")
-    for text in sk.finish()[0].texts:
-        text.set_fontsize(9)
-    ax.set_ylim(auto=True)  # Sankey fixes both limits; let the equal aspect adjust them quietly
-    ax.set_title(f"{name}: energy flow from the OCV source (E_nom {e_nom:.2f} kWh)")
-    return save(fig, out / f"{name}_sankey.png"), small
-
-
-def table(header, rows):
-    """Render a Markdown table from a header list and a list of row lists."""
+def md_table(header, rows):
+    """A Markdown table from a header list and a list of row lists."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(lines)
 
 
-def summary_table(runs):
-    """Markdown table of the headline results, one row per run."""
+def results_table(runs):
+    """(header, rows) of the headline results, one row per run."""
     rows = [[name, s.get("procedure", "–"), s.get("parameter_set", "–"), fmt(s.get("range_km"), 2),
              fmt_hmm(s.get("driving_time_s")), fmt(s.get("average_speed_kmh")),
              fmt(s.get("consumption_wh_per_km")), s.get("stop_reason") or "–",
              s.get("verdict") or "–", fmt(s.get("wall_time_s"), 2)] for name, s, _ in runs]
-    return table(["run", "procedure", "parameter set", "range (km)", "driving time (h:mm)",
-                  "average speed (km/h)", "consumption (Wh/km)", "stop reason", "verdict",
-                  "wall time (s)"], rows)
+    return (["run", "procedure", "parameter set", "range (km)", "driving time (h:mm)",
+             "average speed (km/h)", "consumption (Wh/km)", "stop reason", "verdict",
+             "wall time (s)"], rows)
 
 
 def verdict_notes(runs):
-    """The runner's warnings (docs/trust.md), as Markdown lines; a run whose summary.json has
-    no verdict (an older runner) is said to be unchecked."""
+    """The runner's warnings (docs/trust.md) as lines; a run whose summary.json has no verdict
+    (an older runner) is said to be unchecked."""
     lines = []
     for name, s, _ in runs:
-        if not s:
-            continue
-        verdict = s.get("verdict")
-        if verdict is None:
-            lines.append(f"- **{name}**: not checked (its summary.json has no verdict)")
+        if s.get("verdict") is None:
+            lines.append(f"**{name}**: not checked (its summary.json has no verdict)")
         for w in s.get("warnings") or []:
-            lines.append(f"- **{name}** ({w.get('severity', '?')}): {w.get('check', '?')}: {w.get('message', '')}")
-    if not lines:
-        return []
-    return ["Warnings of the runner's checks (docs/trust.md); an untrusted result's numbers should "
-            "not be used:", ""] + lines + [""]
+            lines.append(f"**{name}** ({w.get('severity', '?')}): {w.get('check', '?')}: "
+                         f"{w.get('message', '')}")
+    return lines
 
 
 def energy_table(runs):
-    """Markdown table of the energy groups (kWh and % of E_nom); rows = groups, columns = runs."""
-    header = ["group"] + [f"{name} {u}" for name, _, _ in runs for u in ("(kWh)", "(% E_nom)")]
-    rows, totals = [], [0.0] * len(runs)
-    for key, label in LOSS_GROUPS + OTHER_GROUPS:
-        row = [label]
-        for j, (_, s, _) in enumerate(runs):
-            e, e_nom = num((s.get("energy_kwh") or {}).get(key)), num(s.get("nominal_energy_kwh"))
-            totals[j] += e if math.isfinite(e) else 0.0
-            row += [fmt(e, 3), fmt(100.0 * e / e_nom if e_nom else math.nan, 2)]
+    """(header, rows) of the energy groups, one row per group (in summary.json's table order,
+    groups of any run), one column per run: kWh and share of E_nom; then the sum of the groups,
+    E_nom and the balance residual as summary.json gives it (relative to E_ocv)."""
+    order, meta = [], {}
+    for _, s, _ in runs:
+        for g in energy_groups(s):
+            if g.key not in meta:
+                order.append(g.key)
+                meta[g.key] = g
+    header = ["group", "kind"] + [f"{name}: kWh (% of E_nom)" for name, _, _ in runs]
+    rows = []
+    for key in order:
+        row = [meta[key].label, meta[key].kind]
+        for _, s, _ in runs:
+            e = {g.key: g.kwh for g in energy_groups(s)}.get(key, math.nan)
+            row.append(share_cell(e, num(s.get("nominal_energy_kwh"))))
         rows.append(row)
-    tail = {"sum of groups": [], "nominal energy E_nom": [], "balance residual": []}
-    for j, (_, s, _) in enumerate(runs):
-        e_nom, e_ocv = num(s.get("nominal_energy_kwh")), num(s.get("ocv_energy_kwh"))
-        res = num(s.get("energy_balance_residual")) * e_ocv  # residual is relative to E_ocv
-        for k, e in (("sum of groups", totals[j]), ("nominal energy E_nom", e_nom), ("balance residual", res)):
-            tail[k] += [fmt(e, 3 if k != "balance residual" else 6),
-                        fmt(100.0 * e / e_nom if e_nom else math.nan, 2 if k != "balance residual" else 5)]
-    rows += [[k] + v for k, v in tail.items()]
-    return table(header, rows)
+    total, nominal, residual = ["sum of groups", ""], ["nominal energy E_nom", ""], \
+        ["balance residual (share of E_ocv)", ""]
+    for _, s, _ in runs:
+        e_nom = num(s.get("nominal_energy_kwh"))
+        groups = [g.kwh for g in energy_groups(s) if math.isfinite(g.kwh)]
+        total.append(share_cell(sum(groups) if groups else math.nan, e_nom))
+        nominal.append(share_cell(e_nom, e_nom))
+        r, e_ocv = num(s.get("energy_balance_residual")), num(s.get("ocv_energy_kwh"))
+        residual.append("–" if not math.isfinite(r) else f"{r:.3g} ({r * e_ocv:.6f} kWh)")
+    return header, rows + [total, nominal, residual]
 
 
-def run_section(name, summary, trace, out):
-    """Make every plot for one run; return its Markdown section."""
-    md = [f"## {name}", ""]
-    if trace["time"].size < 2:
-        md += ["No usable trace.csv: time plots skipped.", ""]
+def share_cell(e, whole):
+    """'6.900 (32.78 %)': a value in kWh and its share of `whole`."""
+    if not math.isfinite(e):
+        return "–"
+    share = 100.0 * e / whole if whole and math.isfinite(whole) else math.nan
+    return f"{e:.3f} ({fmt(share, 2)} %)"
+
+
+def small_flows_table(flows):
+    """(header, rows) of the groups the Sankey does not draw, with energy and share."""
+    return (["not drawn (too small)", "kind", "kWh", "% of E_ocv"],
+            [[g.label, g.kind, fmt(g.kwh, 4), fmt(100 * flows.share(g), 3)] for g in flows.small])
+
+
+SANKEY_NOTE = ("The source is the energy drawn from the cells' open-circuit voltage (E_ocv); "
+               "every energy group it feeds is either a band of the diagram or a row of the "
+               f"table under it (a flow under {100 * SANKEY_MIN_SHARE:g} % of E_ocv is too thin "
+               "to draw). The energy left in the pack (E_nom - E_ocv) is not part of this flow; "
+               "the RC pairs' stored energy and the balance residual are not drawn either.")
+
+
+def run_parts(name, summary, trace, out):
+    """Make one run's plots; return its parts (report_html.run_section's list, which the
+    Markdown is also written from)."""
+    parts = []
+    if trace.rows < 2:
+        parts.append(("p", "No usable trace.csv: time plots skipped."))
     else:
-        later = regen_window_start(trace)
-        plots = [("Speed, whole run", plot_speed(trace, name, out, False)),
-                 (f"Speed, first {ZOOM_S:.0f} s", plot_speed(trace, name, out, True)),
-                 ("Battery voltage and SOC", plot_battery(trace, name, out)),
-                 ("Torque and battery current, with and without regeneration",
-                  plot_regen(trace, name, out, later)),
-                 (f"Power at the wheels, first {ZOOM_S:.0f} s", plot_wheel_power(trace, name, out))]
+        cyc = cycles(trace)
+        later = rp.regen_cycle(trace)
+        parts += [("h3", "Trace (drag to zoom into any part of the run)"), ("trace", None),
+                  ("h3", "Speed in each drive cycle"),
+                  ("p", f"{len(cyc)} drive cycles (the reference restarting the way the run "
+                        "began), overlaid from the first (dark) to the last (yellow); the "
+                        "reference dashed red on top."),
+                  ("img", (out / rp.plot_speed_cycles(trace, name, out), "speed per cycle",
+                           f"{name}-speed-cycles")),
+                  ("h3", f"Speed, first {rp.ZOOM_S:.0f} s"),
+                  ("img", (out / rp.plot_speed_zoom(trace, name, out), "speed, zoomed",
+                           f"{name}-speed-zoom")),
+                  ("h3", "Energy per cycle"), ("cycles", None),
+                  ("img", (out / rp.plot_cycle_energy(trace, name, out), "energy per cycle",
+                           f"{name}-cycle-energy")),
+                  ("h3", "Battery: state of charge and voltages"),
+                  ("img", (out / rp.plot_battery(trace, name, out), "battery",
+                           f"{name}-battery")),
+                  ("h3", "Torque and battery current, with and without regeneration")]
         if later is None:
-            md += [f"No later {CYCLE_S:.0f}-s cycle starts below SOC {REGEN_SOC * 100:.0f} %: "
-                   "the regeneration panel shows only the first cycle.", ""]
+            parts.append(("p", f"No later cycle starts below SOC {rp.REGEN_SOC * 100:.0f} % "
+                               "(the battery refuses regenerative braking above it): only the "
+                               "first cycle is shown."))
         else:
-            md += [f"Regenerating cycle: {later:.0f}–{later + CYCLE_S:.0f} s.", ""]
-        for caption, png in plots:
-            md += [f"### {caption}", "", f"![{caption}]({png})", ""]
-    png, small = plot_sankey(summary, name, out)
-    md += ["### Energy flow (Sankey)", ""]
-    md += [f"![Sankey diagram]({png})", ""] if png else ["Energy data unavailable: Sankey skipped.", ""]
-    if small:
-        md += ["Not drawn (< 0.05 % of E_nom): " + ", ".join(small) + ".", ""]
+            parts.append(("p", f"The first cycle runs above SOC {rp.REGEN_SOC * 100:.0f} %, "
+                               "where the battery takes no regenerative braking current; cycle "
+                               f"{later.index + 1} ({later.t0_s:.0f}–"
+                               f"{later.t0_s + later.duration_s:.0f} s) is the first that starts "
+                               "below it and regenerates."))
+        parts += [("img", (out / rp.plot_regen(trace, name, out, later), "regeneration",
+                           f"{name}-regen")),
+                  ("h3", f"Power at the wheels, first {rp.ZOOM_S:.0f} s"),
+                  ("img", (out / rp.plot_wheel_power(trace, name, out), "wheel power",
+                           f"{name}-wheel-power"))]
+    parts.append(("h3", "Energy flow (Sankey)"))
+    flows = sankey_flows(summary)
+    if flows is None:
+        parts.append(("p", "Energy data unavailable: Sankey skipped."))
+    else:
+        parts += [("img", (out / rp.plot_sankey(flows, name, out), "Sankey diagram",
+                           f"{name}-sankey"))]
+        if flows.small:
+            parts.append(("table", (*small_flows_table(flows), f"{name}-sankey-table")))
+        parts.append(("p", SANKEY_NOTE))
     for event in ("break_off", "depleted"):
         ev = summary.get(event)
         if isinstance(ev, dict):
-            md += [f"{event.replace('_', '-')}: at {fmt(ev.get('time_s'), 0)} s, "
-                   f"{fmt(ev.get('distance_km'), 2)} km.", ""]
+            parts.append(("p", f"{event.replace('_', '-')}: at {fmt(ev.get('time_s'), 0)} s, "
+                               f"{fmt(ev.get('distance_km'), 2)} km."))
+    return parts
+
+
+def parts_markdown(name, parts):
+    """One run's Markdown section from its parts."""
+    md = [f"## {name}", ""]
+    for kind, value in parts:
+        if kind == "h3":
+            if value.startswith("Trace"):  # interactive: report.html only
+                continue
+            md += [f"### {value}", ""]
+        elif kind == "p":
+            md += [value, ""]
+        elif kind == "img":
+            path, alt, _ = value
+            md += [f"![{alt}]({Path(path).name})", ""]
+        elif kind == "table":
+            md += [md_table(value[0], value[1]), ""]
     return md
 
 
 def section_of(job):
-    """run_section for (name, summary, run dir, out), reading the run's trace: one process each."""
-    name, summary, run_dir, out = job
-    return run_section(name, summary, load_trace(run_dir), out)
+    """One run's Markdown lines, HTML section and interactive data: a process each."""
+    index, name, summary, run_dir, out = job
+    trace = load_trace(run_dir)
+    parts = run_parts(name, summary, trace, out)
+    run_id = f"run{index}"
+    payload = rh.run_payload(run_id, trace, cycles(trace) if trace.rows >= 2 else [])
+    return parts_markdown(name, parts), rh.run_section(run_id, name, parts), payload
 
 
-def main(argv=None):
-    """Parse the command line, build the report, return the exit code."""
-    ap = argparse.ArgumentParser(description="Write a Markdown report of evsim range runs.")
-    ap.add_argument("--out", required=True, type=Path, help="report directory")
-    ap.add_argument("--title", default="Battery-electric vehicle range report")
-    ap.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
-    args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    runs = []
-    for run_dir in args.runs:
-        name = run_dir.resolve().name
-        while name in {r[0] for r in runs}:  # two RUN_DIRs with the same basename
+def run_names(run_dirs):
+    """A unique name per run directory: its basename, or parent-basename when two share one."""
+    names = []
+    for d in run_dirs:
+        d = Path(d).resolve()
+        name = d.name
+        if name in names or sum(Path(x).resolve().name == name for x in run_dirs) > 1:
+            name = f"{d.parent.name}-{d.name}"
+        while name in names:
             name += "_"
-        summary = load_summary(run_dir)
-        if (run_dir / "summary.json").is_file():
-            (args.out / name).mkdir(exist_ok=True)
-            shutil.copyfile(run_dir / "summary.json", args.out / name / "summary.json")
-        runs.append((name, summary, run_dir))
-    md = [f"# {args.title}", "", "## Results", "", summary_table(runs), ""] + verdict_notes(runs) + [
-          "## Energy accounting", "",
-          "Shares of the nominal pack energy E_nom. All groups except unused, final kinetic "
-          "energy and grade work are losses; the balance residual is E_ocv minus every "
-          "accounted term (stored RC/inductor energy included).", "", energy_table(runs), ""]
+        names.append(name)
+    return names
+
+
+def write_report(out, run_dirs, title=DEFAULT_TITLE):
+    """Write the report of run_dirs into out; return (report.md path, report.html path).
+    Raises RunError when a run directory has no readable summary.json."""
+    out, run_dirs = Path(out), [Path(d) for d in run_dirs]
+    runs = [(name, load_summary(d), d) for name, d in zip(run_names(run_dirs), run_dirs)]
+    out.mkdir(parents=True, exist_ok=True)
+    for name, _, d in runs:
+        (out / name).mkdir(exist_ok=True)
+        shutil.copyfile(d / "summary.json", out / name / "summary.json")
     # Each run's plots on a core of their own (the plots are most of the report's time).
-    jobs = [(name, summary, run_dir, args.out) for name, summary, run_dir in runs]
+    jobs = [(i, name, summary, d, out) for i, (name, summary, d) in enumerate(runs)]
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     workers = min(len(jobs), cores)
     if workers > 1:
@@ -364,10 +243,55 @@ def main(argv=None):
             sections = list(pool.map(section_of, jobs))
     else:
         sections = [section_of(job) for job in jobs]
-    for section in sections:
+
+    results = results_table(runs)
+    notes = verdict_notes(runs)
+    energy = energy_table(runs)
+    energy_note = ("Shares of the nominal pack energy E_nom. The kind says which groups are "
+                   "losses; the balance residual is E_ocv minus every accounted term (stored "
+                   "RC/inductor energy included), relative to E_ocv as in summary.json and in "
+                   "evsim range's last line.")
+    md = [f"# {title}", "", "## Results", "", md_table(*results), ""]
+    if notes:
+        md += ["Warnings of the runner's checks (docs/trust.md); an untrusted result's numbers "
+               "should not be used:", ""] + [f"- {line}" for line in notes] + [""]
+    md += ["## Energy accounting", "", energy_note, "", md_table(*energy), "",
+           "report.html beside this file has the same tables and an interactive, zoomable "
+           "trace of each run.", ""]
+    for section, _, _ in sections:
         md += section
-    (args.out / "report.md").write_text("\n".join(md))
-    print(f"wrote {args.out / 'report.md'}")
+    md_path = out / "report.md"
+    md_path.write_text("\n".join(md))
+
+    blocks = [("Results", rh.html_table(*results))]
+    if notes:
+        blocks.append(("Warnings of the runner's checks", "<ul>" + "".join(
+            f"<li>{rh.html.escape(line.replace('**', ''))}</li>" for line in notes) + "</ul>"))
+    blocks.append(("Energy accounting", f'<p class="note">{rh.html.escape(energy_note)}</p>'
+                   + rh.html_table(*energy)))
+    html_path = out / "report.html"
+    html_path.write_text(rh.page(title, blocks, [s for _, s, _ in sections],
+                                 [p for _, _, p in sections]))
+    return md_path, html_path
+
+
+def main(argv=None):
+    """Parse the command line, build the report, return the exit code."""
+    ap = argparse.ArgumentParser(
+        description="Write report.md (with PNG plots) and a self-contained report.html of "
+                    "evsim range runs.")
+    ap.add_argument("--out", required=True, type=Path, help="report directory (created)")
+    ap.add_argument("--title", default=DEFAULT_TITLE, help="the report's title")
+    ap.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR",
+                    help="a directory with summary.json and trace.csv (evsim range --out)")
+    args = ap.parse_args(argv)
+    start = time.perf_counter()
+    try:
+        md_path, html_path = write_report(args.out, args.runs, args.title)
+    except RunError as err:
+        print(f"evsim.report: {err}", file=sys.stderr)
+        return 1
+    print(f"wrote {md_path} and {html_path} in {time.perf_counter() - start:.1f} s")
     return 0
 
 
