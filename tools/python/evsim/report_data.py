@@ -188,10 +188,15 @@ def cycle_starts(trace, sig_s=CYCLE_SIG_S):
         return [0]
     sig = v_ref[:n]
     windows = np.lib.stride_tricks.sliding_window_view(v_ref, n)
-    hits = np.flatnonzero(np.max(np.abs(windows - sig), axis=1) <= CYCLE_TOL_MPS)
+    err = np.max(np.abs(windows - sig), axis=1)
     starts = [0]
-    for i in hits[1:]:
-        if i >= starts[-1] + n:
+    for i in np.flatnonzero(err <= CYCLE_TOL_MPS):
+        if i < n:
+            continue
+        if i < starts[-1] + n:  # the same restart, a row or two away: keep the closest match
+            if len(starts) > 1 and err[i] < err[starts[-1]]:
+                starts[-1] = int(i)
+        else:
             starts.append(int(i))
     return starts
 
