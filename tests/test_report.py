@@ -206,6 +206,17 @@ def test_every_group_in_sankey_or_its_table(in_balance):
     report_plots.plt.close(fig)
 
 
+def test_unused_energy_told_apart_from_an_equal_loss():
+    """Without `in_balance` in summary.json, the energy left in the pack is the group that is
+    not a loss and equals E_nom - E_ocv: a loss of the same value is still drawn."""
+    energy = dict(SHORT_TRIP, motor=SHORT_TRIP["unused"], rolling_resistance=SHORT_TRIP["unused"])
+    summary = summary_of(energy)
+    groups = {g.key: g for g in report_data.energy_groups(summary)}
+    assert [k for k, g in groups.items() if not g.drawn_from_source] == ["unused"]
+    flows = report_data.sankey_flows(summary)
+    assert {"motor", "rolling_resistance"} <= {g.key for g in flows.drawn}
+
+
 def overlaps(texts, fig):
     """Pairs of text artists whose drawn boxes intersect."""
     fig.canvas.draw()

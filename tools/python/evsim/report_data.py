@@ -121,24 +121,29 @@ def energy_groups(summary):
 
     Their metadata come from the summary's `energy_groups` (written from the study definition);
     a summary without it (an older runner) has its `energy_kwh` keys as labels and no kind.
-    The source of the Sankey is E_ocv, the energy drawn from the OCV source: a group with
-    `in_balance` false, or, where the summary does not say, one whose value is E_nom - E_ocv,
-    is the energy left in the pack and not part of that flow."""
+    The source of the Sankey is E_ocv, the energy drawn from the OCV source; the energy left
+    in the pack is not part of it. That group is the one with `in_balance` false; where the
+    summary does not say, the first group that is not a loss and whose value is E_nom - E_ocv."""
     values = summary.get("energy_kwh") or {}
     meta = summary.get("energy_groups")
     if not isinstance(meta, list):
         meta = [{"key": k, "label": k.replace("_", " ")} for k in values]
     e_nom, e_ocv = num(summary.get("nominal_energy_kwh")), num(summary.get("ocv_energy_kwh"))
     left = e_nom - e_ocv
-    groups = []
+    says = any("in_balance" in g for g in meta)
+    groups, found_left = [], False
     for g in meta:
         key = g.get("key")
         e = num(values.get(key))
-        in_balance = g.get("in_balance")
-        if in_balance is None:
-            in_balance = not (math.isfinite(e) and math.isfinite(left)
+        kind = g.get("kind") or "–"
+        if says:
+            in_balance = bool(g.get("in_balance", True))
+        else:
+            in_balance = not (not found_left and kind != "loss" and math.isfinite(e)
+                              and math.isfinite(left)
                               and abs(e - left) <= 1e-9 * max(abs(e_nom), 1.0))
-        groups.append(Group(key, g.get("label") or key, g.get("kind") or "–", e, bool(in_balance)))
+            found_left = found_left or not in_balance
+        groups.append(Group(key, g.get("label") or key, kind, e, in_balance))
     return groups
 
 

@@ -124,7 +124,10 @@ APP = r"""
         Plotly.restyle(div, {x: d.map(function (s) { return s.x; }),
                              y: d.map(function (s) { return s.y; })});
       });
-    });
+      // report.html#zoom=H0,H1 opens every trace zoomed to hours H0..H1 (a link to a moment).
+      var zoom = /zoom=([0-9.eE+-]+),([0-9.eE+-]+)/.exec(window.location.hash);
+      if (zoom) return Plotly.relayout(div, {'xaxis.range': [+zoom[1], +zoom[2]]});
+    }).then(function () { points[run.id] = div.data[0].x.length; });
   }
 
   function cycleFigure(run) {
@@ -144,7 +147,7 @@ APP = r"""
       {responsive: true});
   }
 
-  var jobs = [];
+  var jobs = [], points = {};
   spec.runs.forEach(function (run) {
     if (run.time) jobs.push(traceFigure(run));
     if (run.cycles) jobs.push(cycleFigure(run));
@@ -156,7 +159,8 @@ APP = r"""
       var r = el.getBoundingClientRect();
       rects[el.dataset.part] = [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height];
     });
-    document.body.dataset.rendered = JSON.stringify({figures: jobs.length, rects: rects});
+    document.body.dataset.rendered = JSON.stringify({figures: jobs.length, rects: rects,
+                                                     points: points});
   }, function (err) { fail(String(err)); });
 })();
 """
