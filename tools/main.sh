@@ -24,4 +24,4 @@ study stp stp
 study stp-mass-150 stp --set "vehicle.m=$mass"
 .venv/bin/python -m evsim.report --out report --title "Mamba over WLTP (mamba-seed)" \
     "$runs/city" "$runs/consecutive" "$runs/stp" "$runs/stp-mass-150"
-echo "report written to report/report.md"
+echo "report written to report/report.md and report/report.html"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what building and testing need on a fresh Debian machine; cheap when already done.
-#   apt: libclang-dev (fmi-sys runs bindgen on the FMI headers), libtbb12 (Ecos), valgrind;
+#   apt: libclang-dev (fmi-sys runs bindgen on the FMI headers), libtbb12 (Ecos), valgrind,
+#        chromium (tests/test_report_html.py renders report.html headless);
 #        for the win64 binaries (tools/win64-cargo.sh): gcc-mingw-w64-x86-64 (linker),
 #        rustc-web, cargo-web, rust-web-src (Debian's Rust 1.96 and its std sources, so that
 #        nothing comes from outside the registries) and wine64 (tools/test-wine.sh)
@@ -10,7 +11,7 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
 missing=()
-packages=(libclang-dev libtbb12 valgrind)
+packages=(libclang-dev libtbb12 valgrind chromium)
 # EVSIM_PLATFORMS=linux64 (packaging for Linux alone, README) needs none of the win64 ones.
 [ "${EVSIM_PLATFORMS:-}" = linux64 ] ||
     packages+=(gcc-mingw-w64-x86-64 rustc-web cargo-web rust-web-src wine64)
