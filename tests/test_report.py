@@ -265,15 +265,17 @@ def test_trace_header_both_forms():
 
 
 def test_cycles_found_where_the_reference_restarts(tmp_path):
-    """The 500-s sawtooth cycles of make_run, with the last cut short; the energy per cycle is
-    the integral of v_terminal * i_batt."""
+    """The 500-s sawtooth cycles of make_run, with the last cut short; E_ocv split over them in
+    proportion to SOC drop times mean terminal voltage."""
     run = make_run(tmp_path / "cyc", duration_s=2300)
     trace = report_data.load_trace(run)
-    cyc = report_data.cycles(trace)
+    cyc = report_data.cycles(trace, 10.0)
     assert [c.t0_s for c in cyc] == [0, 500, 1000, 1500, 2000]
     assert [c.duration_s for c in cyc] == [500, 500, 500, 500, 301]
-    p = trace["v_terminal"] * trace["i_batt"]
-    assert cyc[1].battery_kwh == pytest.approx(p[500:1000].sum() / 3.6e6, rel=1e-12)
+    assert sum(c.ocv_kwh for c in cyc) == pytest.approx(10.0, rel=1e-12)
+    soc, v = trace["soc"], trace["v_terminal"]
+    w1, w4 = (soc[500] - soc[1000]) * v[500:1000].mean(), (soc[2000] - soc[-1]) * v[2000:].mean()
+    assert cyc[1].ocv_kwh / cyc[4].ocv_kwh == pytest.approx(w1 / w4, rel=1e-12)
     assert sum(c.distance_km for c in cyc) == pytest.approx(trace["s"][-1] / 1000, rel=1e-12)
     # a reference that never repeats is one cycle
     trace.columns["v_ref"] = np.linspace(0, 30, trace.rows)

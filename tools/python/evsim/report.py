@@ -124,27 +124,27 @@ SANKEY_NOTE = ("The source is the energy drawn from the cells' open-circuit volt
                "the RC pairs' stored energy and the balance residual are not drawn either.")
 
 
-def run_parts(name, summary, trace, out):
+def run_parts(name, summary, trace, cyc, out):
     """Make one run's plots; return its parts (report_html.run_section's list, which the
-    Markdown is also written from)."""
+    Markdown is also written from). "img-md" images are in report.md only: report.html's
+    interactive figures show the same (zoom, energy per cycle)."""
     parts = []
     if trace.rows < 2:
         parts.append(("p", "No usable trace.csv: time plots skipped."))
     else:
-        cyc = cycles(trace)
-        later = rp.regen_cycle(trace)
+        later = rp.regen_cycle(cyc)
         parts += [("h3", "Trace (drag to zoom into any part of the run)"), ("trace", None),
                   ("h3", "Speed in each drive cycle"),
                   ("p", f"{len(cyc)} drive cycles (the reference restarting the way the run "
                         "began), overlaid from the first (dark) to the last (yellow); the "
                         "reference dashed red on top."),
-                  ("img", (out / rp.plot_speed_cycles(trace, name, out), "speed per cycle",
+                  ("img", (out / rp.plot_speed_cycles(trace, cyc, name, out), "speed per cycle",
                            f"{name}-speed-cycles")),
                   ("h3", f"Speed, first {rp.ZOOM_S:.0f} s"),
-                  ("img", (out / rp.plot_speed_zoom(trace, name, out), "speed, zoomed",
+                  ("img-md", (out / rp.plot_speed_zoom(trace, name, out), "speed, zoomed",
                            f"{name}-speed-zoom")),
                   ("h3", "Energy per cycle"), ("cycles", None),
-                  ("img", (out / rp.plot_cycle_energy(trace, name, out), "energy per cycle",
+                  ("img-md", (out / rp.plot_cycle_energy(cyc, name, out), "energy per cycle",
                            f"{name}-cycle-energy")),
                   ("h3", "Battery: state of charge and voltages"),
                   ("img", (out / rp.plot_battery(trace, name, out), "battery",
@@ -160,10 +160,10 @@ def run_parts(name, summary, trace, out):
                                f"{later.index + 1} ({later.t0_s:.0f}–"
                                f"{later.t0_s + later.duration_s:.0f} s) is the first that starts "
                                "below it and regenerates."))
-        parts += [("img", (out / rp.plot_regen(trace, name, out, later), "regeneration",
+        parts += [("img", (out / rp.plot_regen(trace, cyc, name, out, later), "regeneration",
                            f"{name}-regen")),
                   ("h3", f"Power at the wheels, first {rp.ZOOM_S:.0f} s"),
-                  ("img", (out / rp.plot_wheel_power(trace, name, out), "wheel power",
+                  ("img-md", (out / rp.plot_wheel_power(trace, name, out), "wheel power",
                            f"{name}-wheel-power"))]
     parts.append(("h3", "Energy flow (Sankey)"))
     flows = sankey_flows(summary)
@@ -193,7 +193,7 @@ def parts_markdown(name, parts):
             md += [f"### {value}", ""]
         elif kind == "p":
             md += [value, ""]
-        elif kind == "img":
+        elif kind in ("img", "img-md"):
             path, alt, _ = value
             md += [f"![{alt}]({Path(path).name})", ""]
         elif kind == "table":
@@ -205,9 +205,10 @@ def section_of(job):
     """One run's Markdown lines, HTML section and interactive data: a process each."""
     index, name, summary, run_dir, out = job
     trace = load_trace(run_dir)
-    parts = run_parts(name, summary, trace, out)
+    cyc = cycles(trace, num(summary.get("ocv_energy_kwh")))
+    parts = run_parts(name, summary, trace, cyc, out)
     run_id = f"run{index}"
-    payload = rh.run_payload(run_id, trace, cycles(trace) if trace.rows >= 2 else [])
+    payload = rh.run_payload(run_id, trace, cyc)
     return parts_markdown(name, parts), rh.run_section(run_id, name, parts), payload
 
 

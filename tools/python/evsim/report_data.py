@@ -209,7 +209,7 @@ def cycle_starts(trace, sig_s=CYCLE_SIG_S):
 @dataclass
 class Cycle:
     """One drive cycle of a run: rows [i0, i1), its start time, distance, SOC at its start, and
-    the energy at the battery terminals (integral of v_terminal * i_batt over the 1 Hz rows)."""
+    its share of the energy drawn from the OCV source (kWh; see cycles)."""
     index: int
     i0: int
     i1: int
@@ -217,29 +217,35 @@ class Cycle:
     duration_s: float
     distance_km: float
     soc0: float
-    battery_kwh: float
+    ocv_kwh: float
 
     @property
     def wh_per_km(self):
-        return 1000.0 * self.battery_kwh / self.distance_km if self.distance_km > 0 else math.nan
+        return 1000.0 * self.ocv_kwh / self.distance_km if self.distance_km > 0 else math.nan
 
 
-def cycles(trace):
-    """The run cut at cycle_starts, each with its energy at the battery terminals."""
-    t, s = trace["time"], trace["s"]
+def cycles(trace, e_ocv_kwh=math.nan):
+    """The run cut at cycle_starts. Each cycle's energy is summary.json's E_ocv split in
+    proportion to the cycle's SOC drop times its mean terminal voltage (charge times a proxy
+    of the open-circuit voltage): SOC is a state, exact at every row, whereas a sum of the 1 Hz
+    rows' current over-counts (the rows fall on whole seconds, where the WLTC's acceleration
+    steps and the current peaks: +4.5 % of charge over the city run)."""
+    t, s, soc = trace["time"], trace["s"], trace["soc"]
     if t.size < 2:
         return []
-    starts = cycle_starts(trace)
-    power = trace["v_terminal"] * trace["i_batt"]  # W, positive when discharging
-    dt = np.diff(t, append=t[-1] + time_step(trace))
-    energy = np.cumsum(np.nan_to_num(power * dt)) / 3.6e6  # kWh after each row's interval
-    energy = np.concatenate(([0.0], energy))
-    bounds = starts + [t.size]
+    dt = time_step(trace)
+    bounds = cycle_starts(trace) + [t.size]
+    spans = list(zip(bounds[:-1], bounds[1:]))
+    weights = []
+    for i0, i1 in spans:
+        end = min(i1, t.size - 1)
+        weights.append((soc[i0] - soc[end]) * np.nanmean(trace["v_terminal"][i0:i1]))
+    total = float(np.nansum(weights))
     out = []
-    for k, (i0, i1) in enumerate(zip(bounds[:-1], bounds[1:])):
-        last = i1 - 1 if i1 < t.size else t.size - 1
-        end_s = s[i1] if i1 < t.size else s[last]
-        out.append(Cycle(k, i0, i1, float(t[i0]), float(t[last] - t[i0] + dt[last]),
-                         float((end_s - s[i0]) / 1000.0), float(trace["soc"][i0]),
-                         float(energy[i1] - energy[i0])))
+    for k, ((i0, i1), w) in enumerate(zip(spans, weights)):
+        end = min(i1, t.size - 1)
+        share = w / total if total > 0 else math.nan
+        out.append(Cycle(k, i0, i1, float(t[i0]), float(t[i1 - 1] - t[i0] + dt),
+                         float((s[end] - s[i0]) / 1000.0), float(soc[i0]),
+                         float(e_ocv_kwh * share)))
     return out

@@ -137,7 +137,7 @@ APP = r"""
              c.soc0[k].toFixed(1) + ' %';
     });
     return Plotly.newPlot(div, [
-      {x: c.index, y: c.wh_per_km, type: 'bar', name: 'Wh/km at the battery terminals',
+      {x: c.index, y: c.wh_per_km, type: 'bar', name: 'Wh/km drawn from the OCV source',
        marker: {color: '#3182bd'}, text: text, hoverinfo: 'x+y+text', textposition: 'none'},
       {x: c.index, y: c.soc0, type: 'scatter', mode: 'lines+markers', yaxis: 'y2',
        name: "SOC at the cycle's start (%)", line: {color: '#2ca02c'}}],
@@ -209,8 +209,8 @@ def run_payload(run_id, trace, cyc):
 
 def run_section(run_id, name, parts):
     """One run's section: `parts` is a list of (kind, value): ("h3", text), ("p", text),
-    ("trace", None), ("cycles", None), ("img", (png path, alt, part name)), ("table", (header,
-    rows, part name))."""
+    ("trace", None), ("cycles", None), ("img", (png path, alt, part name)), ("img-md", ...)
+    (Markdown only, skipped here), ("table", (header, rows, part name))."""
     out = [f'<section id="{run_id}"><h2>{html.escape(name)}</h2>']
     for kind, value in parts:
         if kind == "h3":

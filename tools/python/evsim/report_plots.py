@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 from matplotlib.patches import PathPatch  # noqa: E402
 
-from .report_data import SANKEY_MIN_SHARE, cycles  # noqa: E402
+from .report_data import SANKEY_MIN_SHARE  # noqa: E402
 
 DPI = 110
 ZOOM_S = 1800.0            # first-window zoom and wheel-power window
@@ -58,11 +58,10 @@ def overlay_span(cyc):
     return float(max(repeated or durations))
 
 
-def plot_speed_cycles(trace, name, out):
+def plot_speed_cycles(trace, cyc, name, out):
     """Speed over each drive cycle, overlaid (time since the cycle's start), coloured from the
     first cycle to the last, with every distinct reference dashed on top; below it the speed
-    error v - v_ref of each cycle, where the cycles differ."""
-    cyc = cycles(trace)
+    error v - v_ref of each cycle, where the cycles differ. `cyc`: report_data.cycles."""
     span = overlay_span(cyc)
     t = trace["time"]
     cmap = plt.get_cmap("viridis")
@@ -158,14 +157,13 @@ def plot_battery(trace, name, out):
     return save(fig, out / f"{name}_battery.png")
 
 
-def plot_cycle_energy(trace, name, out):
-    """Energy per kilometre at the battery terminals in each drive cycle, and the SOC at its
+def plot_cycle_energy(cyc, name, out):
+    """Energy per kilometre drawn from the OCV source in each drive cycle, and the SOC at its
     start: the first cycles, run above REGEN_SOC without regeneration, stand out."""
-    cyc = cycles(trace)
     fig, ax = plt.subplots(figsize=(11, 4.0), layout="constrained")
     k = np.array([c.index + 1 for c in cyc])
     whkm = np.array([c.wh_per_km for c in cyc])
-    bars = ax.bar(k, whkm, color="#3182bd", width=0.8, label="consumption at the battery terminals")
+    bars = ax.bar(k, whkm, color="#3182bd", width=0.8, label="energy drawn from the OCV source per km")
     ax.set_xlabel("cycle (1 = first; the last one may be cut short by the stop)")
     ax.set_ylabel("Wh/km")
     ax.grid(alpha=0.3, axis="y")
@@ -179,18 +177,17 @@ def plot_cycle_energy(trace, name, out):
     return save(fig, out / f"{name}_cycle_energy.png")
 
 
-def regen_cycle(trace):
+def regen_cycle(cyc):
     """The first cycle after the first one that starts below REGEN_SOC, or None."""
-    for c in cycles(trace)[1:]:
+    for c in cyc[1:]:
         if c.soc0 < REGEN_SOC:
             return c
     return None
 
 
-def plot_regen(trace, name, out, later):
+def plot_regen(trace, cyc, name, out, later):
     """Torque request, motor-1 shaft torque and battery current over the first drive cycle (no
     regeneration) and, when `later` is a cycle, over that regenerating one."""
-    cyc = cycles(trace)
     shown = [cyc[0]] + ([later] if later is not None else [])
     fig, axes = plt.subplots(len(shown), 1, figsize=(11, 4.2 * len(shown)), squeeze=False,
                              layout="constrained")
