@@ -132,7 +132,7 @@ def test_two_runs(tmp_path):
     pngs = check_pngs(out, md)
     assert len(pngs) == 2 * 7  # 7 figures per run
     # 500-s cycles; SOC falls below 95 % at 1087 s: the cycle from 1500 s is the first to regenerate
-    assert "cycle 4 (1500–2000 s) is the first that starts below it" in md
+    assert "cycle 4 (1500–2000 s) is the first that starts below 95 % and regenerates" in md
     assert "40 drive cycles" in md and "30 drive cycles" in md
     assert (out / "report.html").stat().st_size > 3_000_000  # plotly.js inlined
 

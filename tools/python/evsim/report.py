@@ -151,15 +151,15 @@ def run_parts(name, summary, trace, cyc, out):
                            f"{name}-battery")),
                   ("h3", "Torque and battery current, with and without regeneration")]
         if later is None:
-            parts.append(("p", f"No later cycle starts below SOC {rp.REGEN_SOC * 100:.0f} % "
-                               "(the battery refuses regenerative braking above it): only the "
-                               "first cycle is shown."))
+            parts.append(("p", f"No later cycle starts below SOC {rp.REGEN_SOC * 100:.0f} %: "
+                               "only the first cycle is shown."))
         else:
-            parts.append(("p", f"The first cycle runs above SOC {rp.REGEN_SOC * 100:.0f} %, "
-                               "where the battery takes no regenerative braking current; cycle "
+            parts.append(("p", "The first cycle starts at a full pack: while the SOC is at or "
+                               "above the driver's soc_regen (96 % as shipped) the torque "
+                               "limiter brakes by friction alone; cycle "
                                f"{later.index + 1} ({later.t0_s:.0f}–"
                                f"{later.t0_s + later.duration_s:.0f} s) is the first that starts "
-                               "below it and regenerates."))
+                               f"below {rp.REGEN_SOC * 100:.0f} % and regenerates throughout."))
         parts += [("img", (out / rp.plot_regen(trace, cyc, name, out, later), "regeneration",
                            f"{name}-regen")),
                   ("h3", f"Power at the wheels, first {rp.ZOOM_S:.0f} s"),
