@@ -159,7 +159,8 @@ def test_missing_trace(tmp_path):
 
 def test_missing_run_fails(tmp_path):
     """A run directory without summary.json is an error, not a report full of dashes."""
-    cmd = [sys.executable, "-m", "evsim.report", "--out", str(tmp_path / "r"), str(tmp_path / "nope")]
+    cmd = [sys.executable, "-m", "evsim.report", "--out", str(tmp_path / "r"),
+           str(tmp_path / "nope")]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1 and "summary.json" in proc.stderr
     assert not (tmp_path / "r" / "report.md").exists()

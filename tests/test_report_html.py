@@ -145,7 +145,8 @@ def test_zoom_shows_every_row(report, state):
 def test_broken_page_fails_the_checks(report, tmp_path):
     """The checks are not vacuous: a page whose script throws, and one without plotly.js."""
     text = report.read_text()
-    for what, broken in (("script error", text.replace("Plotly.newPlot(div, data(", "Plotly.nope(div, data(")),
+    for what, broken in (("script error", text.replace("Plotly.newPlot(div, data(",
+                                                       "Plotly.nope(div, data(")),
                          ("no plotly", text.replace("typeof Plotly === 'undefined'", "true")),
                          ("no lines", text.replace("mode: 'lines'", "mode: 'none'"))):
         assert broken != text, what

@@ -209,6 +209,7 @@ def section_of(job):
     parts = run_parts(name, summary, trace, cyc, out)
     run_id = f"run{index}"
     payload = rh.run_payload(run_id, trace, cyc)
+    print(f"{name}: figures written", flush=True)
     return parts_markdown(name, parts), rh.run_section(run_id, name, parts), payload
 
 

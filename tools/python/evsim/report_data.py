@@ -183,7 +183,8 @@ def time_step(trace):
 
 def cycle_starts(trace, sig_s=CYCLE_SIG_S):
     """Row indices where the drive cycle starts again: the run's first sig_s seconds of v_ref
-    recur there (within CYCLE_TOL_MPS). [0] when the reference never repeats (or the trace is too short)."""
+    recur there (within CYCLE_TOL_MPS). [0] when the reference never repeats (or the trace is
+    too short)."""
     v_ref = trace["v_ref"]
     dt = time_step(trace)
     if not math.isfinite(dt) or dt <= 0:

@@ -114,7 +114,8 @@ APP = r"""
                                             anchor: 'x', fixedrange: false};
     });
     var div = document.getElementById(run.id + '-trace');
-    return Plotly.newPlot(div, data(full[0], full[1]), layout, {responsive: true}).then(function () {
+    var drawn = Plotly.newPlot(div, data(full[0], full[1]), layout, {responsive: true});
+    return drawn.then(function () {
       div.on('plotly_relayout', function (ev) {
         var x0 = ev['xaxis.range[0]'], x1 = ev['xaxis.range[1]'];
         if (ev['xaxis.range']) { x0 = ev['xaxis.range'][0]; x1 = ev['xaxis.range'][1]; }
@@ -220,7 +221,8 @@ def run_section(run_id, name, parts):
         elif kind == "trace":
             out.append(f'<div class="trace" id="{run_id}-trace" data-part="{run_id}-trace"></div>')
         elif kind == "cycles":
-            out.append(f'<div class="cycles" id="{run_id}-cycles" data-part="{run_id}-cycles"></div>')
+            out.append(f'<div class="cycles" id="{run_id}-cycles" '
+                       f'data-part="{run_id}-cycles"></div>')
         elif kind == "img":
             path, alt, part = value
             out.append(f'<img src="{png_uri(path)}" alt="{html.escape(alt)}" data-part="{part}">')

@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 from matplotlib.patches import PathPatch  # noqa: E402
 
@@ -88,7 +89,7 @@ def plot_speed_cycles(trace, cyc, name, out):
     ax.set_xlim(0, span)
     ax.set_ylabel("speed (km/h)")
     ax.set_title(f"{name}: speed in each of the {len(cyc)} drive cycles, overlaid", loc="right",
-                 fontsize=10)
+                 fontsize=10, pad=20)
     ae.axhline(0.0, color="k", lw=0.5)
     ae.set_ylabel("v - v_ref (km/h)")
     ae.set_xlabel("time since the cycle's start (s)")
@@ -106,7 +107,7 @@ def plot_speed_zoom(trace, name, out):
     legend_above(ax)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("speed (km/h)")
-    ax.set_title(f"{name}: speed, first {ZOOM_S:.0f} s", loc="right", fontsize=10)
+    ax.set_title(f"{name}: speed, first {ZOOM_S:.0f} s", loc="right", fontsize=10, pad=20)
     ax.grid(alpha=0.3)
     return save(fig, out / f"{name}_speed_zoom.png")
 
@@ -132,14 +133,14 @@ def plot_battery(trace, name, out):
     a1.set_ylim(0, 105)
     a1.set_xlabel("distance (km)")
     a1.set_ylabel("SOC (%)")
-    a1.set_title(f"{name}: state of charge over the run", loc="right", fontsize=10)
+    a1.set_title(f"{name}: state of charge over the run", loc="right", fontsize=10, pad=20)
     m = window(trace, -np.inf, ZOOM_S)
     a2.plot(trace["time"][m], trace["v_terminal"][m], **TERMINAL, label="terminal voltage")
     a2.plot(trace["time"][m], trace["v_bus"][m], **BUS, label="bus voltage (after the HV cable)")
     legend_above(a2)
     a2.set_xlabel("time (s)")
     a2.set_ylabel("voltage (V)")
-    a2.set_title(f"first {ZOOM_S:.0f} s", loc="right", fontsize=10)
+    a2.set_title(f"first {ZOOM_S:.0f} s", loc="right", fontsize=10, pad=20)
     finite = s_km[np.isfinite(s_km)]
     top = finite.max() if finite.size else 0.0
     edges = np.linspace(0.0, max(top, 1e-3), int(min(max(top, 1.0), 400)) + 1)
@@ -151,7 +152,7 @@ def plot_battery(trace, name, out):
     legend_above(a3)
     a3.set_xlabel("distance (km)")
     a3.set_ylabel("voltage (V)")
-    a3.set_title(f"whole run ({len(mid)} distance bins)", loc="right", fontsize=10)
+    a3.set_title(f"whole run ({len(mid)} distance bins)", loc="right", fontsize=10, pad=20)
     for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)
     return save(fig, out / f"{name}_battery.png")
@@ -163,8 +164,10 @@ def plot_cycle_energy(cyc, name, out):
     fig, ax = plt.subplots(figsize=(11, 4.0), layout="constrained")
     k = np.array([c.index + 1 for c in cyc])
     whkm = np.array([c.wh_per_km for c in cyc])
-    bars = ax.bar(k, whkm, color="#3182bd", width=0.8, label="energy drawn from the OCV source per km")
+    bars = ax.bar(k, whkm, color="#3182bd", width=0.8,
+                  label="energy drawn from the OCV source per km")
     ax.set_xlabel("cycle (1 = first; the last one may be cut short by the stop)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("Wh/km")
     ax.grid(alpha=0.3, axis="y")
     ax2 = ax.twinx()
@@ -173,7 +176,7 @@ def plot_cycle_energy(cyc, name, out):
     ax2.set_ylabel("SOC (%)")
     ax2.set_ylim(0, 105)
     legend_above(ax, [bars, ax2.get_lines()[0]])
-    ax.set_title(f"{name}: energy per cycle", loc="right", fontsize=10)
+    ax.set_title(f"{name}: energy per cycle", loc="right", fontsize=10, pad=20)
     return save(fig, out / f"{name}_cycle_energy.png")
 
 
@@ -186,8 +189,9 @@ def regen_cycle(cyc):
 
 
 def plot_regen(trace, cyc, name, out, later):
-    """Torque request, motor-1 shaft torque and battery current over the first drive cycle (no
-    regeneration) and, when `later` is a cycle, over that regenerating one."""
+    """Torque request, motor-1 shaft torque and battery current over the first drive cycle
+    (from a full pack: no regeneration while the SOC is at or above the driver's soc_regen)
+    and, when `later` is a cycle, over that regenerating one."""
     shown = [cyc[0]] + ([later] if later is not None else [])
     fig, axes = plt.subplots(len(shown), 1, figsize=(11, 4.2 * len(shown)), squeeze=False,
                              layout="constrained")
@@ -205,9 +209,10 @@ def plot_regen(trace, cyc, name, out, later):
         ax2.set_ylabel("battery current (A)")
         ax.set_zorder(ax2.get_zorder() + 1)  # the torques above the current
         ax.patch.set_visible(False)
-        kind = "without regeneration" if c.index == 0 else "with regeneration"
+        kind = ("the first, from a full pack" if c.index == 0 else
+                f"the first to start below {100 * REGEN_SOC:.0f} % SOC")
         ax.set_title(f"cycle {c.index + 1}, {c.t0_s:.0f}–{c.t0_s + c.duration_s:.0f} s, {kind} "
-                     f"(SOC at start {100 * c.soc0:.1f} %)", loc="right", fontsize=10)
+                     f"(SOC at start {100 * c.soc0:.1f} %)", loc="right", fontsize=10, pad=20)
         legend_above(ax, ax.get_lines()[:2] + ax2.get_lines(), ncol=3)
     return save(fig, out / f"{name}_regen.png")
 
@@ -220,7 +225,8 @@ def plot_wheel_power(trace, name, out):
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("power at the wheels (kW)")
-    ax.set_title(f"{name}: power at the wheels (first {ZOOM_S:.0f} s)", loc="right", fontsize=10)
+    ax.set_title(f"{name}: power at the wheels (first {ZOOM_S:.0f} s)", loc="right", fontsize=10,
+                 pad=20)
     ax.grid(alpha=0.3)
     return save(fig, out / f"{name}_wheel_power.png")
 
