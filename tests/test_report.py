@@ -107,8 +107,8 @@ def check_pngs(out, md):
 
 
 def test_two_runs(tmp_path):
-    runs = [make_run(tmp_path / "run_a", 20000),
-            make_run(tmp_path / "run_b", 15000, 75.0, nan_cells=True, units=False)]
+    runs = [make_run(tmp_path / "run_a", 10000),
+            make_run(tmp_path / "run_b", 8000, 75.0, nan_cells=True, units=False)]
     out = tmp_path / "report"
     run_report(out, runs, "--title", "Synthetic range study")
     md = (out / "report.md").read_text()
@@ -131,9 +131,9 @@ def test_two_runs(tmp_path):
     assert "| grade work | other | – | – |" in md
     pngs = check_pngs(out, md)
     assert len(pngs) == 2 * 7  # 7 figures per run
-    # 500-s cycles; SOC falls below 95 % at 1087 s: the cycle from 1500 s is the first to regenerate
-    assert "cycle 4 (1500–2000 s) is the first that starts below 95 % and regenerates" in md
-    assert "40 drive cycles" in md and "30 drive cycles" in md
+    # 500-s cycles; SOC falls below 95 % at 543 s: the cycle from 1000 s is the first to regenerate
+    assert "cycle 3 (1000–1500 s) is the first that starts below 95 % and regenerates" in md
+    assert "20 drive cycles" in md and "16 drive cycles" in md
     assert (out / "report.html").stat().st_size > 3_000_000  # plotly.js inlined
 
 
