@@ -126,21 +126,22 @@ SANKEY_NOTE = ("The source is the energy drawn from the cells' open-circuit volt
 
 def run_parts(name, summary, trace, cyc, out):
     """Make one run's plots; return its parts (report_html.run_section's list, which the
-    Markdown is also written from). "img-md" images are in report.md only: report.html's
-    interactive figures show the same (zoom, energy per cycle)."""
+    Markdown is also written from). The "-md" parts are in report.md only, where report.html's
+    interactive figures show the same (zoom, energy per cycle); "-html" parts in report.html
+    only."""
     parts = []
     if trace.rows < 2:
         parts.append(("p", "No usable trace.csv: time plots skipped."))
     else:
         later = rp.regen_cycle(cyc)
-        parts += [("h3", "Trace (drag to zoom into any part of the run)"), ("trace", None),
+        parts += [("h3-html", "Trace (drag to zoom into any part of the run)"), ("trace", None),
                   ("h3", "Speed in each drive cycle"),
                   ("p", f"{len(cyc)} drive cycles (the reference restarting the way the run "
                         "began), overlaid from the first (dark) to the last (yellow); the "
                         "reference dashed red on top."),
                   ("img", (out / rp.plot_speed_cycles(trace, cyc, name, out), "speed per cycle",
                            f"{name}-speed-cycles")),
-                  ("h3", f"Speed, first {rp.ZOOM_S:.0f} s"),
+                  ("h3-md", f"Speed, first {rp.ZOOM_S:.0f} s"),
                   ("img-md", (out / rp.plot_speed_zoom(trace, name, out), "speed, zoomed",
                            f"{name}-speed-zoom")),
                   ("h3", "Energy per cycle"), ("cycles", None),
@@ -155,14 +156,14 @@ def run_parts(name, summary, trace, cyc, out):
                                "only the first cycle is shown."))
         else:
             parts.append(("p", "The first cycle starts at a full pack: while the SOC is at or "
-                               "above the driver's soc_regen (96 % as shipped) the torque "
-                               "limiter brakes by friction alone; cycle "
+                               "above the driver's soc_regen the torque limiter brakes by "
+                               "friction alone; cycle "
                                f"{later.index + 1} ({later.t0_s:.0f}–"
                                f"{later.t0_s + later.duration_s:.0f} s) is the first that starts "
                                f"below {rp.REGEN_SOC * 100:.0f} % and regenerates throughout."))
         parts += [("img", (out / rp.plot_regen(trace, cyc, name, out, later), "regeneration",
                            f"{name}-regen")),
-                  ("h3", f"Power at the wheels, first {rp.ZOOM_S:.0f} s"),
+                  ("h3-md", f"Power at the wheels, first {rp.ZOOM_S:.0f} s"),
                   ("img-md", (out / rp.plot_wheel_power(trace, name, out), "wheel power",
                            f"{name}-wheel-power"))]
     parts.append(("h3", "Energy flow (Sankey)"))
@@ -187,9 +188,7 @@ def parts_markdown(name, parts):
     """One run's Markdown section from its parts."""
     md = [f"## {name}", ""]
     for kind, value in parts:
-        if kind == "h3":
-            if value.startswith("Trace"):  # interactive: report.html only
-                continue
+        if kind in ("h3", "h3-md"):
             md += [f"### {value}", ""]
         elif kind == "p":
             md += [value, ""]

@@ -210,11 +210,12 @@ def run_payload(run_id, trace, cyc):
 
 def run_section(run_id, name, parts):
     """One run's section: `parts` is a list of (kind, value): ("h3", text), ("p", text),
-    ("trace", None), ("cycles", None), ("img", (png path, alt, part name)), ("img-md", ...)
-    (Markdown only, skipped here), ("table", (header, rows, part name))."""
+    ("trace", None), ("cycles", None), ("img", (png path, alt, part name)), ("table", (header, rows,
+    part name)); "h3-html" is a heading of this page only, "h3-md" and "img-md" (report.md
+    only) are skipped."""
     out = [f'<section id="{run_id}"><h2>{html.escape(name)}</h2>']
     for kind, value in parts:
-        if kind == "h3":
+        if kind in ("h3", "h3-html"):
             out.append(f"<h3>{html.escape(value)}</h3>")
         elif kind == "p":
             out.append(f'<p class="note">{html.escape(value)}</p>')
