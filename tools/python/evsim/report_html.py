@@ -226,10 +226,11 @@ def run_section(run_id, name, parts):
                        f'data-part="{run_id}-cycles"></div>')
         elif kind == "img":
             path, alt, part = value
-            out.append(f'<img src="{png_uri(path)}" alt="{html.escape(alt)}" data-part="{part}">')
+            out.append(f'<img src="{png_uri(path)}" alt="{html.escape(alt)}" '
+                       f'data-part="{html.escape(part)}">')
         elif kind == "table":
             header, rows, part = value
-            out.append(f'<div data-part="{part}">{html_table(header, rows)}</div>')
+            out.append(f'<div data-part="{html.escape(part)}">{html_table(header, rows)}</div>')
     out.append("</section>")
     return "\n".join(out)
 
