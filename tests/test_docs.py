@@ -1,7 +1,10 @@
-"""The documentation's promises that name variables: every `instance.variable` the README and
-docs/ mention (the parameters departures.md tells a user to set among them) exists in the
-packaged FMU of that instance, and departures.md's "reproduce the original" command runs. (The variable tables of docs/<fmu>.md are generated
-from the declarations and checked by each FMU crate's `committed_docs_tables_are_current`.)
+"""The documentation's promises: every `instance.variable` the README and docs/ mention (the
+parameters departures.md tells a user to set among them) exists in the packaged FMU of that
+instance, departures.md's "reproduce the original" command runs, every relative link of the
+README, ARCHITECTURE.md and docs/ resolves (file and #anchor), no page sends the reader outside
+the repository, and the README starts with the two commands. (The variable tables of
+docs/<fmu>.md are generated from the declarations and checked by each FMU crate's
+`committed_docs_tables_are_current`.)
 """
 
 import json
@@ -16,6 +19,8 @@ from fmpy import read_model_description
 from conftest import REPO, fmu_file
 
 DEPARTURES = REPO / "docs" / "departures.md"
+PAGES = [REPO / "README.md", REPO / "ARCHITECTURE.md", *sorted((REPO / "docs").glob("*.md"))]
+LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 INSTANCE_FMU = {
     "battery": "Battery",
     "motor_1": "MotorDrive",
@@ -64,3 +69,58 @@ def test_reproduce_the_original_command_runs(evsim_command, ssp, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stop_reason"] == "depleted"
     assert abs(summary["energy_balance_residual"]) < 1e-3
+
+
+def anchors(page: Path) -> set:
+    """The #anchors of a page's headings, as GitHub makes them (lower case, punctuation other than
+    '-' and '_' dropped, spaces to '-'; a repeated heading gets -1, -2, ...)."""
+    seen, out = {}, set()
+    in_code = False
+    for line in page.read_text().splitlines():
+        if line.startswith("```"):
+            in_code = not in_code
+        if in_code or not line.startswith("#"):
+            continue
+        text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", line.lstrip("#").strip()).lower()
+        slug = re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+        n = seen.get(slug, 0)
+        seen[slug] = n + 1
+        out.add(slug if n == 0 else f"{slug}-{n}")
+    return out
+
+
+def test_every_relative_link_resolves():
+    """[text](path#anchor) in the README, ARCHITECTURE.md and docs/*.md: the file exists in the
+    repository and, with an anchor, has that heading."""
+    broken = []
+    for page in PAGES:
+        text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+        for target in LINK.findall(text):
+            if re.match(r"[a-z]+:", target):  # http:, https:, mailto:
+                continue
+            path, _, anchor = target.partition("#")
+            file = (page.parent / path).resolve() if path else page
+            where = f"{page.relative_to(REPO)}: ({target})"
+            if REPO not in file.parents and file != REPO:
+                broken.append(f"{where} leaves the repository")
+            elif not file.exists():
+                broken.append(f"{where}: no {path}")
+            elif anchor and file.suffix == ".md" and anchor not in anchors(file):
+                broken.append(f"{where}: no heading #{anchor} in {file.relative_to(REPO)}")
+    assert len(PAGES) > 10
+    assert not broken, "\n".join(broken)
+
+
+def test_no_page_sends_the_reader_outside_the_repository():
+    """The docs stand alone: nothing points to the spec or reviews the project was built from."""
+    outside = [f"{p.relative_to(REPO)}:{n}: {line.strip()}"
+               for p in PAGES for n, line in enumerate(p.read_text().splitlines(), 1)
+               if "../shared" in line or "/work/" in line]
+    assert not outside, "\n".join(outside)
+
+
+def test_readme_starts_with_the_two_commands():
+    """A new user's first two lines: the main job and every test."""
+    readme = (REPO / "README.md").read_text()
+    block = readme.split("```sh\n", 1)[1].split("```", 1)[0].splitlines()
+    assert [line.split()[0] for line in block[:2]] == ["tools/main.sh", "tools/test.sh"], block
