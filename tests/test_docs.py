@@ -8,6 +8,7 @@ docs/<fmu>.md are generated from the declarations and checked by each FMU crate'
 """
 
 import json
+import os
 import re
 import shlex
 import subprocess
@@ -124,3 +125,26 @@ def test_readme_starts_with_the_two_commands():
     readme = (REPO / "README.md").read_text()
     block = readme.split("```sh\n", 1)[1].split("```", 1)[0].splitlines()
     assert [line.split()[0] for line in block[:2]] == ["tools/main.sh", "tools/test.sh"], block
+
+
+def test_the_code_map_names_files_that_exist():
+    """ARCHITECTURE.md stays true: every file or folder it names in backticks exists (a path
+    from the repository root, or a file such as `system.rs` or `src/lib.rs` somewhere in the
+    tree)."""
+    text = (REPO / "ARCHITECTURE.md").read_text()
+    names = set(re.findall(r"`([\w./<>-]+\.(?:rs|py|sh|toml)|(?:tools|fmu-[\w-]+|tests|docs)/[\w./-]*)`", text))
+    files = []
+    for top, dirs, names_here in os.walk(REPO):
+        dirs[:] = [d for d in dirs if d not in {"target", ".git", ".venv", ".bench", ".tools", "dist"}]
+        files += [Path(top, n) for n in dirs + names_here]
+    missing = []
+    for name in sorted(names):
+        if "<" in name:  # a pattern such as fmu-<name>/
+            continue
+        if (REPO / name.split("/")[0]).is_dir():
+            if not (REPO / name).exists():
+                missing.append(name)
+        elif not any(p.as_posix().endswith("/" + name) for p in files):  # src/lib.rs, system.rs
+            missing.append(name)
+    assert len(names) > 20, names
+    assert not missing, f"ARCHITECTURE.md names files the repository lacks: {missing}"
