@@ -38,8 +38,8 @@ def variable_names(dist: Path, identifier: str) -> set:
 
 
 def test_every_variable_the_docs_name_exists(dist):
-    """docs/*.md, the README and ARCHITECTURE.md name variables as instance.name (for --set and in tables).
-    swapping.md is left out: it sets the vendor battery's own parameters."""
+    """docs/*.md, the README and ARCHITECTURE.md name variables as instance.name (for --set and
+    in tables). swapping.md is left out: it sets the vendor battery's own parameters."""
     pages = [p for p in sorted((REPO / "docs").glob("*.md")) if p.name != "swapping.md"]
     text = "\n".join(p.read_text() for p in [REPO / "README.md", REPO / "ARCHITECTURE.md", *pages])
     names = {identifier: variable_names(dist, identifier) for identifier in set(INSTANCE_FMU.values())}
