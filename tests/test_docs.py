@@ -132,7 +132,8 @@ def test_the_code_map_names_files_that_exist():
     from the repository root, or a file such as `system.rs` or `src/lib.rs` somewhere in the
     tree)."""
     text = (REPO / "ARCHITECTURE.md").read_text()
-    names = set(re.findall(r"`([\w./<>-]+\.(?:rs|py|sh|toml)|(?:tools|fmu-[\w-]+|tests|docs)/[\w./-]*)`", text))
+    path = r"[\w./<>-]+\.(?:rs|py|sh|toml)|(?:tools|fmu-[\w-]+|tests|docs)/[\w./-]*"
+    names = set(re.findall(f"`({path})`", text))
     files = []
     for top, dirs, names_here in os.walk(REPO):
         dirs[:] = [d for d in dirs if d not in {"target", ".git", ".venv", ".bench", ".tools", "dist"}]
