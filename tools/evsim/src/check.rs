@@ -8,7 +8,6 @@
 use crate::contract::{self, Conversion, Entry, FmuUnits, Need, Role, UnitMatch};
 use crate::fmu::{self, Instance, Library};
 use crate::md::{self, Kind, ModelDescription};
-use crate::runner::TempDir;
 use crate::ssp;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -55,14 +54,17 @@ pub struct Vendor {
     pub path: PathBuf,
     pub md: ModelDescription,
     pub units: FmuUnits,
-    pub dir: TempDir,
+    pub dir: tempfile::TempDir,
 }
 
 impl Vendor {
     pub fn open(path: &Path) -> Result<Vendor, String> {
-        let dir = TempDir::new("evsim-check")?;
-        ssp::extract(path, &dir.0)?;
-        let xml = std::fs::read_to_string(dir.0.join("modelDescription.xml"))
+        let dir = tempfile::Builder::new()
+            .prefix("evsim-check-")
+            .tempdir()
+            .map_err(|e| format!("a temporary directory: {e}"))?;
+        ssp::extract(path, dir.path())?;
+        let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml"))
             .map_err(|e| format!("{}: no modelDescription.xml: {e}", path.display()))?;
         let units = contract::read_units(&xml).map_err(|e| format!("{}: {e}", path.display()))?;
         if !units.co_simulation {
@@ -87,7 +89,7 @@ impl Vendor {
 
     pub fn binary(&self) -> PathBuf {
         self.dir
-            .0
+            .path()
             .join("binaries/linux64")
             .join(format!("{}.so", self.md.model_identifier))
     }
@@ -555,7 +557,7 @@ pub fn check(fmu_path: &Path, role: &'static Role, map: &NameMap) -> Result<Repo
 // Behaviour probes: the vendor FMU alone, inputs set and outputs read in the contract's
 // names and units through the mapping.
 
-const PROBE_STEP: f64 = crate::runner::DEFAULT_STEP;
+const PROBE_STEP: f64 = crate::study::DEFAULT_STEP;
 
 struct Probed<'a> {
     fmu: Instance,
@@ -653,7 +655,7 @@ fn start<'a>(
 ) -> Result<(Probed<'a>, Vec<Probe>), String> {
     let md = &vendor.md;
     let lib = Library::load(&vendor.binary())?;
-    let resources = fmu::file_uri(&vendor.dir.0.join("resources"));
+    let resources = fmu::file_uri(&vendor.dir.path().join("resources"));
     let inst = Instance::instantiate(&lib, "probe", &md.guid, Some(&resources), false, false)?;
     let p = Probed {
         fmu: inst,

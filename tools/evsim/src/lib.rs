@@ -1,13 +1,22 @@
 //! evsim: packages the project's FMUs and runs them as a system through the FMI C ABI.
+//!
+//! The native master: [`system`] loads an SSP and steps it, [`state`] snapshots it,
+//! [`study`] defines the Mamba study and runs it, [`output`] writes a run's files;
+//! [`mamba`] is the Mamba system that [`ssp`] writes into Mamba.ssp.
 
 pub mod check;
 pub mod contract;
 pub mod fmu;
+pub mod mamba;
 pub mod md;
+pub mod output;
 pub mod package;
 pub mod runner;
 pub mod ssp;
+pub mod state;
+pub mod study;
 pub mod swap;
 pub mod sweep;
+pub mod system;
 pub mod trip;
 pub mod verdict;

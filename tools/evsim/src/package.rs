@@ -238,7 +238,7 @@ pub fn package(out: &Path, build: bool, platforms: &[Platform]) -> Result<Vec<Pa
         write_zip(&path, &entries)?;
         written.push(path);
     }
-    if crate::ssp::INSTANCES
+    if crate::mamba::INSTANCES
         .iter()
         .all(|(_, id)| FMUS.iter().any(|f| f.model_identifier == *id))
     {

@@ -1,40 +1,14 @@
 //! The system file dist/Mamba.ssp (SSP 1.0): SystemStructure.ssd with the five instances and
 //! the connections of interface.md, the FMUs under resources/, and the parameter sets as .ssv
-//! files. The SSD is the one description of the wiring: the runners read it back.
+//! files, and the study definition as resources/evsim-study.json. The SSD is the one
+//! description of the wiring: the runners read it back.
 
 use crate::contract::{Conversion, Dimension};
+use crate::mamba::{parameter_sets, ParameterSetSpec, CONNECTIONS, INSTANCES};
 use crate::md::{self, Kind, ModelDescription};
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
-
-/// Instances of the Mamba system: (name, modelIdentifier).
-pub const INSTANCES: &[(&str, &str)] = &[
-    ("driver", "Driver"),
-    ("motor_1", "MotorDrive"),
-    ("motor_2", "MotorDrive"),
-    ("vehicle", "Vehicle"),
-    ("battery", "Battery"),
-];
-
-/// Connections of interface.md: (from instance, output, to instance, input).
-pub const CONNECTIONS: &[(&str, &str, &str, &str)] = &[
-    ("driver", "T_ref", "motor_1", "T_ref"),
-    ("driver", "T_ref", "motor_2", "T_ref"),
-    ("driver", "T_brake", "vehicle", "T_brake"),
-    ("driver", "grade", "vehicle", "grade"),
-    ("vehicle", "v", "driver", "v"),
-    ("vehicle", "w_motor_1", "motor_1", "w_rotor"),
-    ("vehicle", "w_motor_2", "motor_2", "w_rotor"),
-    ("motor_1", "T_shaft", "vehicle", "T_motor_1"),
-    ("motor_2", "T_shaft", "vehicle", "T_motor_2"),
-    ("motor_1", "i_dc", "battery", "i_load_1"),
-    ("motor_2", "i_dc", "battery", "i_load_2"),
-    ("battery", "v_bus", "motor_1", "v_dc"),
-    ("battery", "v_bus", "motor_2", "v_dc"),
-    ("battery", "soc", "driver", "soc"),
-    ("battery", "depleted", "driver", "depleted"),
-];
 
 /// A parameter value as written in an .ssv file.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,47 +19,6 @@ pub enum Value {
     String(String),
     /// An enumeration item, by name.
     Enumeration(String),
-}
-
-/// A parameter set shipped in the SSP: name, description, (instance.parameter, value).
-pub type ParameterSetSpec = (&'static str, &'static str, Vec<(&'static str, Value)>);
-
-/// The parameter sets shipped in the SSP.
-pub fn parameter_sets() -> Vec<ParameterSetSpec> {
-    use Value::*;
-    // The driver decides when a run ends (its stop_on); the battery keeps integrating and
-    // raises its flag, so every end condition is judged in one place.
-    let common = || {
-        vec![
-            ("battery.stop_on_depletion", Boolean(false)),
-            ("motor_1.voltage_limit", Enumeration("seed".into())),
-            ("motor_2.voltage_limit", Enumeration("seed".into())),
-        ]
-    };
-    let mut seed = common();
-    seed.extend([
-        ("driver.extra_high", Boolean(false)),
-        ("driver.css_speed", Real(80.0 / 3.6)),
-        ("driver.stop_on", Enumeration("depletion".into())),
-    ]);
-    let mut wltp = common();
-    wltp.extend([
-        ("driver.extra_high", Boolean(true)),
-        ("driver.css_speed", Real(100.0 / 3.6)),
-        ("driver.stop_on", Enumeration("either".into())),
-    ]);
-    vec![
-        (
-            "mamba-seed",
-            "The original study: three-phase WLTC in the dynamic segments and the consecutive procedure, CSS at 80 km/h, stop at end of discharge",
-            seed,
-        ),
-        (
-            "mamba-wltp",
-            "The current regulation: four-phase WLTC class 3b, CSS at 100 km/h, stop at end of discharge or the break-off criterion",
-            wltp,
-        ),
-    ]
 }
 
 fn esc(s: &str) -> String {
@@ -369,7 +302,7 @@ pub fn system_structure(
             "      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" endElement=\"{to}\" endConnector=\"{inp}\"/>\n"
         ));
     }
-    let step = crate::runner::DEFAULT_STEP;
+    let step = crate::study::DEFAULT_STEP;
     x.push_str("    </ssd:Connections>\n");
     // OMSimulator needs its annotation to choose a system type (weakly coupled, fixed step).
     x.push_str(&format!(
@@ -520,6 +453,11 @@ pub fn ssp_entries(dist: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
     for (path, text) in parameter_files(&models)? {
         entries.push((path, text.into_bytes()));
     }
+    // The study definition, for the masters and tools that read the SSP (the Python side).
+    entries.push((
+        crate::study::SSP_ENTRY.to_string(),
+        crate::study::definition_json().into_bytes(),
+    ));
     entries.sort_by(|a, b| a.0.cmp(&b.0));
     Ok(entries)
 }

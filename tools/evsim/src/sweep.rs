@@ -10,7 +10,7 @@
 //!
 //! The output CSV stands alone: per variant, its number (`variant`, 1-based), the
 //! provenance (`procedure`, `parameter_set`, `step_s`), the parameter columns (the values
-//! as given; the header names the unit, `vehicle.m [kg]`), then [`RESULT_COLUMNS`], then
+//! as given; the header names the unit, `vehicle.m [kg]`), then [`result_columns`], then
 //! `error` (empty unless that variant failed; its other result columns are then empty).
 //! `range_km` is filled only for a run that ended as a range test ends (depleted or
 //! break-off); `distance_km` always. Numbers are written with Rust's `{}` (the shortest
@@ -24,7 +24,8 @@
 //! variants that succeeded (keyed by their parameter values; the provenance must match)
 //! and runs only the others.
 
-use crate::runner::{self, RunOptions, Summary};
+use crate::study::{self, kwh, RunOptions, Summary};
+use crate::system::System;
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -34,33 +35,28 @@ use std::time::Instant;
 /// The columns before the parameter columns.
 pub const PROVENANCE_COLUMNS: &[&str] = &["variant", "procedure", "parameter_set", "step_s"];
 
-/// The result columns after the parameter columns (then `error`).
-pub const RESULT_COLUMNS: &[&str] = &[
-    "range_km",
-    "distance_km",
-    "driving_time_s",
-    "consumption_wh_per_km",
-    "stop_reason",
-    "energy_balance_residual",
-    "rolling_resistance_kwh",
-    "aerodynamic_drag_kwh",
-    "motor_kwh",
-    "drivetrain_kwh",
-    "braking_kwh",
-    "inverter_kwh",
-    "hv_cable_kwh",
-    "auxiliary_kwh",
-    "battery_kwh",
-    "unused_kwh",
-    "kinetic_final_kwh",
-    "grade_kwh",
-    "wall_time_s",
-    "verdict",
-    "warnings",
-];
-
-/// Stop reasons that end a range test: only these give the run's distance as a range.
-pub const RANGE_STOPS: &[&str] = &["depleted", "break_off"];
+/// The result columns after the parameter columns (then `error`): the run's figures, one
+/// `<key>_kwh` per energy group of the study definition, then the verdict.
+pub fn result_columns() -> Vec<String> {
+    let mut columns: Vec<String> = [
+        "range_km",
+        "distance_km",
+        "driving_time_s",
+        "consumption_wh_per_km",
+        "stop_reason",
+        "energy_balance_residual",
+    ]
+    .map(String::from)
+    .to_vec();
+    columns.extend(
+        study::DEFINITION
+            .energy_groups
+            .iter()
+            .map(|g| format!("{}_kwh", g.key)),
+    );
+    columns.extend(["wall_time_s", "verdict", "warnings"].map(String::from));
+    columns
+}
 
 /// The variants of a sweep: one value per parameter name in each row.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -171,7 +167,7 @@ pub fn read_list(path: &Path) -> Result<Variants, String> {
     parse_list(&text, &path.display().to_string())
 }
 
-/// One finished variant: its result fields ([`RESULT_COLUMNS`] then `error`) and whether
+/// One finished variant: its result fields ([`result_columns`] then `error`) and whether
 /// it succeeded.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
@@ -196,7 +192,7 @@ impl Outcome {
             }
             Err(e) => {
                 let mut fields: Vec<String> =
-                    RESULT_COLUMNS.iter().map(|_| String::new()).collect();
+                    result_columns().iter().map(|_| String::new()).collect();
                 fields.push(field(e));
                 Outcome {
                     procedure: procedure.to_string(),
@@ -226,7 +222,7 @@ impl Table {
                 _ => name.clone(),
             }));
         }
-        header.extend(RESULT_COLUMNS.iter().map(|c| c.to_string()));
+        header.extend(result_columns());
         header.push("error".into());
         Table {
             header: header.join(","),
@@ -336,9 +332,9 @@ pub fn resume_outcomes(
             let fields: Vec<String> = rec[p + n..].iter().map(|f| field(f)).collect();
             let verdict_at = p
                 + n
-                + RESULT_COLUMNS
+                + result_columns()
                     .iter()
-                    .position(|c| *c == "verdict")
+                    .position(|c| c == "verdict")
                     .unwrap_or(0);
             outcomes[k] = Some(Outcome {
                 procedure: rec[1].clone(),
@@ -383,7 +379,7 @@ pub fn sweep(
                 let mut opts = base.clone();
                 opts.progress = false;
                 opts.sets.extend(variants.sets(k));
-                let result = std::panic::catch_unwind(|| runner::run(&opts))
+                let result = std::panic::catch_unwind(|| study::run(&opts))
                     .unwrap_or_else(|_| Err("the run panicked".into()))
                     .map(|(summary, _rows)| summary);
                 let outcome = Outcome::of(&result, procedure);
@@ -430,25 +426,15 @@ pub fn field(text: &str) -> String {
     }
 }
 
-/// The result fields of one run, as [`RESULT_COLUMNS`] (computed as in summary.json).
+/// The result fields of one run, as [`result_columns`] (computed as in summary.json).
 pub fn result_fields(s: &Summary) -> Vec<String> {
-    let kwh = |j: f64| j / 3.6e6;
-    let consumption = if s.range_km > 0.0 {
-        kwh(s.ocv_energy_j) * 1000.0 / s.range_km
-    } else {
-        0.0
-    };
-    let range = if RANGE_STOPS.contains(&s.stop_reason.as_str()) {
-        number(s.range_km)
-    } else {
-        String::new()
-    };
+    let range = s.range_test_km().map_or(String::new(), number);
     let mut fields = vec![
         range,
         number(s.range_km),
         number(s.driving_time_s),
-        number(consumption),
-        field(&s.stop_reason),
+        number(s.consumption_wh_per_km()),
+        s.stop_reason.as_str().to_string(),
         number(s.energy_balance_residual),
     ];
     fields.extend(s.energies.groups().iter().map(|(_, j)| number(kwh(*j))));
@@ -612,9 +598,9 @@ pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
     if variants.rows.is_empty() {
         return Err("sweep: the variant list is empty".into());
     }
-    runner::validate(&opts).map_err(|e| format!("sweep: {e}"))?;
+    study::validate(&opts).map_err(|e| format!("sweep: {e}"))?;
     // The system once, before any variant: the parameter names exist (and their units).
-    let system = runner::System::load(&opts)?;
+    let system = System::load(&opts)?;
     let units = variants
         .names
         .iter()
@@ -827,13 +813,13 @@ mod tests {
         let o = Outcome::of(&Err("x, y".into()), "wltc");
         let csv = to_csv(&table, &v, &[Some(o.clone())]);
         let lines: Vec<&str> = csv.lines().collect();
-        let columns = PROVENANCE_COLUMNS.len() + 1 + RESULT_COLUMNS.len() + 1;
+        let columns = PROVENANCE_COLUMNS.len() + 1 + result_columns().len() + 1;
         assert_eq!(lines[0].split(',').count(), columns);
         assert_eq!(
             lines[1],
             format!(
                 "1,wltc,seed,0.1,600{}\"x, y\"",
-                ",".repeat(RESULT_COLUMNS.len() + 1)
+                ",".repeat(result_columns().len() + 1)
             )
         );
         // read back: a failed row runs again, a cut-off last line is dropped

@@ -21,7 +21,7 @@
 //!   driving: the WLTC's largest is 1.67 m/s^2): the closed loop cannot follow it and the
 //!   result depends on the step; `evsim trip` resamples and smooths such a log.
 
-use crate::runner::Summary;
+use crate::study::Summary;
 
 /// |residual| above which a warning is given.
 pub const RESIDUAL_WARN: f64 = 1e-3;
@@ -124,7 +124,7 @@ pub fn check(s: &Summary, o: &Observations) -> Vec<Warning> {
             ),
         );
     }
-    let grade = s.energies.grade;
+    let grade = s.energies.get("grade");
     if s.ocv_energy_j < 0.0 && grade >= 0.0 && s.range_km > 0.0 {
         add(
             "ocv_energy",
@@ -144,7 +144,7 @@ pub fn check(s: &Summary, o: &Observations) -> Vec<Warning> {
             format!(
                 "step {h} s: the speed loop is unstable from {STEP_STABILITY_LIMIT_S} s \
                  (the accuracy bound holds to {STEP_ACCURACY_LIMIT_S} s; default {} s)",
-                crate::runner::DEFAULT_STEP
+                crate::study::DEFAULT_STEP
             ),
         );
     } else if h > STEP_ACCURACY_LIMIT_S {
@@ -154,7 +154,7 @@ pub fn check(s: &Summary, o: &Observations) -> Vec<Warning> {
             format!(
                 "step {h} s is above {STEP_ACCURACY_LIMIT_S} s, where the range stays within \
                  0.2 % of a finer step's (default {} s)",
-                crate::runner::DEFAULT_STEP
+                crate::study::DEFAULT_STEP
             ),
         );
     }
@@ -186,25 +186,7 @@ pub fn check(s: &Summary, o: &Observations) -> Vec<Warning> {
     w
 }
 
-/// The warnings as a JSON array (for summary.json).
-pub fn to_json(warnings: &[Warning]) -> String {
-    if warnings.is_empty() {
-        return "[]".into();
-    }
-    let items: Vec<String> = warnings
-        .iter()
-        .map(|w| {
-            format!(
-                "    {{\"check\": \"{}\", \"severity\": \"{}\", \"message\": \"{}\"}}",
-                w.check,
-                w.severity.as_str(),
-                json_escape(&w.message)
-            )
-        })
-        .collect();
-    format!("[\n{}\n  ]", items.join(",\n"))
-}
-
+/// A JSON string literal's contents (for the few JSON texts not written by serde).
 pub fn json_escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
@@ -236,7 +218,7 @@ mod tests {
         Summary {
             procedure: "wltc".into(),
             parameter_set: "p".into(),
-            stop_reason: "end_of_procedure".into(),
+            stop_reason: crate::study::StopReason::EndOfProcedure,
             range_km: 15.0,
             driving_time_s: 1477.0,
             macro_step_s: step,
@@ -294,7 +276,6 @@ mod tests {
 
     #[test]
     fn json() {
-        assert_eq!(to_json(&[]), "[]");
         assert_eq!(json_escape("a \"b\"\n"), "a \\\"b\\\"\\n");
     }
 }

@@ -32,7 +32,7 @@ fn fingerprint(s: &Summary) -> (Vec<String>, Vec<u64>) {
     let text = vec![
         s.procedure.clone(),
         s.parameter_set.clone(),
-        s.stop_reason.clone(),
+        s.stop_reason.to_string(),
     ];
     (text, numbers)
 }
@@ -63,7 +63,7 @@ fn eight_concurrent_wltc_runs_match_the_serial_run_bitwise() {
     let (serial, serial_rows) = run(&opts).expect("serial run");
     let serial_wall = started.elapsed().as_secs_f64();
     assert_eq!(serial.procedure, "wltc");
-    assert_eq!(serial.stop_reason, "end_of_procedure");
+    assert_eq!(serial.stop_reason.as_str(), "end_of_procedure");
     assert!(serial.range_km > 10.0 && serial_rows.len() > 1400);
     let expected = (fingerprint(&serial), bits(&serial_rows));
 

@@ -1,0 +1,195 @@
+//! A run's files: OUT/summary.json (serde_json) and OUT/trace.csv (the csv crate, header
+//! cells `NAME [UNIT]` from the study definition).
+
+use crate::study::{kwh, Mark, Summary, DEFINITION};
+use crate::verdict;
+use serde::ser::{SerializeMap, SerializeSeq};
+use serde::{Serialize, Serializer};
+use std::path::Path;
+
+/// summary.json as written: the run's numbers in the units their keys name.
+#[derive(Serialize)]
+struct SummaryJson<'a> {
+    procedure: &'a str,
+    parameter_set: &'a str,
+    stop_reason: crate::study::StopReason,
+    range_km: f64,
+    driving_time_s: f64,
+    average_speed_kmh: f64,
+    consumption_wh_per_km: f64,
+    macro_step_s: f64,
+    wall_time_s: f64,
+    simulated_time_s: f64,
+    nominal_energy_kwh: f64,
+    ocv_energy_kwh: f64,
+    energy_balance_residual: f64,
+    break_off: Option<MarkJson>,
+    depleted: Option<MarkJson>,
+    energy_kwh: GroupValues<'a>,
+    energy_groups: GroupsMeta,
+    soc_min: f64,
+    soc_max: f64,
+    speed_error_rms_mps: f64,
+    trace_acceleration_max_mps2: Option<f64>,
+    verdict: &'static str,
+    warnings: Vec<WarningJson<'a>>,
+}
+
+#[derive(Serialize)]
+struct MarkJson {
+    time_s: f64,
+    distance_km: f64,
+}
+
+impl From<Mark> for MarkJson {
+    fn from((time_s, distance_km): Mark) -> MarkJson {
+        MarkJson {
+            time_s,
+            distance_km,
+        }
+    }
+}
+
+/// The energy groups in kWh, as an object in the definition's order.
+struct GroupValues<'a>(&'a [(&'static str, f64)]);
+
+impl Serialize for GroupValues<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (key, joules) in self.0 {
+            map.serialize_entry(key, &kwh(*joules))?;
+        }
+        map.end()
+    }
+}
+
+/// Key, label and kind of each energy group (the report needs no list of its own).
+struct GroupsMeta;
+
+impl Serialize for GroupsMeta {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Meta {
+            key: &'static str,
+            label: &'static str,
+            kind: crate::study::GroupKind,
+        }
+        let groups = DEFINITION.energy_groups;
+        let mut seq = serializer.serialize_seq(Some(groups.len()))?;
+        for g in groups {
+            seq.serialize_element(&Meta {
+                key: g.key,
+                label: g.label,
+                kind: g.kind,
+            })?;
+        }
+        seq.end()
+    }
+}
+
+#[derive(Serialize)]
+struct WarningJson<'a> {
+    check: &'static str,
+    severity: &'static str,
+    message: &'a str,
+}
+
+/// The text of summary.json.
+pub fn summary_json(s: &Summary) -> String {
+    let json = SummaryJson {
+        procedure: &s.procedure,
+        parameter_set: &s.parameter_set,
+        stop_reason: s.stop_reason,
+        range_km: s.range_km,
+        driving_time_s: s.driving_time_s,
+        average_speed_kmh: s.average_speed_kmh(),
+        consumption_wh_per_km: s.consumption_wh_per_km(),
+        macro_step_s: s.macro_step_s,
+        wall_time_s: s.wall_time_s,
+        simulated_time_s: s.simulated_time_s,
+        nominal_energy_kwh: kwh(s.nominal_energy_j),
+        ocv_energy_kwh: kwh(s.ocv_energy_j),
+        energy_balance_residual: s.energy_balance_residual,
+        break_off: s.break_off.map(MarkJson::from),
+        depleted: s.depleted.map(MarkJson::from),
+        energy_kwh: GroupValues(s.energies.groups()),
+        energy_groups: GroupsMeta,
+        soc_min: s.observations.soc_min,
+        soc_max: s.observations.soc_max,
+        speed_error_rms_mps: s.observations.speed_error_rms,
+        trace_acceleration_max_mps2: s.observations.trace_acceleration_max,
+        verdict: s.verdict(),
+        warnings: s
+            .warnings
+            .iter()
+            .map(|w: &verdict::Warning| WarningJson {
+                check: w.check,
+                severity: w.severity.as_str(),
+                message: &w.message,
+            })
+            .collect(),
+    };
+    // Non-finite numbers become null (serde_json's rule, as summary.json always had).
+    let mut text = serde_json::to_string_pretty(&json).expect("a summary serializes");
+    text.push('\n');
+    text
+}
+
+/// The header cell of a column: `NAME [UNIT]` (readers split at the last " [").
+pub fn header_cell(name: &str, unit: &str) -> String {
+    format!("{name} [{unit}]")
+}
+
+/// trace.csv: the definition's columns, one row per sample, numbers as Rust's `{}` writes
+/// them (the shortest text that reads back as the same f64).
+pub fn trace_csv(rows: &[Vec<f64>]) -> Result<Vec<u8>, String> {
+    let mut csv = csv::Writer::from_writer(Vec::with_capacity(rows.len() * 160));
+    let err = |e: csv::Error| format!("trace.csv: {e}");
+    csv.write_record(
+        DEFINITION
+            .trace_columns
+            .iter()
+            .map(|c| header_cell(c.name, c.unit)),
+    )
+    .map_err(err)?;
+    let mut cell = String::new();
+    for row in rows {
+        for v in row {
+            use std::fmt::Write as _;
+            cell.clear();
+            let _ = write!(cell, "{v}");
+            csv.write_field(&cell).map_err(err)?;
+        }
+        csv.write_record(None::<&[u8]>).map_err(err)?;
+    }
+    csv.into_inner().map_err(|e| format!("trace.csv: {e}"))
+}
+
+/// Creates OUT (a directory) and checks that files can be written in it, so that a bad
+/// --out is refused before the run rather than after it.
+pub fn prepare_output_dir(out: &Path) -> Result<(), String> {
+    let hint = "choose a writable directory with --out";
+    if out.exists() && !out.is_dir() {
+        return Err(format!(
+            "--out {}: exists and is not a directory; {hint}",
+            out.display()
+        ));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("--out {}: cannot create it: {e}; {hint}", out.display()))?;
+    let probe = out.join(".evsim-write-check");
+    std::fs::write(&probe, b"")
+        .map_err(|e| format!("--out {}: cannot write in it: {e}; {hint}", out.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Writes OUT/summary.json and OUT/trace.csv.
+pub fn write_outputs(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("summary.json"), summary_json(summary))
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("trace.csv"), trace_csv(rows)?)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(())
+}
