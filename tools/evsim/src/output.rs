@@ -193,3 +193,76 @@ pub fn write_outputs(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result
         .map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::{Energies, StopReason};
+
+    fn summary() -> Summary {
+        Summary {
+            procedure: "back\\slash".into(),
+            parameter_set: "a \"quoted\"\nname".into(),
+            stop_reason: StopReason::BreakOff,
+            range_km: 12.5,
+            driving_time_s: 1800.0,
+            macro_step_s: 0.1,
+            wall_time_s: 0.2,
+            nominal_energy_j: 7.2e7,
+            ocv_energy_j: 3.6e6,
+            energy_balance_residual: f64::NAN,
+            break_off: Some((1800.0, 12.5)),
+            depleted: None,
+            energies: Energies(
+                DEFINITION
+                    .energy_groups
+                    .iter()
+                    .map(|g| (g.key, 3.6e6))
+                    .collect(),
+            ),
+            simulated_time_s: 1800.0,
+            observations: verdict::Observations::default(),
+            warnings: vec![verdict::Warning {
+                check: "trace",
+                severity: verdict::Severity::Warning,
+                message: "a \"quote\" and a \\".into(),
+            }],
+        }
+    }
+
+    #[test]
+    fn summary_json_escapes_and_reads_back() {
+        let s = summary();
+        let v: serde_json::Value = serde_json::from_str(&summary_json(&s)).unwrap();
+        assert_eq!(v["parameter_set"], "a \"quoted\"\nname");
+        assert_eq!(v["procedure"], "back\\slash");
+        assert_eq!(v["warnings"][0]["message"], "a \"quote\" and a \\");
+        assert_eq!(v["warnings"][0]["severity"], "warning");
+        assert_eq!(v["stop_reason"], "break_off");
+        assert!(v["energy_balance_residual"].is_null());
+        assert!(v["depleted"].is_null());
+        assert_eq!(v["break_off"]["distance_km"], 12.5);
+        assert_eq!(v["consumption_wh_per_km"], 80.0);
+        assert_eq!(v["energy_kwh"]["motor"], 1.0);
+        assert_eq!(v["energy_groups"][6]["label"], "HV cable");
+        assert_eq!(v["energy_groups"][9]["kind"], "other");
+        assert_eq!(v["verdict"], "warnings");
+    }
+
+    #[test]
+    fn summary_json_keeps_the_definitions_order() {
+        let text = summary_json(&summary());
+        let at = |k: &str| text.find(&format!("\"{k}\":")).unwrap();
+        let keys: Vec<usize> = DEFINITION.energy_groups.iter().map(|g| at(g.key)).collect();
+        assert!(keys.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn trace_header_names_units_and_rows_use_display() {
+        let csv = trace_csv(&[vec![0.1 + 0.2; DEFINITION.trace_columns.len()]]).unwrap();
+        let text = String::from_utf8(csv).unwrap();
+        let (header, row) = text.split_once('\n').unwrap();
+        assert!(header.starts_with("time [s],v [m/s],v_ref [m/s],s [m],soc [1],"));
+        assert!(row.starts_with("0.30000000000000004,"));
+    }
+}

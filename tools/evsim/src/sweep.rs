@@ -193,7 +193,7 @@ impl Outcome {
             Err(e) => {
                 let mut fields: Vec<String> =
                     result_columns().iter().map(|_| String::new()).collect();
-                fields.push(field(e));
+                fields.push(e.clone());
                 Outcome {
                     procedure: procedure.to_string(),
                     fields,
@@ -207,7 +207,10 @@ impl Outcome {
 
 /// The sweep's table: header and how a variant's line is written.
 pub struct Table {
+    /// The header line (no line end).
     pub header: String,
+    /// Its cells.
+    pub columns: Vec<String>,
     pub parameter_set: String,
     pub step: String,
 }
@@ -217,15 +220,16 @@ impl Table {
     pub fn new(variants: &Variants, units: &[Option<String>], base: &RunOptions) -> Table {
         let mut header: Vec<String> = PROVENANCE_COLUMNS.iter().map(|c| c.to_string()).collect();
         for (name, unit) in variants.names.iter().zip(units) {
-            header.push(field(&match unit {
+            header.push(match unit {
                 Some(u) if !u.is_empty() => format!("{name} [{u}]"),
                 _ => name.clone(),
-            }));
+            });
         }
         header.extend(result_columns());
         header.push("error".into());
         Table {
-            header: header.join(","),
+            header: csv_line(&header),
+            columns: header,
             parameter_set: base.parameter_set.clone(),
             step: number(base.step),
         }
@@ -235,57 +239,68 @@ impl Table {
     pub fn line(&self, variants: &Variants, k: usize, outcome: &Outcome) -> String {
         let mut fields = vec![
             (k + 1).to_string(),
-            field(&outcome.procedure),
-            field(&self.parameter_set),
+            outcome.procedure.clone(),
+            self.parameter_set.clone(),
             self.step.clone(),
         ];
-        fields.extend(variants.rows[k].iter().map(|v| field(v)));
+        fields.extend(variants.rows[k].iter().cloned());
         fields.extend(outcome.fields.iter().cloned());
-        fields.join(",")
+        csv_line(&fields)
     }
 }
 
-/// Splits one CSV record (RFC 4180 quoting, as [`field`] writes it).
+/// One CSV record (no line end), each field quoted (RFC 4180) only if it holds a comma, a
+/// quote or a line break.
+pub fn csv_line<T: AsRef<[u8]>>(fields: &[T]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    // Writing to memory cannot fail, and the fields are UTF-8: so is the record.
+    w.write_record(fields).expect("a CSV record in memory");
+    let mut line = String::from_utf8(w.into_inner().expect("a CSV record in memory"))
+        .expect("UTF-8 fields make a UTF-8 record");
+    line.pop();
+    line
+}
+
+fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+}
+
+/// A quote left open: an odd number of quotes (a quoted field has two, an escaped quote
+/// is doubled). The csv crate would read such a field to the end of the text.
+fn open_quote(text: &str) -> bool {
+    text.matches('"').count() % 2 == 1
+}
+
+/// Splits one CSV line into its fields (None if a quote is left open).
 pub fn split_record(line: &str) -> Option<Vec<String>> {
-    let mut fields = Vec::new();
-    let mut current = String::new();
-    let mut chars = line.chars().peekable();
-    let mut quoted = false;
-    while let Some(c) = chars.next() {
-        match (quoted, c) {
-            (true, '"') if chars.peek() == Some(&'"') => {
-                chars.next();
-                current.push('"');
-            }
-            (true, '"') => quoted = false,
-            (true, c) => current.push(c),
-            (false, '"') if current.is_empty() => quoted = true,
-            (false, ',') => fields.push(std::mem::take(&mut current)),
-            (false, c) => current.push(c),
-        }
-    }
-    if quoted {
+    if open_quote(line) {
         return None;
     }
-    fields.push(current);
-    Some(fields)
+    match reader(line).records().next() {
+        Some(Ok(r)) => Some(r.iter().map(String::from).collect()),
+        Some(Err(_)) => None,
+        None => Some(vec![String::new()]),
+    }
 }
 
 /// Splits a CSV text into records (a quoted field may hold a line break). A last record
-/// without its line end (cut off by an interruption) is dropped.
+/// cut off by an interruption (no line end, or an open quote) is dropped.
 pub fn records(text: &str) -> Vec<Vec<String>> {
     let mut out = Vec::new();
-    let mut pending = String::new();
-    let mut rest = text;
-    while let Some(end) = rest.find('\n') {
-        pending.push_str(&rest[..end]);
-        rest = &rest[end + 1..];
-        if let Some(r) = split_record(pending.trim_end_matches('\r')) {
-            out.push(r);
-            pending.clear();
-        } else {
-            pending.push('\n');
-        }
+    let mut last_start = 0;
+    for r in reader(text).records() {
+        let Ok(r) = r else { break };
+        last_start = r.position().map_or(0, |p| p.byte() as usize);
+        out.push(r.iter().map(String::from).collect::<Vec<String>>());
+    }
+    let rest = &text[last_start.min(text.len())..];
+    if !out.is_empty() && (!rest.ends_with('\n') || open_quote(rest)) {
+        out.pop();
     }
     out
 }
@@ -300,8 +315,7 @@ pub fn resume_outcomes(
 ) -> Result<Vec<Option<Outcome>>, String> {
     let mut recs = records(text).into_iter();
     let header = recs.next().unwrap_or_default();
-    let expected = split_record(&table.header).unwrap_or_default();
-    if header != expected {
+    if header != table.columns {
         return Err(format!(
             "--resume: {what} is not a table of this sweep (its header differs: other \
              parameters or an older format); choose another --out"
@@ -329,7 +343,7 @@ pub fn resume_outcomes(
         let slot =
             (0..variants.rows.len()).find(|&k| outcomes[k].is_none() && variants.rows[k] == values);
         if let Some(k) = slot {
-            let fields: Vec<String> = rec[p + n..].iter().map(|f| field(f)).collect();
+            let fields = rec[p + n..].to_vec();
             let verdict_at = p
                 + n
                 + result_columns()
@@ -419,11 +433,7 @@ pub fn number(v: f64) -> String {
 
 /// A field, quoted only if it needs to be.
 pub fn field(text: &str) -> String {
-    if text.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text.to_string()
-    }
+    csv_line(&[text])
 }
 
 /// The result fields of one run, as [`result_columns`] (computed as in summary.json).
@@ -440,7 +450,7 @@ pub fn result_fields(s: &Summary) -> Vec<String> {
     fields.extend(s.energies.groups().iter().map(|(_, j)| number(kwh(*j))));
     fields.push(number(s.wall_time_s));
     fields.push(s.verdict().to_string());
-    fields.push(field(&crate::verdict::one_line(&s.warnings)));
+    fields.push(crate::verdict::one_line(&s.warnings));
     fields
 }
 
@@ -826,5 +836,35 @@ mod tests {
         assert_eq!(records("a,\"b\nc\",d\ne,f"), [vec!["a", "b\nc", "d"]]);
         let kept = resume_outcomes(&csv, &table, &v, "f.csv").unwrap();
         assert_eq!(kept, [None]);
+    }
+
+    #[test]
+    fn resume_reads_quoted_fields_back() {
+        let v = Variants {
+            names: vec!["driver.cycle_file".into()],
+            rows: vec![vec!["trip, \"a\".csv".into()], vec!["b.csv".into()]],
+        };
+        let base = RunOptions::new(Path::new("x.ssp"), "my \"set\", 2");
+        let table = Table::new(&v, &[None], &base);
+        let mut fields = vec![String::new(); result_columns().len() + 1];
+        fields[result_columns().len() - 1] = "speed_error: missed, by \"2\" km/h\nand more".into();
+        let done = Outcome {
+            procedure: "city".into(),
+            fields,
+            ok: true,
+            untrusted: false,
+        };
+        let csv = to_csv(&table, &v, &[Some(done.clone()), None]);
+        assert!(csv.contains("\"my \"\"set\"\", 2\""), "{csv}");
+        let kept = resume_outcomes(&csv, &table, &v, "f.csv").unwrap();
+        assert_eq!(kept, [Some(done.clone()), None]);
+        // a row cut inside its quoted field is not kept
+        let cut = &csv[..csv.find("km/h").unwrap()];
+        assert_eq!(
+            resume_outcomes(cut, &table, &v, "f.csv").unwrap(),
+            [None, None]
+        );
+        assert_eq!(split_record("\"a\",\"b"), None);
+        assert_eq!(split_record("\"a\",b"), Some(vec!["a".into(), "b".into()]));
     }
 }
