@@ -39,7 +39,7 @@ def summary_of(out: Path) -> dict:
 
 def trace_of(out: Path) -> dict:
     rows = list(csv.reader((out / "trace.csv").open()))
-    return {name: np.array([float(r[j]) for r in rows[1:]]) for j, name in enumerate(rows[0])}
+    return {cell.rsplit(" [", 1)[0]: np.array([float(r[j]) for r in rows[1:]]) for j, cell in enumerate(rows[0])}
 
 
 # --- the verdict -------------------------------------------------------------------------------

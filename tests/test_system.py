@@ -46,7 +46,8 @@ def load_trace(path: Path) -> dict:
     with path.open() as f:
         rows = list(csv.reader(f))
     header, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
-    return {name: data[:, j] for j, name in enumerate(header)}
+    # header cells are "NAME [UNIT]"
+    return {cell.rsplit(" [", 1)[0]: data[:, j] for j, cell in enumerate(header)}
 
 
 class NativeRun:

@@ -103,7 +103,7 @@ def finish(proc, out: Path):
     summary = json.loads((out / "summary.json").read_text())
     with (out / "trace.csv").open() as f:
         rows = list(csv.reader(f))
-    trace = {name: [float(r[j]) for r in rows[1:]] for j, name in enumerate(rows[0])}
+    trace = {cell.rsplit(" [", 1)[0]: [float(r[j]) for r in rows[1:]] for j, cell in enumerate(rows[0])}
     return summary, trace
 
 

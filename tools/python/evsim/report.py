@@ -81,7 +81,8 @@ def load_trace(run_dir):
         print(f"warning: {path}: {err}", file=sys.stderr)
         text = ""
     lines = text.splitlines()
-    header = next(csv.reader(lines[:1]), [])
+    cells = next(csv.reader(lines[:1]), [])
+    header = [c.rsplit(" [", 1)[0] for c in cells]  # "NAME [UNIT]"
     try:
         # The runner's own files have a number in every cell: numpy's C parser reads a city
         # run's 56,000 rows in 0.3 s, four times faster than cell by cell.
@@ -92,7 +93,7 @@ def load_trace(run_dir):
     except ValueError:
         # Empty, non-numeric or missing cells: cell by cell, NaN where there is no number.
         rows = list(csv.DictReader(lines))
-        columns = {c: np.array([num(r.get(c)) for r in rows], dtype=float) for c in header}
+        columns = {c: np.array([num(r.get(cell)) for r in rows], dtype=float) for c, cell in zip(header, cells)}
     n = len(next(iter(columns.values()))) if columns else 0
     return {c: columns[c] if c in columns else np.full(n, math.nan) for c in TRACE_COLUMNS}
 
