@@ -6,6 +6,7 @@
 
 pub mod check;
 pub mod contract;
+pub mod error;
 pub mod fmu;
 pub mod mamba;
 pub mod md;
@@ -20,3 +21,5 @@ pub mod sweep;
 pub mod system;
 pub mod trip;
 pub mod verdict;
+
+pub use error::Error;

@@ -1,6 +1,7 @@
 //! A run's files: OUT/summary.json (serde_json) and OUT/trace.csv (the csv crate, header
 //! cells `NAME [UNIT]` from the study definition).
 
+use crate::error::Error;
 use crate::study::{kwh, Mark, Summary, DEFINITION};
 use crate::verdict;
 use serde::ser::{SerializeMap, SerializeSeq};
@@ -167,7 +168,11 @@ pub fn trace_csv(rows: &[Vec<f64>]) -> Result<Vec<u8>, String> {
 
 /// Creates OUT (a directory) and checks that files can be written in it, so that a bad
 /// --out is refused before the run rather than after it.
-pub fn prepare_output_dir(out: &Path) -> Result<(), String> {
+pub fn prepare_output_dir(out: &Path) -> Result<(), Error> {
+    prepare(out).map_err(Error::Output)
+}
+
+fn prepare(out: &Path) -> Result<(), String> {
     let hint = "choose a writable directory with --out";
     if out.exists() && !out.is_dir() {
         return Err(format!(
@@ -185,7 +190,11 @@ pub fn prepare_output_dir(out: &Path) -> Result<(), String> {
 }
 
 /// Writes OUT/summary.json and OUT/trace.csv.
-pub fn write_outputs(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result<(), String> {
+pub fn write_outputs(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result<(), Error> {
+    write(out, summary, rows).map_err(Error::Output)
+}
+
+fn write(out: &Path, summary: &Summary, rows: &[Vec<f64>]) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     std::fs::write(out.join("summary.json"), summary_json(summary))
         .map_err(|e| format!("{}: {e}", out.display()))?;

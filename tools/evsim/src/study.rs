@@ -10,6 +10,7 @@
 //! energies are read from the instances' cumulative outputs and the stop reason is judged
 //! from the driver's marks.
 
+use crate::error::Error;
 use crate::system::System;
 use crate::verdict;
 use serde::Serialize;
@@ -655,21 +656,21 @@ impl Summary {
 }
 
 /// Refuses a step or a time limit that cannot make a run (before anything is loaded).
-pub fn validate(opts: &RunOptions) -> Result<(), String> {
+pub fn validate(opts: &RunOptions) -> Result<(), Error> {
     if !(opts.step > 0.0 && opts.step.is_finite()) {
-        return Err(format!(
+        return Err(Error::Options(format!(
             "--step {} must be a positive number of seconds (the default is {DEFAULT_STEP} s; \
              the results are accurate up to {} s)",
             opts.step,
             verdict::STEP_ACCURACY_LIMIT_S
-        ));
+        )));
     }
     if opts.max_time.is_nan() || opts.max_time <= 0.0 {
-        return Err(format!(
+        return Err(Error::Options(format!(
             "--max-time {} must be a positive number of seconds of simulated time \
              (leave it out to run until the procedure ends)",
             opts.max_time
-        ));
+        )));
     }
     Ok(())
 }
@@ -696,14 +697,14 @@ enum LoopEnd {
 /// summary and the trace rows: one per whole second of simulated time (the first
 /// communication point at or after it, to half a step), or one per communication point if
 /// the step is longer; each row holds its own simulated time ([`DEFINITION`]'s columns).
-pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), String> {
+pub fn run(opts: &RunOptions) -> Result<(Summary, Vec<Vec<f64>>), Error> {
     validate(opts)?;
     let started = Instant::now();
     let mut system = System::load(opts)?;
     let mut rows = Vec::new();
     let mut tracking = Tracking::new();
-    let end = step_until_done(&mut system, opts, &mut rows, &mut tracking)?;
-    let summary = summarize(&system, opts, end, tracking, started)?;
+    let end = step_until_done(&mut system, opts, &mut rows, &mut tracking).map_err(Error::Run)?;
+    let summary = summarize(&system, opts, end, tracking, started).map_err(Error::Run)?;
     Ok((summary, rows))
 }
 

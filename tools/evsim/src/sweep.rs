@@ -394,7 +394,8 @@ pub fn sweep(
                 opts.progress = false;
                 opts.sets.extend(variants.sets(k));
                 let result = std::panic::catch_unwind(|| study::run(&opts))
-                    .unwrap_or_else(|_| Err("the run panicked".into()))
+                    .unwrap_or_else(|_| Err(crate::Error::Run("the run panicked".into())))
+                    .map_err(String::from)
                     .map(|(summary, _rows)| summary);
                 let outcome = Outcome::of(&result, procedure);
                 if progress {

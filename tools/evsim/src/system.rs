@@ -17,6 +17,7 @@
 //! hole in the energy balance of a WLTC at 0.1 s steps; in this order it is gone.
 
 use crate::contract::Conversion;
+use crate::error::Error;
 use crate::fmu::{self, Instance, Library};
 use crate::md::{Kind, ModelDescription};
 use crate::ssp::{self, ParameterSet, SystemStructure, Value};
@@ -470,7 +471,11 @@ fn resolve_assignments(
 impl System {
     /// Loads the SSP, instantiates, applies the parameter set and the overrides, and
     /// initializes. Every problem is reported here, before anything is simulated.
-    pub fn load(opts: &RunOptions) -> Result<System, String> {
+    pub fn load(opts: &RunOptions) -> Result<System, Error> {
+        System::load_steps(opts).map_err(Error::Load)
+    }
+
+    fn load_steps(opts: &RunOptions) -> Result<System, String> {
         let archive = SspArchive::open(&opts.ssp)?;
         let set = archive.parameter_set(&opts.parameter_set)?;
         let mut components = archive.load_components()?;

@@ -68,3 +68,17 @@ fn a_run_reports_the_definitions_groups_and_columns() {
         .iter()
         .all(|r| r.len() == DEFINITION.trace_columns.len()));
 }
+
+#[test]
+fn refusals_come_by_kind() {
+    let ssp = common::dist_dir().join("Mamba.ssp");
+    let mut opts = RunOptions::new(&ssp, "mamba-seed");
+    opts.step = 0.0;
+    assert!(matches!(study::run(&opts), Err(evsim::Error::Options(_))));
+    let opts = RunOptions::new(&ssp, "no-such-set");
+    match evsim::system::System::load(&opts) {
+        Err(evsim::Error::Load(m)) => assert!(m.contains("mamba-seed"), "{m}"),
+        Err(e) => panic!("{e:?}"),
+        Ok(_) => panic!("loaded a parameter set that does not exist"),
+    }
+}
