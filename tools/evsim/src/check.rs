@@ -254,80 +254,101 @@ impl Report {
         s
     }
 
+    /// The report as JSON (`evsim check --json`).
     pub fn json(&self) -> String {
-        let q = json_string;
-        let lines: Vec<String> = self
-            .lines
-            .iter()
-            .map(|l| {
-                format!(
-                    "    {{\"name\": {}, \"causality\": {}, \"type\": {}, \"unit\": {}, \"need\": {}, \"vendor\": {}, \"found\": {}, \"vendor_unit\": {}, \"factor\": {}, \"offset\": {}, \"severity\": {}, \"message\": {}}}",
-                    q(l.entry.name),
-                    q(l.entry.causality),
-                    q(&format!("{:?}", l.entry.kind)),
-                    q(l.entry.unit),
-                    q(match l.entry.need {
+        #[derive(serde::Serialize)]
+        struct Variable<'a> {
+            name: &'a str,
+            causality: &'a str,
+            #[serde(rename = "type")]
+            kind: String,
+            unit: &'a str,
+            need: &'a str,
+            vendor: Option<&'a str>,
+            found: String,
+            vendor_unit: Option<&'a str>,
+            factor: f64,
+            offset: f64,
+            severity: &'a str,
+            message: &'a str,
+        }
+        #[derive(serde::Serialize)]
+        struct Note<'a> {
+            severity: &'a str,
+            message: &'a str,
+        }
+        #[derive(serde::Serialize)]
+        struct ProbeJson<'a> {
+            name: &'a str,
+            passed: bool,
+            detail: &'a str,
+        }
+        #[derive(serde::Serialize)]
+        struct Json<'a> {
+            fmu: String,
+            model_identifier: &'a str,
+            role: &'a str,
+            verdict: &'a str,
+            exit_code: u8,
+            errors: usize,
+            mapping: NameMap,
+            variables: Vec<Variable<'a>>,
+            notes: Vec<Note<'a>>,
+            probes: Vec<ProbeJson<'a>>,
+        }
+        let (verdict, exit_code) = self.verdict();
+        let json = Json {
+            fmu: self.fmu.display().to_string(),
+            model_identifier: &self.model_identifier,
+            role: self.role.name,
+            verdict,
+            exit_code,
+            errors: self.errors(),
+            mapping: self.mapping(),
+            variables: self
+                .lines
+                .iter()
+                .map(|l| Variable {
+                    name: l.entry.name,
+                    causality: l.entry.causality,
+                    kind: format!("{:?}", l.entry.kind),
+                    unit: l.entry.unit,
+                    need: match l.entry.need {
                         Need::Connection => "connection",
                         Need::Report => "required",
                         Need::Optional(_) => "optional",
-                    }),
-                    l.vendor.as_deref().map_or("null".into(), q),
-                    q(&format!("{:?}", l.found).to_lowercase()),
-                    l.vendor_unit.as_deref().map_or("null".into(), q),
-                    l.conversion.factor,
-                    l.conversion.offset,
-                    q(l.severity.label()),
-                    q(&l.message)
-                )
-            })
-            .collect();
-        let probes: Vec<String> = self
-            .probes
-            .iter()
-            .map(|p| {
-                format!(
-                    "    {{\"name\": {}, \"passed\": {}, \"detail\": {}}}",
-                    q(&p.name),
-                    p.passed,
-                    q(&p.detail)
-                )
-            })
-            .collect();
-        let notes: Vec<String> = self
-            .notes
-            .iter()
-            .map(|(s, n)| {
-                format!(
-                    "    {{\"severity\": {}, \"message\": {}}}",
-                    q(s.label()),
-                    q(n)
-                )
-            })
-            .collect();
-        let mapping: Vec<String> = self
-            .mapping()
-            .iter()
-            .map(|(a, b)| format!("{}: {}", q(a), q(b)))
-            .collect();
-        let (verdict, code) = self.verdict();
-        format!(
-            "{{\n  \"fmu\": {},\n  \"model_identifier\": {},\n  \"role\": {},\n  \"verdict\": {},\n  \"exit_code\": {code},\n  \"errors\": {},\n  \"mapping\": {{{}}},\n  \"variables\": [\n{}\n  ],\n  \"notes\": [\n{}\n  ],\n  \"probes\": [\n{}\n  ]\n}}\n",
-            q(&self.fmu.display().to_string()),
-            q(&self.model_identifier),
-            q(self.role.name),
-            q(verdict),
-            self.errors(),
-            mapping.join(", "),
-            lines.join(",\n"),
-            notes.join(",\n"),
-            probes.join(",\n")
-        )
+                    },
+                    vendor: l.vendor.as_deref(),
+                    found: format!("{:?}", l.found).to_lowercase(),
+                    vendor_unit: l.vendor_unit.as_deref(),
+                    factor: l.conversion.factor,
+                    offset: l.conversion.offset,
+                    severity: l.severity.label(),
+                    message: &l.message,
+                })
+                .collect(),
+            notes: self
+                .notes
+                .iter()
+                .map(|(s, n)| Note {
+                    severity: s.label(),
+                    message: n,
+                })
+                .collect(),
+            probes: self
+                .probes
+                .iter()
+                .map(|p| ProbeJson {
+                    name: &p.name,
+                    passed: p.passed,
+                    detail: &p.detail,
+                })
+                .collect(),
+        };
+        let mut text = serde_json::to_string_pretty(&json).expect("a report serializes");
+        text.push('\n');
+        text
     }
-}
-
-/// `s` as a JSON string literal (quoted and escaped).
-pub fn json_string(s: &str) -> String {
-    format!("\"{}\"", crate::verdict::json_escape(s))
 }
 
 fn causality_fits(want: &str, have: &str) -> bool {

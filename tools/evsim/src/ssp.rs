@@ -473,6 +473,24 @@ pub fn read_zip_entry(archive: &[u8], name: &str) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// Every file entry of a zip archive: (name, bytes), in the archive's order.
+pub fn read_entries(ssp: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let file = std::fs::File::open(ssp).map_err(|e| format!("{}: {e}", ssp.display()))?;
+    let mut zip = zip::ZipArchive::new(file)
+        .map_err(|e| format!("{}: not a zip archive: {e}", ssp.display()))?;
+    let mut out = Vec::new();
+    for i in 0..zip.len() {
+        let mut f = zip.by_index(i).map_err(|e| e.to_string())?;
+        if f.is_dir() {
+            continue;
+        }
+        let mut bytes = Vec::new();
+        f.read_to_end(&mut bytes).map_err(|e| e.to_string())?;
+        out.push((f.name().to_string(), bytes));
+    }
+    Ok(out)
+}
+
 /// Extracts a zip archive into `dir` (entries with absolute or parent paths are refused).
 pub fn extract(archive: &Path, dir: &Path) -> Result<(), String> {
     let file = std::fs::File::open(archive).map_err(|e| format!("{}: {e}", archive.display()))?;

@@ -20,7 +20,6 @@ use crate::contract::{self, Conversion};
 use crate::md::{Kind, ModelDescription};
 use quick_xml::events::Event;
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 // ---------------------------------------------------------------------------------------
@@ -727,26 +726,9 @@ fn replace(
     Ok(())
 }
 
-fn read_entries(ssp: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
-    let file = std::fs::File::open(ssp).map_err(|e| format!("{}: {e}", ssp.display()))?;
-    let mut zip = zip::ZipArchive::new(file)
-        .map_err(|e| format!("{}: not a zip archive: {e}", ssp.display()))?;
-    let mut out = Vec::new();
-    for i in 0..zip.len() {
-        let mut f = zip.by_index(i).map_err(|e| e.to_string())?;
-        if f.is_dir() {
-            continue;
-        }
-        let mut bytes = Vec::new();
-        f.read_to_end(&mut bytes).map_err(|e| e.to_string())?;
-        out.push((f.name().to_string(), bytes));
-    }
-    Ok(out)
-}
-
 /// Writes `out` from `ssp` with the replacements; returns what was done.
 pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<SwapReport, String> {
-    let mut entries = read_entries(ssp)?;
+    let mut entries = crate::ssp::read_entries(ssp)?;
     let text = |name: &str, entries: &[(String, Vec<u8>)]| -> Result<String, String> {
         let (_, b) = entries
             .iter()
