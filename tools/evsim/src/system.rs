@@ -307,6 +307,46 @@ fn slot(list: &mut Vec<u32>, vr: u32) -> usize {
     })
 }
 
+/// Whether a connection's ends fit (an output into an input of the same type, Real or
+/// Boolean, a transformation only on Real): true for a Boolean connection.
+/// `from` and `to` are the qualified names (`instance.variable`) of the ends.
+fn check_connection(
+    what: &str,
+    (from, source): (&str, &crate::md::ScalarVariable),
+    (to, target): (&str, &crate::md::ScalarVariable),
+    transform: &Conversion,
+) -> Result<bool, String> {
+    if source.causality != "output" {
+        return Err(format!(
+            "{what}: {from} is not an output (causality {})",
+            source.causality
+        ));
+    }
+    if target.causality != "input" {
+        return Err(format!(
+            "{what}: {to} is not an input (causality {})",
+            target.causality
+        ));
+    }
+    if source.kind != target.kind {
+        return Err(format!(
+            "{what}: type {:?} does not match {:?}",
+            source.kind, target.kind
+        ));
+    }
+    let boolean = match source.kind {
+        Kind::Real => false,
+        Kind::Boolean => true,
+        k => return Err(format!("{what}: {k:?} connections are not supported")),
+    };
+    if boolean && !transform.is_identity() {
+        return Err(format!(
+            "{what}: a LinearTransformation on a Boolean connection"
+        ));
+    }
+    Ok(boolean)
+}
+
 /// The SSD's connections, checked against the model descriptions and resolved to buffer
 /// slots (which this allocates in the components' exchange lists).
 fn resolve_links(components: &mut [Component], ssd: &SystemStructure) -> Result<Vec<Link>, String> {
@@ -326,34 +366,12 @@ fn resolve_links(components: &mut [Component], ssd: &SystemStructure) -> Result<
         };
         let source = variable(&components[fi], from, out)?;
         let target = variable(&components[ti], to, inp)?;
-        if source.causality != "output" {
-            return Err(format!(
-                "{what}: {from}.{out} is not an output (causality {})",
-                source.causality
-            ));
-        }
-        if target.causality != "input" {
-            return Err(format!(
-                "{what}: {to}.{inp} is not an input (causality {})",
-                target.causality
-            ));
-        }
-        if source.kind != target.kind {
-            return Err(format!(
-                "{what}: type {:?} does not match {:?}",
-                source.kind, target.kind
-            ));
-        }
-        let boolean = match source.kind {
-            Kind::Real => false,
-            Kind::Boolean => true,
-            k => return Err(format!("{what}: {k:?} connections are not supported")),
-        };
-        if boolean && !transform.is_identity() {
-            return Err(format!(
-                "{what}: a LinearTransformation on a Boolean connection"
-            ));
-        }
+        let boolean = check_connection(
+            &what,
+            (&format!("{from}.{out}"), &source),
+            (&format!("{to}.{inp}"), &target),
+            &transform,
+        )?;
         let (from_slot, to_slot) = if boolean {
             (
                 slot(&mut components[fi].bool_out, source.value_reference),
