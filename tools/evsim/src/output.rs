@@ -74,6 +74,8 @@ impl Serialize for GroupsMeta {
             key: &'static str,
             label: &'static str,
             kind: crate::study::GroupKind,
+            /// Whether the group is part of the balance (the energy left in the pack is not).
+            in_balance: bool,
         }
         let groups = DEFINITION.energy_groups;
         let mut seq = serializer.serialize_seq(Some(groups.len()))?;
@@ -82,6 +84,7 @@ impl Serialize for GroupsMeta {
                 key: g.key,
                 label: g.label,
                 kind: g.kind,
+                in_balance: g.in_balance,
             })?;
         }
         seq.end()
@@ -255,6 +258,7 @@ mod tests {
         assert_eq!(v["energy_kwh"]["motor"], 1.0);
         assert_eq!(v["energy_groups"][6]["label"], "HV cable");
         assert_eq!(v["energy_groups"][9]["kind"], "other");
+        assert_eq!(v["energy_groups"][9]["in_balance"], false);
         assert_eq!(v["verdict"], "warnings");
     }
 
