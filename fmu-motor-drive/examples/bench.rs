@@ -9,7 +9,8 @@
 //! and braking, v_dc 150..176 V). A replay file holds one `T_ref w_rotor v_dc` line per
 //! communication step. Prints us per communication step (median of 7 runs).
 
-use fmu_motor_drive::physics::{Inputs, Params, State, StepCache, StepOutcome};
+use fmu_motor_drive::params::{Inputs, Params, State};
+use fmu_motor_drive::physics::{StepCache, StepOutcome};
 use std::time::Instant;
 
 fn synthetic(n: usize) -> Vec<Inputs> {

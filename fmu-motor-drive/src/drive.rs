@@ -17,9 +17,8 @@
 //!   solution keeps v* on the limit, z' = e - (e.u) u + (kp/ki)(u.i') u. Without this mode
 //!   the switch would chatter (Zeno) at microsecond intervals.
 
-use crate::expm::M5;
-use crate::physics::{Inputs, Params, VoltageLimit};
-use crate::radau::{N_POWERS, V4};
+use crate::params::{Inputs, Params, VoltageLimit};
+use crate::types::{M5, N_POWERS, V4};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Mode {
@@ -448,7 +447,7 @@ impl Drive {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::expm::V5;
+    use crate::types::V5;
 
     /// The explicit matrices of the linear modes are the generic right-hand side, and
     /// their quadratic form is v.i with the mode's voltage.

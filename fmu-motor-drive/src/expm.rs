@@ -14,10 +14,7 @@
 //! transient and the slow dynamics alike, so it is where mode-switch guards are sampled
 //! and where the non-quadratic power |i| is integrated (Boole's rule per interval).
 
-use nalgebra::{SMatrix, SVector};
-
-pub(crate) type M5 = SMatrix<f64, 5, 5>;
-pub(crate) type V5 = SVector<f64, 5>;
+use crate::types::{M5, V5};
 
 /// Doublings allowed; 2^60 t0 covers |A| T up to 5e17, far beyond any valid drive.
 pub(crate) const MAX_LEVELS: usize = 60;

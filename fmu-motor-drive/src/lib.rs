@@ -3,6 +3,7 @@
 //! interface.md. The physics is in [`physics`]; this file is the variable table and the
 //! mapping onto the FMI runtime.
 
+pub mod params;
 pub mod physics;
 
 mod drive;
@@ -12,9 +13,11 @@ mod radau;
 mod shared_step;
 #[cfg(test)]
 mod tests;
+mod types;
 
 use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
-use physics::{Inputs, Outputs, Params, State, StepCache, VoltageLimit};
+use params::{Inputs, Outputs, Params, State, VoltageLimit};
+use physics::StepCache;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -43,7 +43,7 @@
 use nalgebra::Complex;
 
 use crate::drive::{Drive, Mode};
-use crate::radau::V4;
+use crate::types::V4;
 
 pub(crate) type C = Complex<f64>;
 
@@ -1319,8 +1319,9 @@ pub(crate) fn mode_guards(d: &Drive, mode: Mode) -> ([([f64; 4], f64); 2], usize
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::expm::{expm, Segment, M5, V5};
-    use crate::physics::{Inputs, Params};
+    use crate::expm::{expm, Segment};
+    use crate::params::{Inputs, Params};
+    use crate::types::{M5, V5};
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed

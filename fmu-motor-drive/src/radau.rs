@@ -5,12 +5,11 @@
 
 use nalgebra::{SMatrix, SVector};
 
-pub(crate) type V4 = SVector<f64, 4>;
+use crate::types::{N_POWERS, V4};
+
 type M4 = SMatrix<f64, 4, 4>;
 type M12 = SMatrix<f64, 12, 12>;
 type V12 = SVector<f64, 12>;
-
-pub(crate) const N_POWERS: usize = 4;
 
 const S6: f64 = 2.449_489_742_783_178;
 pub(crate) const C: [f64; 3] = [(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0];

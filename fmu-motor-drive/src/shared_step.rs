@@ -9,7 +9,7 @@
 //! compile error rather than a silent false hit. Per thread, because FMI lets an importer
 //! step different instances on different threads (`evsim sweep` does).
 
-use crate::physics::{Inputs, Params, State};
+use crate::params::{Inputs, Params, State};
 use std::cell::RefCell;
 
 const PARAM_WORDS: usize = 20;

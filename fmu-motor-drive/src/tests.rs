@@ -2,6 +2,7 @@
 //! independently solved equilibria, and conservation of energy.
 
 use crate::drive::Mode;
+use crate::params::*;
 use crate::physics::test_stats;
 use crate::physics::*;
 

@@ -1,0 +1,303 @@
+//! The drive's data, at the bottom of the crate: parameters, inputs, state and outputs
+//! (SI units, interface names in backticks), with the relations among parameters that the
+//! variable table cannot declare (`Params::validate`).
+
+use serde::{Deserialize, Serialize};
+
+/// `voltage_limit`: how the PI voltage demand is limited by the DC bus.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum VoltageLimit {
+    /// `seed`: only v_q is clamped to |v_q| <= v_dc; v_d is unlimited (the original).
+    #[default]
+    Seed,
+    /// `svpwm`: the dq vector is scaled to |v| <= v_dc / sqrt(3).
+    Svpwm,
+}
+
+/// All parameters (SI units). Interface names in backticks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// `pole_pairs`: N (1).
+    pub pole_pairs: i32,
+    /// `psi_f`: magnet flux linkage (Wb).
+    pub psi_f: f64,
+    /// `L`: d- and q-axis inductance (H).
+    pub inductance: f64,
+    /// `R_s`: stator phase resistance (ohm).
+    pub r_s: f64,
+    /// `B_m`: viscous friction (N m s/rad).
+    pub b_m: f64,
+    /// `kp`: current PI proportional gain (V/A).
+    pub kp: f64,
+    /// `ki`: current PI integral gain (V/(A s)).
+    pub ki: f64,
+    /// `R_on`: on-state resistance of a conducting switch (ohm).
+    pub r_on: f64,
+    /// `P_sw`: switching loss while the inverter modulates (W).
+    pub p_sw: f64,
+    /// `sw.V_rated`: datasheet voltage of P_sw (V); 0 together with `sw.I_rated` = constant loss.
+    pub sw_v_rated: f64,
+    /// `sw.I_rated`: datasheet current amplitude of P_sw (A).
+    pub sw_i_rated: f64,
+    /// `sw.I_threshold`: with T_ref = 0 the inverter modulates only while the current
+    /// amplitude exceeds this (A).
+    pub sw_i_threshold: f64,
+    /// `cable.length`: motor cable length per phase (m).
+    pub cable_length: f64,
+    /// `cable.area`: motor cable cross-section (m^2).
+    pub cable_area: f64,
+    /// `cable.resistivity`: cable conductor resistivity (ohm m).
+    pub cable_resistivity: f64,
+    /// `T_max`: torque limit applied to T_ref (N m).
+    pub t_max: f64,
+    /// `voltage_limit`: `seed` or `svpwm`.
+    pub voltage_limit: VoltageLimit,
+    /// `anti_windup`: conditional integration of the PI while limited.
+    pub anti_windup: bool,
+    /// `sw.loss_in_regen`: P_sw is a loss also while regenerating (true); false restores
+    /// the original's sign, which subtracted it while T_ref < 0 (model.md's known defect).
+    pub sw_loss_in_regen: bool,
+    /// `solver.max_step`: longest internal step the runtime may request (s).
+    pub max_step: f64,
+}
+
+impl Default for Params {
+    /// The Mamba drive of model.md.
+    fn default() -> Self {
+        Params {
+            pole_pairs: 12,
+            psi_f: 0.11367,
+            inductance: 87.5e-6,
+            r_s: 0.0544,
+            b_m: 0.005,
+            kp: 80.0,
+            ki: 1000.0,
+            r_on: 9.7e-3,
+            p_sw: 40.0,
+            sw_v_rated: 0.0,
+            sw_i_rated: 0.0,
+            sw_i_threshold: 0.1,
+            cable_length: 0.8,
+            cable_area: 16e-6,
+            cable_resistivity: 1.68e-8,
+            t_max: 400.0,
+            voltage_limit: VoltageLimit::Seed,
+            anti_windup: true,
+            sw_loss_in_regen: true,
+            // Accuracy does not depend on the step: the integration is exact and every mode
+            // switch inside a step is located (see `modal`), so one internal step per
+            // communication step; the general propagator subdivides on its own.
+            max_step: 1.0,
+        }
+    }
+}
+
+/// Inputs, held constant over a step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    /// `T_ref`: torque request (N m).
+    pub t_ref: f64,
+    /// `w_rotor`: rotor speed (rad/s).
+    pub w_rotor: f64,
+    /// `v_dc`: DC bus voltage (V); at or below 0 the inverter is disabled (see
+    /// [`Params::disabled_step`]).
+    pub v_dc: f64,
+}
+
+/// Everything that evolves. Energies are cumulative (J).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub time: f64,
+    /// `i_d`, `i_q`: dq currents (A, amplitude-invariant).
+    pub i_d: f64,
+    pub i_q: f64,
+    /// PI integrator states, integral of (i* - i) (A s).
+    pub z_d: f64,
+    pub z_q: f64,
+    /// `E_dc`: DC energy drawn from the bus.
+    pub e_dc: f64,
+    /// `E_shaft`: mechanical energy delivered at the shaft.
+    pub e_shaft: f64,
+    /// `E_loss_copper`: 1.5 R_s |i|^2.
+    pub e_loss_copper: f64,
+    /// `E_loss_friction`: B_m w^2.
+    pub e_loss_friction: f64,
+    /// `E_loss_conduction`: 1.5 R_on |i|^2.
+    pub e_loss_conduction: f64,
+    /// `E_loss_switching`.
+    pub e_loss_switching: f64,
+    /// `E_loss_cable`: 1.5 R_cable_phase |i|^2.
+    pub e_loss_cable: f64,
+}
+
+impl Outputs {
+    /// The first output that is NaN or infinite, by its interface name.
+    pub fn first_non_finite(&self) -> Option<(&'static str, f64)> {
+        // Once per output update, so branch-free first: 0 * (the sum) is 0 when every output
+        // is finite and the sum did not overflow; anything else takes the search below.
+        let zero = 0.0
+            * (self.t_shaft
+                + self.t_em
+                + self.i_dc
+                + self.p_dc
+                + self.p_ac
+                + self.p_sw
+                + self.i_d
+                + self.i_q
+                + self.v_d
+                + self.v_q
+                + self.e_magnetic);
+        if zero == 0.0 {
+            return None;
+        }
+        [
+            ("T_shaft", self.t_shaft),
+            ("T_em", self.t_em),
+            ("i_dc", self.i_dc),
+            ("P_dc", self.p_dc),
+            ("P_ac", self.p_ac),
+            ("P_loss_switching", self.p_sw),
+            ("i_d", self.i_d),
+            ("i_q", self.i_q),
+            ("v_d", self.v_d),
+            ("v_q", self.v_q),
+            ("E_magnetic", self.e_magnetic),
+        ]
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+    }
+}
+
+impl State {
+    /// Energy stored in the stator inductances, 0.75 L |i|^2 (J).
+    pub fn magnetic_energy(&self, params: &Params) -> f64 {
+        0.75 * params.inductance * (self.i_d * self.i_d + self.i_q * self.i_q)
+    }
+}
+
+/// Output values at a state (instantaneous quantities use the applied, limited voltage).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    /// `T_shaft` = T_em - B_m w (N m).
+    pub t_shaft: f64,
+    pub t_em: f64,
+    /// `i_dc` = P_dc / v_dc (A); 0 when v_dc <= 0.
+    pub i_dc: f64,
+    /// `P_dc` = P_ac + P_cond + P_sw (W).
+    pub p_dc: f64,
+    pub p_ac: f64,
+    pub p_cond: f64,
+    pub p_sw: f64,
+    pub i_d: f64,
+    pub i_q: f64,
+    pub v_d: f64,
+    pub v_q: f64,
+    pub e_dc: f64,
+    pub e_shaft: f64,
+    pub e_loss_copper: f64,
+    pub e_loss_friction: f64,
+    pub e_loss_conduction: f64,
+    pub e_loss_switching: f64,
+    pub e_loss_cable: f64,
+    pub e_magnetic: f64,
+}
+
+fn check(name: &str, value: f64, ok: bool, rule: &str) -> Result<(), String> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(format!("{name} = {value} is out of range: must be {rule}"))
+    }
+}
+
+impl Params {
+    /// R_cable_phase = rho L / A (ohm).
+    pub fn cable_resistance_phase(&self) -> f64 {
+        self.cable_resistivity * self.cable_length / self.cable_area
+    }
+
+    /// Total phase resistance R = R_s + R_cable_phase (ohm).
+    pub fn phase_resistance(&self) -> f64 {
+        self.r_s + self.cable_resistance_phase()
+    }
+
+    /// Torque per q current, 1.5 N psi_f (N m/A).
+    pub fn torque_constant(&self) -> f64 {
+        1.5 * f64::from(self.pole_pairs) * self.psi_f
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if self.pole_pairs < 1 {
+            return Err(format!(
+                "pole_pairs = {} is out of range: must be >= 1",
+                self.pole_pairs
+            ));
+        }
+        let p = self;
+        check("psi_f", p.psi_f, p.psi_f > 0.0, "> 0 Wb")?;
+        check("L", p.inductance, p.inductance > 0.0, "> 0 H")?;
+        check("R_s", p.r_s, p.r_s > 0.0, "> 0 ohm")?;
+        check("B_m", p.b_m, p.b_m >= 0.0, ">= 0 N.m.s/rad")?;
+        check("kp", p.kp, p.kp >= 0.0, ">= 0 V/A")?;
+        check("ki", p.ki, p.ki >= 0.0, ">= 0 V/(A.s)")?;
+        check("R_on", p.r_on, p.r_on >= 0.0, ">= 0 ohm")?;
+        check("P_sw", p.p_sw, p.p_sw >= 0.0, ">= 0 W")?;
+        check("sw.V_rated", p.sw_v_rated, p.sw_v_rated >= 0.0, ">= 0 V")?;
+        check("sw.I_rated", p.sw_i_rated, p.sw_i_rated >= 0.0, ">= 0 A")?;
+        check(
+            "sw.I_threshold",
+            p.sw_i_threshold,
+            p.sw_i_threshold >= 0.0,
+            ">= 0 A",
+        )?;
+        check(
+            "cable.length",
+            p.cable_length,
+            p.cable_length >= 0.0,
+            ">= 0 m",
+        )?;
+        check("cable.area", p.cable_area, p.cable_area > 0.0, "> 0 m2")?;
+        check(
+            "cable.resistivity",
+            p.cable_resistivity,
+            p.cable_resistivity >= 0.0,
+            ">= 0 ohm.m",
+        )?;
+        check("T_max", p.t_max, p.t_max >= 0.0, ">= 0 N.m")?;
+        check("solver.max_step", p.max_step, p.max_step > 0.0, "> 0 s")?;
+        // P_sw (v_dc / V_rated)(|i| / I_rated) overflowed for ratings just above 0.
+        for (name, rating, unit) in [
+            ("sw.V_rated", p.sw_v_rated, "V"),
+            ("sw.I_rated", p.sw_i_rated, "A"),
+        ] {
+            if rating > 0.0 && rating < 1.0 {
+                return Err(format!(
+                    "{name} = {rating} is out of range: must be 0 (constant P_sw) or >= 1 {unit}"
+                ));
+            }
+        }
+        if (p.sw_v_rated > 0.0) != (p.sw_i_rated > 0.0) {
+            return Err(format!(
+                "sw.V_rated = {} and sw.I_rated = {} are inconsistent: both must be 0 \
+                 (constant switching loss) or both > 0 (scaled loss)",
+                p.sw_v_rated, p.sw_i_rated
+            ));
+        }
+        if !p.phase_resistance().is_finite() {
+            return Err(format!(
+                "cable.resistivity * cable.length / cable.area = {} is out of range: must be finite",
+                p.cable_resistance_phase()
+            ));
+        }
+        // The exact propagator needs |A| solver.max_step below ~1e17 (60 doublings).
+        let stiffness = (p.kp + p.phase_resistance() + p.ki) / p.inductance * p.max_step;
+        if !(stiffness.is_finite() && stiffness < 1e15) {
+            return Err(format!(
+                "L = {} is out of range for kp = {}, ki = {} and solver.max_step = {}: \
+                 (kp + R + ki) / L * max_step must be < 1e15",
+                p.inductance, p.kp, p.ki, p.max_step
+            ));
+        }
+        Ok(())
+    }
+}
