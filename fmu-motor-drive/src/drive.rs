@@ -36,6 +36,15 @@ pub(crate) enum Mode {
 /// Number of linear modes (cache slots): Inside, 4 Seed Outside, 2 Seed Sliding.
 pub(crate) const N_LINEAR_MODES: usize = 7;
 
+/// What ended a segment early.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Event {
+    /// A guard of the voltage-limit mode failed: classify again.
+    ModeSwitch,
+    /// The idle inverter's current crossed the threshold: toggle `modulating`.
+    Modulation,
+}
+
 #[derive(Clone, Debug)]
 pub(crate) struct Drive {
     pub l: f64,

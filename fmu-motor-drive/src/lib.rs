@@ -2,17 +2,32 @@
 //! the non-salient PMSM of model.md section 2, behind the MotorDrive interface of
 //! interface.md. The physics is in [`physics`]; this file is the variable table and the
 //! mapping onto the FMI runtime.
+//!
+//! Modules, each using only those above it (data at the top of the list, the FMU at the end):
+//! - `params` (Params, Inputs, State, Outputs, VoltageLimit), `types` (V4, V5, M5, N_POWERS):
+//!   the data;
+//! - `drive`: the equations for one set of parameters and held inputs (modes, guards, linear
+//!   forms); `energy`: the energy a segment adds to each account;
+//! - the propagators: `expm` (matrix exponential and exact integrals), `radau` (Radau IIA),
+//!   `modal/` (closed forms and the certified switch search), `general` (the general
+//!   propagator's segments, on `expm` and `radau`);
+//! - `physics`: one step, orchestrated (closed form first, the general propagator for the rest)
+//!   and the outputs; `shared_step`: identical drives share a step's result;
+//! - this file: the variable table and the `Model` impl.
+//!
+//! Unit tests sit in a `tests` child of the module they test: inline when short, a
+//! `tests.rs` in the module's folder when long (`physics/tests.rs`, `modal/tests.rs`).
 
 pub mod params;
 pub mod physics;
 
 mod drive;
+mod energy;
 mod expm;
+mod general;
 mod modal;
 mod radau;
 mod shared_step;
-#[cfg(test)]
-mod tests;
 mod types;
 
 use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
@@ -343,7 +358,7 @@ impl Model for MotorDrive {
 fmi_export::export_fmu!(MotorDrive);
 
 #[cfg(test)]
-mod fmu_tests {
+mod tests {
     use super::*;
 
     struct NoLog;
@@ -445,13 +460,10 @@ mod fmu_tests {
             }
         }
     }
-}
 
-#[cfg(test)]
-mod model_description_test {
     #[test]
     fn committed_docs_tables_are_current() {
-        fmi_export::check_committed_docs::<super::MotorDrive>(concat!(
+        fmi_export::check_committed_docs::<MotorDrive>(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../docs/motor-drive.md"
         ))
@@ -460,7 +472,7 @@ mod model_description_test {
 
     #[test]
     fn committed_model_description_is_current() {
-        fmi_export::check_committed_model_description::<super::MotorDrive>(concat!(
+        fmi_export::check_committed_model_description::<MotorDrive>(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/.."
         ))

@@ -1,10 +1,9 @@
 //! Tests against independent truth: closed forms of the dq model and the PI loop,
 //! independently solved equilibria, and conservation of energy.
 
+use super::*;
 use crate::drive::Mode;
 use crate::params::*;
-use crate::physics::test_stats;
-use crate::physics::*;
 
 fn mamba() -> Params {
     Params::default()
