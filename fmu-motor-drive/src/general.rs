@@ -181,14 +181,148 @@ where
     Ok(b)
 }
 
-/// Typical magnitudes of the state for the nonlinear solver.
-fn typical(d: &Drive, duration: f64) -> V4 {
-    let z_scale = if d.ki > 0.0 {
-        d.v_lim.max(1.0) / d.ki
-    } else {
-        d.i_scale * duration
-    };
-    V4::new(d.i_scale, d.i_scale, z_scale, z_scale)
+/// A saturated Svpwm mode as Radau IIA integrates it: the right-hand side and powers of
+/// one mode, and the scales its error control measures against.
+struct Saturated<'a> {
+    d: &'a Drive,
+    mode: Mode,
+    /// Typical magnitudes of the state (Jacobian increments, Newton's stopping rule).
+    typ: V4,
+    /// Scales of the power integrals per second: |i|^2, v.i, i_q, |i|.
+    q_rate: [f64; N_POWERS],
+}
+
+/// Three Radau steps from one start: the whole step and its two halves.
+struct Doubled {
+    full: radau::RadauStep,
+    first: radau::RadauStep,
+    second: radau::RadauStep,
+}
+
+impl<'a> Saturated<'a> {
+    fn new(d: &'a Drive, mode: Mode, duration: f64) -> Self {
+        let z_scale = if d.ki > 0.0 {
+            d.v_lim.max(1.0) / d.ki
+        } else {
+            d.i_scale * duration
+        };
+        Saturated {
+            d,
+            mode,
+            typ: V4::new(d.i_scale, d.i_scale, z_scale, z_scale),
+            q_rate: [
+                d.i_scale * d.i_scale,
+                d.i_scale * d.v_lim.max(1.0),
+                d.i_scale,
+                d.i_scale,
+            ],
+        }
+    }
+
+    fn step(&self, x0: &V4, h: f64) -> Option<radau::RadauStep> {
+        let f = |y: &V4| self.d.rhs(self.mode, y);
+        let p = |y: &V4| self.d.powers(self.mode, y);
+        radau::step(&f, &p, x0, h, &self.typ)
+    }
+
+    /// First step from the local rate of change (small in a transient, large at rest).
+    fn initial_step(&self, x: &V4, duration: f64) -> f64 {
+        let f0 = self.d.rhs(self.mode, x);
+        let mut rate: f64 = 0.0;
+        for k in 0..4 {
+            rate = rate.max(f0[k].abs() / self.typ[k]);
+        }
+        if rate > 0.0 {
+            (0.01 / rate).min(duration)
+        } else {
+            duration
+        }
+    }
+
+    /// The step and its halves, None if Newton fails in any of them.
+    fn doubled(&self, x0: &V4, h: f64) -> Option<Doubled> {
+        let full = self.step(x0, h);
+        let first = self.step(x0, 0.5 * h);
+        let second = first.as_ref().and_then(|s| self.step(&s.y, 0.5 * h));
+        match (full, first, second) {
+            (Some(full), Some(first), Some(second)) => Some(Doubled {
+                full,
+                first,
+                second,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Step-doubling estimate of the halves' error relative to RADAU_RTOL (accept at <= 1);
+    /// divisor 2^3 - 1 assumes only the stage order 3 (Radau IIA's order under stiffness),
+    /// i.e. it is conservative.
+    fn error(&self, x0: &V4, h: f64, s: &Doubled) -> f64 {
+        let mut err: f64 = 0.0;
+        for k in 0..4 {
+            let sc = RADAU_RTOL * (x0[k].abs().max(s.second.y[k].abs()) + self.typ[k]);
+            err = err.max((s.second.y[k] - s.full.y[k]).abs() / sc);
+        }
+        for (j, rate) in self.q_rate.iter().enumerate() {
+            let halves = s.first.quad[j] + s.second.quad[j];
+            let sc = RADAU_RTOL * (halves.abs() + rate * h);
+            err = err.max((halves - s.full.quad[j]).abs() / sc);
+        }
+        err / 7.0
+    }
+
+    /// One step to `tau` where a mode switch is being located (Newton must converge).
+    fn single(&self, x0: &V4, tau: f64) -> Result<radau::RadauStep, String> {
+        self.step(x0, tau).ok_or_else(|| {
+            "motor drive: Newton iteration fails while locating a mode switch".to_string()
+        })
+    }
+
+    /// The first guard failure inside an accepted step of length h from x0, if any, as
+    /// (time from x0, locator offset): the stages of both halves that violate a guard are
+    /// the candidates, checked in order by single steps, and the first bracket is refined
+    /// by Brent's method.
+    fn locate_switch(
+        &self,
+        guards: &Guards,
+        x0: &V4,
+        h: f64,
+        s: &Doubled,
+    ) -> Result<Option<(f64, f64)>, String> {
+        let mut candidates = [0.0; 6];
+        let mut n_cand = 0;
+        for (half, start) in [(&s.first, 0.0), (&s.second, 0.5 * h)] {
+            for (j, stage) in half.stages.iter().enumerate() {
+                if guards.violated(stage) {
+                    if let Some(c) = candidates.get_mut(n_cand) {
+                        *c = start + radau::C[j] * 0.5 * h;
+                        n_cand += 1;
+                    }
+                }
+            }
+        }
+        if n_cand == 0 {
+            return Ok(None);
+        }
+        let mut t_a = 0.0;
+        let mut y_a = *x0;
+        for &tc in candidates.iter().take(n_cand).chain(std::iter::once(&h)) {
+            if tc <= t_a {
+                continue;
+            }
+            let y_c = self.single(x0, tc)?.y;
+            if guards.violated(&y_c) {
+                let offset = guards.offset(&y_a);
+                let f_a = guards.locator(&y_a, offset).max(0.0);
+                let f_c = guards.locator(&y_c, offset);
+                let locator = |s: f64| Ok(guards.locator(&self.single(x0, s)?.y, offset));
+                return Ok(Some((brent(locator, t_a, tc, f_a, f_c)?, offset)));
+            }
+            t_a = tc;
+            y_a = y_c;
+        }
+        Ok(None)
+    }
 }
 
 /// Integrate a nonlinear (saturated Svpwm) mode over at most `duration`, stopping at the
@@ -200,28 +334,10 @@ pub(crate) fn radau_segment(
     duration: f64,
 ) -> Result<(f64, Option<Event>), String> {
     let (d, mode, modulating) = (guards.d, guards.mode, guards.modulating);
-    let typ = typical(d, duration);
-    let f = |y: &V4| d.rhs(mode, y);
-    let p = |y: &V4| d.powers(mode, y);
-    // Scales of the power integrals per second: |i|^2, v.i, i_q, |i|.
-    let q_rate = [
-        d.i_scale * d.i_scale,
-        d.i_scale * d.v_lim.max(1.0),
-        d.i_scale,
-        d.i_scale,
-    ];
+    let sys = Saturated::new(d, mode, duration);
+    let sliding = matches!(mode, Mode::Sliding { .. });
     let mut t = 0.0;
-    // Initial step from the local rate of change (small in a transient, large at rest).
-    let f0 = f(x);
-    let mut rate: f64 = 0.0;
-    for k in 0..4 {
-        rate = rate.max(f0[k].abs() / typ[k]);
-    }
-    let mut h = if rate > 0.0 {
-        (0.01 / rate).min(duration)
-    } else {
-        duration
-    };
+    let mut h = sys.initial_step(x, duration);
     let h_min = duration * 1e-14;
     for _ in 0..MAX_RADAU_STEPS {
         let x0 = *x;
@@ -229,36 +345,16 @@ pub(crate) fn radau_segment(
         if last {
             h = duration - t;
         }
-        let full = radau::step(&f, &p, &x0, h, &typ);
-        let first = radau::step(&f, &p, &x0, 0.5 * h, &typ);
-        let second = first
-            .as_ref()
-            .and_then(|s| radau::step(&f, &p, &s.y, 0.5 * h, &typ));
-        let (full, first, second) = match (full, first, second) {
-            (Some(a), Some(b), Some(c)) => (a, b, c),
-            _ => {
-                h *= 0.25;
-                if h < h_min {
-                    return Err(format!(
-                        "motor drive: Newton iteration fails in the saturated mode at h = {h} s"
-                    ));
-                }
-                continue;
+        let Some(s) = sys.doubled(&x0, h) else {
+            h *= 0.25;
+            if h < h_min {
+                return Err(format!(
+                    "motor drive: Newton iteration fails in the saturated mode at h = {h} s"
+                ));
             }
+            continue;
         };
-        // Step-doubling estimate of the halves' error; divisor 2^3 - 1 assumes only the
-        // stage order 3 (Radau IIA's order under stiffness), i.e. it is conservative.
-        let mut err: f64 = 0.0;
-        for k in 0..4 {
-            let sc = RADAU_RTOL * (x0[k].abs().max(second.y[k].abs()) + typ[k]);
-            err = err.max((second.y[k] - full.y[k]).abs() / sc);
-        }
-        for (j, rate) in q_rate.iter().enumerate() {
-            let halves = first.quad[j] + second.quad[j];
-            let sc = RADAU_RTOL * (halves.abs() + rate * h);
-            err = err.max((halves - full.quad[j]).abs() / sc);
-        }
-        err /= 7.0;
+        let err = sys.error(&x0, h, &s);
         if !err.is_finite() || err > 1.0 {
             let factor = if err.is_finite() {
                 (0.9 * err.powf(-0.25)).max(0.1)
@@ -273,61 +369,22 @@ pub(crate) fn radau_segment(
             }
             continue;
         }
-        // Guard check on the stage values and ends of both halves.
-        let mut candidates = [0.0; 6];
-        let mut n_cand = 0;
-        for (half, start) in [(&first, 0.0), (&second, 0.5 * h)] {
-            for (j, stage) in half.stages.iter().enumerate() {
-                if guards.violated(stage) {
-                    if let Some(c) = candidates.get_mut(n_cand) {
-                        *c = start + radau::C[j] * 0.5 * h;
-                        n_cand += 1;
-                    }
-                }
+        if let Some((tau, offset)) = sys.locate_switch(guards, &x0, h, &s)? {
+            let to_switch = sys.single(&x0, tau)?;
+            acc.add(d, modulating, tau, to_switch.quad);
+            *x = to_switch.y;
+            if sliding {
+                d.project_sliding(x);
             }
-        }
-        if n_cand > 0 {
-            let single = |tau: f64| -> Result<radau::RadauStep, String> {
-                radau::step(&f, &p, &x0, tau, &typ).ok_or_else(|| {
-                    "motor drive: Newton iteration fails while locating a mode switch".to_string()
-                })
-            };
-            let mut t_a = 0.0;
-            let mut y_a = x0;
-            let mut located = None;
-            for &tc in candidates.iter().take(n_cand).chain(std::iter::once(&h)) {
-                if tc <= t_a {
-                    continue;
-                }
-                let y_c = single(tc)?.y;
-                if guards.violated(&y_c) {
-                    let offset = guards.offset(&y_a);
-                    let f_a = guards.locator(&y_a, offset).max(0.0);
-                    let f_c = guards.locator(&y_c, offset);
-                    let locator = |s: f64| Ok(guards.locator(&single(s)?.y, offset));
-                    located = Some((brent(locator, t_a, tc, f_a, f_c)?, offset));
-                    break;
-                }
-                t_a = tc;
-                y_a = y_c;
-            }
-            if let Some((tau, offset)) = located {
-                let s = single(tau)?;
-                acc.add(d, modulating, tau, s.quad);
-                *x = s.y;
-                if matches!(mode, Mode::Sliding { .. }) {
-                    d.project_sliding(x);
-                }
-                return Ok((t + tau, Some(guards.kind(x, offset))));
-            }
+            return Ok((t + tau, Some(guards.kind(x, offset))));
         }
         let mut quad = [0.0; N_POWERS];
         for (j, q) in quad.iter_mut().enumerate() {
-            *q = first.quad[j] + second.quad[j];
+            *q = s.first.quad[j] + s.second.quad[j];
         }
         acc.add(d, modulating, h, quad);
-        *x = second.y;
-        if matches!(mode, Mode::Sliding { .. }) {
+        *x = s.second.y;
+        if sliding {
             d.project_sliding(x);
         }
         if last {
