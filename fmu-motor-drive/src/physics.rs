@@ -35,7 +35,7 @@ use crate::drive::{Drive, Event, Mode, N_LINEAR_MODES};
 use crate::energy::Energies;
 use crate::expm::Segment;
 use crate::general::{apply_linear, radau_segment, scan_linear, Guards};
-use crate::modal::{self, CoreEig, Found, Guard, InsideEig, Scratch};
+use crate::modal::{self, CoreEig, Found, Guard, InsideEig, Scratch, Traj};
 use crate::params::{Inputs, Outputs, Params, State, VoltageLimit};
 use crate::types::{M5, V4};
 
@@ -271,67 +271,16 @@ impl Params {
         loop {
             let remaining = dt - t;
             let mode = d.classify(x);
-            let traj = match mode {
-                Mode::Inside => match &cache.inside {
-                    Some(e) => e.traj(&d, x),
-                    None => return Ok(t),
-                },
-                _ => {
-                    let core = cache.core.get_or_insert_with(|| CoreEig::new(&d));
-                    match core {
-                        Some(e) => e.traj(&d, mode, x),
-                        None => return Ok(t),
-                    }
-                }
+            let Some(traj) = cache.modal_traj(&d, mode, x) else {
+                return Ok(t);
             };
-            let (lin, n_lin) = modal::mode_guards(&d, mode);
-            let guards = &mut cache.scratch.guards;
-            guards.clear();
-            for (f, f0) in lin.iter().take(n_lin) {
-                guards.push(Guard::linear(&traj, *f, *f0));
-            }
-            // The idle inverter's threshold, located at |i| = I_threshold exactly, or at the
-            // tolerance while the segment starts within it (just after a toggle; see
-            // Guards::offset). In that case the segment also ends where the current leaves
-            // the band, so that the next crossing is exact again.
-            let mut threshold = None;
-            let mut band_exit = None;
-            if let Some(g) = d.threshold_guard(modulating, x) {
-                let thr = d.i_threshold;
-                let offset = if g <= d.eps_i { d.eps_i } else { 0.0 };
-                let out = thr + 2.0 * d.eps_i;
-                let inn = thr - 2.0 * d.eps_i;
-                if !modulating {
-                    threshold = Some(guards.len());
-                    guards.push(Guard::current_squared(&traj, -1.0, (thr + offset).powi(2)));
-                    if offset > 0.0 && inn > 0.0 {
-                        band_exit = Some(guards.len());
-                        guards.push(Guard::current_squared(&traj, 1.0, inn * inn));
-                    }
-                } else if thr - offset > 0.0 {
-                    threshold = Some(guards.len());
-                    guards.push(Guard::current_squared(&traj, 1.0, (thr - offset).powi(2)));
-                    if offset > 0.0 {
-                        band_exit = Some(guards.len());
-                        guards.push(Guard::current_squared(&traj, -1.0, out * out));
-                    }
-                }
-            }
+            let ends = segment_guards(&d, &traj, mode, modulating, x, &mut cache.scratch.guards);
             let p_end = modal::point(&traj.lam, traj.n, remaining);
             let found = modal::search(&traj.lam, traj.n, &p_end, &mut cache.scratch);
             let (tau, event) = match found {
                 Found::Undecided => return Ok(t),
                 Found::Clear => (remaining, None),
-                Found::Event(tau, i) => {
-                    let kind = if Some(i) == threshold {
-                        Some(Event::Modulation)
-                    } else if Some(i) == band_exit {
-                        None
-                    } else {
-                        Some(Event::ModeSwitch)
-                    };
-                    (tau.min(remaining), Some(kind))
-                }
+                Found::Event(tau, i) => (tau.min(remaining), Some(ends.event(i))),
             };
             #[cfg(test)]
             test_stats::record_segment(mode);
@@ -438,6 +387,74 @@ impl Params {
     }
 }
 
+/// The guards of a closed-form segment that end it without a mode switch (indices into
+/// the segment's guards).
+struct SegmentEnds {
+    /// The idle inverter's threshold: modulation toggles there.
+    threshold: Option<usize>,
+    /// The edge of the tolerance band around the threshold: the segment ends, no event.
+    band_exit: Option<usize>,
+}
+
+impl SegmentEnds {
+    /// What the failure of guard `i` is (None: the band exit, not an event).
+    fn event(&self, i: usize) -> Option<Event> {
+        if Some(i) == self.threshold {
+            Some(Event::Modulation)
+        } else if Some(i) == self.band_exit {
+            None
+        } else {
+            Some(Event::ModeSwitch)
+        }
+    }
+}
+
+/// Fill `guards` with the guards of a closed-form segment of `mode` from `x`: the mode's own,
+/// then the idle inverter's threshold, located at |i| = I_threshold exactly, or at the
+/// tolerance while the segment starts within it (just after a toggle; see Guards::offset).
+/// In that case the segment also ends where the current leaves the band, so that the next
+/// crossing is exact again.
+fn segment_guards(
+    d: &Drive,
+    traj: &Traj,
+    mode: Mode,
+    modulating: bool,
+    x: &V4,
+    guards: &mut Vec<Guard>,
+) -> SegmentEnds {
+    let (lin, n_lin) = modal::mode_guards(d, mode);
+    guards.clear();
+    for (f, f0) in lin.iter().take(n_lin) {
+        guards.push(Guard::linear(traj, *f, *f0));
+    }
+    let mut ends = SegmentEnds {
+        threshold: None,
+        band_exit: None,
+    };
+    if let Some(g) = d.threshold_guard(modulating, x) {
+        let thr = d.i_threshold;
+        let offset = if g <= d.eps_i { d.eps_i } else { 0.0 };
+        let out = thr + 2.0 * d.eps_i;
+        let inn = thr - 2.0 * d.eps_i;
+        if !modulating {
+            ends.threshold = Some(guards.len());
+            guards.push(Guard::current_squared(traj, -1.0, (thr + offset).powi(2)));
+            if offset > 0.0 && inn > 0.0 {
+                ends.band_exit = Some(guards.len());
+                guards.push(Guard::current_squared(traj, 1.0, inn * inn));
+            }
+        } else if thr - offset > 0.0 {
+            ends.threshold = Some(guards.len());
+            guards.push(Guard::current_squared(traj, 1.0, (thr - offset).powi(2)));
+            if offset > 0.0 {
+                ends.band_exit = Some(guards.len());
+                guards.push(Guard::current_squared(traj, -1.0, out * out));
+            }
+        }
+    }
+    ends
+}
+
 fn input_bits(inputs: &Inputs) -> [u64; 3] {
     [
         inputs.t_ref.to_bits(),
@@ -469,6 +486,20 @@ impl StepCache {
             self.modal_key = Some(key);
             self.inside = InsideEig::new(d);
             self.core = None;
+        }
+    }
+
+    /// The closed-form trajectory of `mode` from `x`; None where the eigen-structure is
+    /// unavailable (the general propagator takes over). The clamp core's is computed on
+    /// first use for these inputs.
+    fn modal_traj(&mut self, d: &Drive, mode: Mode, x: &V4) -> Option<Traj> {
+        match mode {
+            Mode::Inside => self.inside.as_ref().map(|e| e.traj(d, x)),
+            _ => self
+                .core
+                .get_or_insert_with(|| CoreEig::new(d))
+                .as_ref()
+                .map(|e| e.traj(d, mode, x)),
         }
     }
 

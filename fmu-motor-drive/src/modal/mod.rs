@@ -69,4 +69,4 @@ mod traj;
 pub(crate) use eig::{CoreEig, InsideEig};
 pub(crate) use guard::{mode_guards, Guard};
 pub(crate) use search::{search, Found, Scratch};
-pub(crate) use traj::point;
+pub(crate) use traj::{point, Traj};
