@@ -122,18 +122,26 @@ fn null_vector(v: [[C; 3]; 3]) -> [C; 3] {
     best
 }
 
-impl CoreEig {
-    pub fn new(d: &Drive) -> Option<CoreEig> {
-        let (l, w) = (d.l, d.w_e);
-        let alpha = (d.kp + d.r) / l;
-        let beta = d.r / l;
-        let gamma = d.ki / l;
-        let a2 = alpha + beta;
-        let a1 = alpha * beta + w * w + gamma;
-        let a0 = gamma * beta;
-        let p = |s: C| ((s + C::new(a2, 0.0)) * s + C::new(a1, 0.0)) * s + C::new(a0, 0.0);
-        let dp = |s: C| (s * 3.0 + C::new(2.0 * a2, 0.0)) * s + C::new(a1, 0.0);
-        // A real root in (-a2, 0): p(-a2) = a0 - a1 a2 < 0 < p(0) = a0 (Routh-Hurwitz).
+/// The clamp core's characteristic polynomial s^3 + a2 s^2 + a1 s + a0.
+struct Cubic {
+    a2: f64,
+    a1: f64,
+    a0: f64,
+}
+
+impl Cubic {
+    fn at(&self, s: C) -> C {
+        ((s + C::new(self.a2, 0.0)) * s + C::new(self.a1, 0.0)) * s + C::new(self.a0, 0.0)
+    }
+
+    fn slope(&self, s: C) -> C {
+        (s * 3.0 + C::new(2.0 * self.a2, 0.0)) * s + C::new(self.a1, 0.0)
+    }
+
+    /// The real root in (-a2, 0), where p(-a2) = a0 - a1 a2 < 0 < p(0) = a0 (Routh-Hurwitz),
+    /// by Newton's method kept inside the bracket by bisection; None if the bracket fails.
+    fn real_root(&self) -> Option<f64> {
+        let (a2, a1, a0) = (self.a2, self.a1, self.a0);
         let pr = |s: f64| ((s + a2) * s + a1) * s + a0;
         let (mut lo, mut hi) = (-a2, 0.0);
         if !(a0 > 0.0 && pr(lo) < 0.0 && a2.is_finite() && a1.is_finite()) {
@@ -162,28 +170,35 @@ impl CoreEig {
                 break;
             }
         }
-        let r1 = s;
-        // s^3 + a2 s^2 + a1 s + a0 = (s - r1)(s^2 + b1 s + b0).
-        let b1 = a2 + r1;
-        let b0 = -a0 / r1;
+        Some(s)
+    }
+
+    /// The roots from the real one by deflation, s^3 + a2 s^2 + a1 s + a0 =
+    /// (s - r1)(s^2 + b1 s + b0), with the number of half modes: three real roots, or r1 and
+    /// the root of the conjugate pair with positive imaginary part.
+    fn deflate(&self, r1: f64) -> ([C; 3], usize) {
+        let b1 = self.a2 + r1;
+        let b0 = -self.a0 / r1;
         let disc = b1 * b1 - 4.0 * b0;
-        let mut e = CoreEig::default();
         let mut roots = [C::new(r1, 0.0), C::default(), C::default()];
         if disc >= 0.0 {
             let q = -0.5 * (b1 + disc.sqrt().copysign(b1));
             roots[1] = C::new(q, 0.0);
             roots[2] = C::new(b0 / q, 0.0);
-            e.n = 3;
+            (roots, 3)
         } else {
-            // One half mode for the pair (the root with positive imaginary part).
             roots[1] = C::new(-0.5 * b1, 0.5 * (-disc).sqrt());
-            e.n = 2;
+            (roots, 2)
         }
-        // Polish on the cubic itself (deflation may have lost digits of the small roots).
-        for root in roots.iter_mut().take(e.n) {
+    }
+
+    /// Newton on the cubic itself (deflation may have lost digits of the small roots), at
+    /// most three steps per root, each kept only if it reduces |p|.
+    fn polish(&self, roots: &mut [C; 3], n: usize) {
+        for root in roots.iter_mut().take(n) {
             for _ in 0..3 {
-                let f = p(*root);
-                let df = dp(*root);
+                let f = self.at(*root);
+                let df = self.slope(*root);
                 if f.norm_sqr() == 0.0 || df.norm_sqr() == 0.0 {
                     break;
                 }
@@ -193,24 +208,68 @@ impl CoreEig {
                 } else {
                     next
                 };
-                if p(next).norm_sqr() < f.norm_sqr() {
+                if self.at(next).norm_sqr() < f.norm_sqr() {
                     *root = next;
                 } else {
                     break;
                 }
             }
         }
-        let scale = roots.iter().take(e.n).map(|z| cabs(*z)).fold(0.0, f64::max);
-        for k in 0..e.n {
-            if !(roots[k].re < 0.0 && roots[k].re.is_finite() && roots[k].im.is_finite()) {
-                return None;
-            }
-            for j in 0..k {
-                if cabs(roots[k] - roots[j]) <= 1e-6 * scale {
-                    return None;
-                }
+    }
+}
+
+/// Every root finite and stable, and no two closer than 1e-6 of the largest (the modal
+/// form needs distinct eigenvalues).
+fn stable_and_distinct(roots: &[C; 3], n: usize) -> bool {
+    let scale = roots.iter().take(n).map(|z| cabs(*z)).fold(0.0, f64::max);
+    for k in 0..n {
+        if !(roots[k].re < 0.0 && roots[k].re.is_finite() && roots[k].im.is_finite()) {
+            return false;
+        }
+        for j in 0..k {
+            if cabs(roots[k] - roots[j]) <= 1e-6 * scale {
+                return false;
             }
         }
+    }
+    true
+}
+
+impl CoreEig {
+    pub fn new(d: &Drive) -> Option<CoreEig> {
+        let (l, w) = (d.l, d.w_e);
+        let alpha = (d.kp + d.r) / l;
+        let beta = d.r / l;
+        let gamma = d.ki / l;
+        let cubic = Cubic {
+            a2: alpha + beta,
+            a1: alpha * beta + w * w + gamma,
+            a0: gamma * beta,
+        };
+        let r1 = cubic.real_root()?;
+        let (mut roots, n) = cubic.deflate(r1);
+        cubic.polish(&mut roots, n);
+        if !stable_and_distinct(&roots, n) {
+            return None;
+        }
+        Self::with_roots(alpha, beta, gamma, w, &roots, n)
+    }
+
+    /// The right and left eigenvectors of the core's A - s I at each root (cross products of
+    /// its rows, and of its columns), the left ones scaled to u.v = 1 (doubled for a pair).
+    /// None if the basis is ill-conditioned or not finite.
+    fn with_roots(
+        alpha: f64,
+        beta: f64,
+        gamma: f64,
+        w: f64,
+        roots: &[C; 3],
+        n: usize,
+    ) -> Option<CoreEig> {
+        let mut e = CoreEig {
+            n,
+            ..CoreEig::default()
+        };
         let one = C::new(1.0, 0.0);
         for k in 0..e.n {
             let s = roots[k];
