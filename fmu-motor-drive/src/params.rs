@@ -202,14 +202,6 @@ pub struct Outputs {
     pub e_magnetic: f64,
 }
 
-fn check(name: &str, value: f64, ok: bool, rule: &str) -> Result<(), String> {
-    if value.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(format!("{name} = {value} is out of range: must be {rule}"))
-    }
-}
-
 impl Params {
     /// R_cable_phase = rho L / A (ohm).
     pub fn cable_resistance_phase(&self) -> f64 {
@@ -226,45 +218,14 @@ impl Params {
         1.5 * f64::from(self.pole_pairs) * self.psi_f
     }
 
+    /// The rules the variable table cannot declare: those that relate several parameters,
+    /// and the switching-loss ratings' "0 or >= 1" (not an interval). Each parameter's own
+    /// range (finite, min, max) is declared once, in the variable table (lib.rs), and the
+    /// runtime enforces it at every set and every restored FMU state, so through the FMU
+    /// these parameters are always in range; a Rust caller that builds `Params` by hand
+    /// must keep them within those ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if self.pole_pairs < 1 {
-            return Err(format!(
-                "pole_pairs = {} is out of range: must be >= 1",
-                self.pole_pairs
-            ));
-        }
         let p = self;
-        check("psi_f", p.psi_f, p.psi_f > 0.0, "> 0 Wb")?;
-        check("L", p.inductance, p.inductance > 0.0, "> 0 H")?;
-        check("R_s", p.r_s, p.r_s > 0.0, "> 0 ohm")?;
-        check("B_m", p.b_m, p.b_m >= 0.0, ">= 0 N.m.s/rad")?;
-        check("kp", p.kp, p.kp >= 0.0, ">= 0 V/A")?;
-        check("ki", p.ki, p.ki >= 0.0, ">= 0 V/(A.s)")?;
-        check("R_on", p.r_on, p.r_on >= 0.0, ">= 0 ohm")?;
-        check("P_sw", p.p_sw, p.p_sw >= 0.0, ">= 0 W")?;
-        check("sw.V_rated", p.sw_v_rated, p.sw_v_rated >= 0.0, ">= 0 V")?;
-        check("sw.I_rated", p.sw_i_rated, p.sw_i_rated >= 0.0, ">= 0 A")?;
-        check(
-            "sw.I_threshold",
-            p.sw_i_threshold,
-            p.sw_i_threshold >= 0.0,
-            ">= 0 A",
-        )?;
-        check(
-            "cable.length",
-            p.cable_length,
-            p.cable_length >= 0.0,
-            ">= 0 m",
-        )?;
-        check("cable.area", p.cable_area, p.cable_area > 0.0, "> 0 m2")?;
-        check(
-            "cable.resistivity",
-            p.cable_resistivity,
-            p.cable_resistivity >= 0.0,
-            ">= 0 ohm.m",
-        )?;
-        check("T_max", p.t_max, p.t_max >= 0.0, ">= 0 N.m")?;
-        check("solver.max_step", p.max_step, p.max_step > 0.0, "> 0 s")?;
         // P_sw (v_dc / V_rated)(|i| / I_rated) overflowed for ratings just above 0.
         for (name, rating, unit) in [
             ("sw.V_rated", p.sw_v_rated, "V"),

@@ -668,37 +668,42 @@ fn outputs_have_the_documented_direct_feedthrough() {
 }
 
 #[test]
-fn validate_refuses_out_of_range_parameters() {
+fn validate_refuses_inconsistent_parameters() {
+    // Each parameter's own range is the variable table's, enforced by the runtime at every
+    // set (tools/evsim/tests/declared_ranges.rs proves it through the C ABI); validate keeps
+    // the rules the table cannot declare.
     assert_eq!(mamba().validate(), Ok(()));
     type Edit = fn(&mut Params);
-    let cases: [(Edit, &str); 23] = [
-        (|p| p.pole_pairs = 0, "pole_pairs = 0 is out of range"),
-        (|p| p.psi_f = 0.0, "psi_f = 0 is out of range"),
-        (|p| p.psi_f = f64::NAN, "psi_f = NaN"),
+    let cases: [(Edit, &str); 6] = [
         (
-            |p| p.inductance = 0.0,
-            "L = 0 is out of range: must be > 0 H",
+            |p| {
+                p.sw_v_rated = 0.5;
+                p.sw_i_rated = 200.0;
+            },
+            "sw.V_rated = 0.5 is out of range: must be 0 (constant P_sw) or >= 1 V",
         ),
-        (|p| p.inductance = -1e-6, "L = -0.000001"),
-        (|p| p.r_s = 0.0, "R_s = 0"),
-        (|p| p.b_m = -1.0, "B_m = -1"),
-        (|p| p.kp = -1.0, "kp = -1"),
-        (|p| p.ki = -1.0, "ki = -1"),
-        (|p| p.r_on = -1.0, "R_on = -1"),
-        (|p| p.p_sw = -1.0, "P_sw = -1"),
-        (|p| p.sw_v_rated = -1.0, "sw.V_rated = -1"),
-        (|p| p.sw_i_rated = -1.0, "sw.I_rated = -1"),
-        (|p| p.sw_i_threshold = -1.0, "sw.I_threshold = -1"),
-        (|p| p.cable_length = -0.1, "cable.length = -0.1"),
-        (|p| p.cable_area = 0.0, "cable.area = 0"),
-        (|p| p.cable_resistivity = -1.0, "cable.resistivity = -1"),
-        (|p| p.t_max = -1.0, "T_max = -1"),
-        (|p| p.t_max = f64::NAN, "T_max = NaN"),
-        (|p| p.max_step = 0.0, "solver.max_step = 0"),
-        (|p| p.max_step = f64::INFINITY, "solver.max_step = inf"),
+        (
+            |p| {
+                p.sw_v_rated = 300.0;
+                p.sw_i_rated = 0.999;
+            },
+            "sw.I_rated = 0.999 is out of range: must be 0 (constant P_sw) or >= 1 A",
+        ),
         (
             |p| p.sw_v_rated = 300.0,
             "sw.V_rated = 300 and sw.I_rated = 0 are inconsistent",
+        ),
+        (
+            |p| p.sw_i_rated = 200.0,
+            "sw.V_rated = 0 and sw.I_rated = 200 are inconsistent",
+        ),
+        (
+            |p| {
+                p.cable_resistivity = 1.0;
+                p.cable_length = 1e3;
+                p.cable_area = 5e-324;
+            },
+            "cable.resistivity * cable.length / cable.area = inf is out of range: must be finite",
         ),
         (
             |p| p.inductance = 1e-20,
