@@ -14,6 +14,7 @@
 //! transient and the slow dynamics alike, so it is where mode-switch guards are sampled
 //! and where the non-quadratic power |i| is integrated (Boole's rule per interval).
 
+use crate::error::StepError;
 use crate::types::{M5, V5};
 
 /// Doublings allowed; 2^60 t0 covers |A| T up to 5e17, far beyond any valid drive.
@@ -76,7 +77,7 @@ impl Segment {
     /// Works on the balanced D^-1 M D (D a power-of-two diagonal, so exact): the state
     /// mixes amperes, ampere-seconds and the constant 1 with entries from 1 to 1e8, and
     /// balancing cuts the rounding of the squarings by orders of magnitude.
-    pub fn build(&mut self, m: &M5, q_i2: &M5, q_vi: &M5, duration: f64) -> Result<(), String> {
+    pub fn build(&mut self, m: &M5, q_i2: &M5, q_vi: &M5, duration: f64) -> Result<(), StepError> {
         let scale = balance(m);
         let ms = M5::from_fn(|r, c| m[(r, c)] * scale[c] / scale[r]);
         let qs = |q: &M5| M5::from_fn(|r, c| q[(r, c)] * scale[r] * scale[c]);
@@ -100,7 +101,7 @@ impl Segment {
         q_i2: &M5,
         q_vi: &M5,
         duration: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         let (levels, t0) = levels_for(m, duration)?;
         let terms = taylor_terms(m, t0);
         let id = M5::identity();
@@ -168,7 +169,7 @@ impl Segment {
             && w_i2.iter().all(|v| v.is_finite())
             && w_vi.iter().all(|v| v.is_finite()))
         {
-            return Err("motor drive: transition matrix is not finite".to_string());
+            return Err(StepError::NonFiniteTransition);
         }
         Ok(())
     }
@@ -204,7 +205,7 @@ impl Segment {
 }
 
 /// exp(M t) alone (used by the root finder at arbitrary instants), balanced as `build`.
-pub(crate) fn expm(m: &M5, t: f64) -> Result<M5, String> {
+pub(crate) fn expm(m: &M5, t: f64) -> Result<M5, StepError> {
     let scale = balance(m);
     let ms = M5::from_fn(|r, c| m[(r, c)] * scale[c] / scale[r]);
     let (levels, t0) = levels_for(&ms, t)?;
@@ -261,7 +262,7 @@ fn balance(m: &M5) -> [f64; 5] {
     scale
 }
 
-fn levels_for(m: &M5, duration: f64) -> Result<(usize, f64), String> {
+fn levels_for(m: &M5, duration: f64) -> Result<(usize, f64), StepError> {
     let mut norm: f64 = 0.0;
     for c in 0..4 {
         let col: f64 = (0..4).map(|r| m[(r, c)].abs()).sum();
@@ -269,9 +270,7 @@ fn levels_for(m: &M5, duration: f64) -> Result<(usize, f64), String> {
     }
     let x = norm * duration / BASE_NORM;
     if !x.is_finite() || duration.is_nan() || duration <= 0.0 {
-        return Err(format!(
-            "motor drive: cannot propagate over {duration} s (|A| = {norm})"
-        ));
+        return Err(StepError::CannotPropagate { duration, norm });
     }
     let levels = if x <= 1.0 {
         0
@@ -279,9 +278,7 @@ fn levels_for(m: &M5, duration: f64) -> Result<(usize, f64), String> {
         x.log2().ceil() as usize
     };
     if levels > MAX_LEVELS {
-        return Err(format!(
-            "motor drive: the current loop is too stiff for a {duration} s step (|A| = {norm} 1/s)"
-        ));
+        return Err(StepError::TooStiff { duration, norm });
     }
     Ok((levels, duration * 0.5f64.powi(levels as i32)))
 }

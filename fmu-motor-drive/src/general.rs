@@ -5,6 +5,7 @@
 
 use crate::drive::{Drive, Event, Mode};
 use crate::energy::Energies;
+use crate::error::StepError;
 use crate::expm::{expm, Segment};
 use crate::radau;
 use crate::types::{M5, N_POWERS, V4, V5};
@@ -89,7 +90,7 @@ pub(crate) fn scan_linear(
     seg: &Segment,
     m: &M5,
     x: &V4,
-) -> Result<Option<(f64, f64)>, String> {
+) -> Result<Option<(f64, f64)>, StepError> {
     let y0 = augmented(x);
     let mut t_a = 0.0;
     let mut y_a = y0;
@@ -100,7 +101,7 @@ pub(crate) fn scan_linear(
             let offset = guards.offset(&state_of(&y_a));
             let f_a = guards.locator(&state_of(&y_a), offset);
             let f_b = guards.locator(&state_of(&y), offset);
-            let locator = |tau: f64| -> Result<f64, String> {
+            let locator = |tau: f64| -> Result<f64, StepError> {
                 let yt = expm(m, tau - t_a)? * y_a;
                 Ok(guards.locator(&state_of(&yt), offset))
             };
@@ -114,9 +115,9 @@ pub(crate) fn scan_linear(
 }
 
 /// Root of f in [a, b] with f(a) >= 0 > f(b) (Brent's method), to a few ulps of b.
-fn brent<F>(mut f: F, a: f64, b: f64, fa: f64, fb: f64) -> Result<f64, String>
+fn brent<F>(mut f: F, a: f64, b: f64, fa: f64, fb: f64) -> Result<f64, StepError>
 where
-    F: FnMut(f64) -> Result<f64, String>,
+    F: FnMut(f64) -> Result<f64, StepError>,
 {
     let (mut a, mut b, mut fa, mut fb) = (a, b, fa, fb);
     if fa == 0.0 {
@@ -272,10 +273,8 @@ impl<'a> Saturated<'a> {
     }
 
     /// One step to `tau` where a mode switch is being located (Newton must converge).
-    fn single(&self, x0: &V4, tau: f64) -> Result<radau::RadauStep, String> {
-        self.step(x0, tau).ok_or_else(|| {
-            "motor drive: Newton iteration fails while locating a mode switch".to_string()
-        })
+    fn single(&self, x0: &V4, tau: f64) -> Result<radau::RadauStep, StepError> {
+        self.step(x0, tau).ok_or(StepError::NewtonFailsLocating)
     }
 
     /// The first guard failure inside an accepted step of length h from x0, if any, as
@@ -288,7 +287,7 @@ impl<'a> Saturated<'a> {
         x0: &V4,
         h: f64,
         s: &Doubled,
-    ) -> Result<Option<(f64, f64)>, String> {
+    ) -> Result<Option<(f64, f64)>, StepError> {
         let mut candidates = [0.0; 6];
         let mut n_cand = 0;
         for (half, start) in [(&s.first, 0.0), (&s.second, 0.5 * h)] {
@@ -332,7 +331,7 @@ pub(crate) fn radau_segment(
     x: &mut V4,
     acc: &mut Energies,
     duration: f64,
-) -> Result<(f64, Option<Event>), String> {
+) -> Result<(f64, Option<Event>), StepError> {
     let (d, mode, modulating) = (guards.d, guards.mode, guards.modulating);
     let sys = Saturated::new(d, mode, duration);
     let sliding = matches!(mode, Mode::Sliding { .. });
@@ -348,9 +347,7 @@ pub(crate) fn radau_segment(
         let Some(s) = sys.doubled(&x0, h) else {
             h *= 0.25;
             if h < h_min {
-                return Err(format!(
-                    "motor drive: Newton iteration fails in the saturated mode at h = {h} s"
-                ));
+                return Err(StepError::NewtonFails { h });
             }
             continue;
         };
@@ -363,9 +360,7 @@ pub(crate) fn radau_segment(
             };
             h *= factor;
             if h < h_min {
-                return Err(format!(
-                    "motor drive: step size underflow in the saturated mode (h = {h} s)"
-                ));
+                return Err(StepError::StepSizeUnderflow { h });
             }
             continue;
         }
@@ -397,7 +392,7 @@ pub(crate) fn radau_segment(
             4.0
         };
     }
-    Err(format!(
-        "motor drive: more than {MAX_RADAU_STEPS} internal steps in the saturated mode"
-    ))
+    Err(StepError::TooManyRadauSteps {
+        limit: MAX_RADAU_STEPS,
+    })
 }

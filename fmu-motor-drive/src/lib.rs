@@ -23,6 +23,7 @@ pub mod physics;
 
 mod drive;
 mod energy;
+pub mod error;
 mod expm;
 mod general;
 mod modal;
@@ -240,7 +241,7 @@ impl Model for MotorDrive {
     }
 
     fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {
-        self.p.validate()?;
+        self.p.validate().map_err(|e| e.to_string())?;
         self.s = State {
             time: ctx.start_time,
             ..State::default()
@@ -308,7 +309,7 @@ impl Model for MotorDrive {
                 shared_step::remember(key, &self.s);
                 StepOutcome::Continue
             }
-            physics::StepOutcome::Err(msg) => StepOutcome::Fail(msg),
+            physics::StepOutcome::Err(e) => StepOutcome::Fail(e.to_string()),
         }
     }
 
@@ -338,7 +339,7 @@ impl Model for MotorDrive {
         if !initialized {
             return Ok(());
         }
-        self.p.validate()?;
+        self.p.validate().map_err(|e| e.to_string())?;
         let s = &self.s;
         // The switching loss is signed (sw.loss_in_regen = false counts it as a gain).
         for (name, e) in [

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::ParamError;
+
 /// `voltage_limit`: how the PI voltage demand is limited by the DC bus.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum VoltageLimit {
@@ -224,7 +226,7 @@ impl Params {
     /// runtime enforces it at every set and every restored FMU state, so through the FMU
     /// these parameters are always in range; a Rust caller that builds `Params` by hand
     /// must keep them within those ranges.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ParamError> {
         let p = self;
         // P_sw (v_dc / V_rated)(|i| / I_rated) overflowed for ratings just above 0.
         for (name, rating, unit) in [
@@ -232,32 +234,27 @@ impl Params {
             ("sw.I_rated", p.sw_i_rated, "A"),
         ] {
             if rating > 0.0 && rating < 1.0 {
-                return Err(format!(
-                    "{name} = {rating} is out of range: must be 0 (constant P_sw) or >= 1 {unit}"
-                ));
+                return Err(ParamError::RatingBelowOne { name, rating, unit });
             }
         }
         if (p.sw_v_rated > 0.0) != (p.sw_i_rated > 0.0) {
-            return Err(format!(
-                "sw.V_rated = {} and sw.I_rated = {} are inconsistent: both must be 0 \
-                 (constant switching loss) or both > 0 (scaled loss)",
-                p.sw_v_rated, p.sw_i_rated
-            ));
+            return Err(ParamError::RatingsInconsistent {
+                v_rated: p.sw_v_rated,
+                i_rated: p.sw_i_rated,
+            });
         }
         if !p.phase_resistance().is_finite() {
-            return Err(format!(
-                "cable.resistivity * cable.length / cable.area = {} is out of range: must be finite",
-                p.cable_resistance_phase()
-            ));
+            return Err(ParamError::CableResistance(p.cable_resistance_phase()));
         }
         // The exact propagator needs |A| solver.max_step below ~1e17 (60 doublings).
         let stiffness = (p.kp + p.phase_resistance() + p.ki) / p.inductance * p.max_step;
         if !(stiffness.is_finite() && stiffness < 1e15) {
-            return Err(format!(
-                "L = {} is out of range for kp = {}, ki = {} and solver.max_step = {}: \
-                 (kp + R + ki) / L * max_step must be < 1e15",
-                p.inductance, p.kp, p.ki, p.max_step
-            ));
+            return Err(ParamError::TooStiff {
+                inductance: p.inductance,
+                kp: p.kp,
+                ki: p.ki,
+                max_step: p.max_step,
+            });
         }
         Ok(())
     }

@@ -33,17 +33,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::drive::{Drive, Event, Mode, N_LINEAR_MODES};
 use crate::energy::Energies;
+use crate::error::StepError;
 use crate::expm::Segment;
 use crate::general::{apply_linear, radau_segment, scan_linear, Guards};
 use crate::modal::{self, CoreEig, Found, Guard, InsideEig, Scratch, Traj};
 use crate::params::{Inputs, Outputs, Params, State, VoltageLimit};
 use crate::types::{M5, V4};
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum StepOutcome {
     Continue,
     /// Numerical failure; the state is left unchanged.
-    Err(String),
+    Err(StepError),
 }
 
 /// Work that depends only on (params, inputs), kept between steps; a pure function of
@@ -161,14 +162,12 @@ impl Params {
         state: &mut State,
         inputs: &Inputs,
         dt: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         if !(dt.is_finite() && dt >= 0.0) {
-            return Err(format!(
-                "motor drive: step size {dt} s is not a finite value >= 0"
-            ));
+            return Err(StepError::StepSize(dt));
         }
         if !(inputs.t_ref.is_finite() && inputs.w_rotor.is_finite() && inputs.v_dc.is_finite()) {
-            return Err("motor drive: non-finite input".to_string());
+            return Err(StepError::NonFiniteInput);
         }
         if dt == 0.0 {
             return Ok(());
@@ -197,7 +196,7 @@ impl Params {
             }
         }
         if !(x.iter().all(|v| v.is_finite()) && acc.is_finite()) {
-            return Err("motor drive: state became non-finite".to_string());
+            return Err(StepError::NonFiniteState);
         }
         state.i_d = x[0];
         state.i_q = x[1];
@@ -262,7 +261,7 @@ impl Params {
         inputs: &Inputs,
         dt: f64,
         time: f64,
-    ) -> Result<f64, String> {
+    ) -> Result<f64, StepError> {
         let d = Drive::new(self, inputs, x);
         cache.rekey_modal(&d, inputs);
         let mut modulating = d.modulating(x);
@@ -305,10 +304,10 @@ impl Params {
                 test_stats::record_event(mode);
             }
             if events > MAX_EVENTS_PER_STEP {
-                return Err(format!(
-                    "motor drive: more than {MAX_EVENTS_PER_STEP} mode switches in one step at t = {} s",
-                    time + t
-                ));
+                return Err(StepError::TooManySwitches {
+                    limit: MAX_EVENTS_PER_STEP,
+                    time: time + t,
+                });
             }
             if t >= dt {
                 return Ok(dt);
@@ -327,7 +326,7 @@ impl Params {
         inputs: &Inputs,
         dt: f64,
         time: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         cache.rekey_general(inputs, dt);
         let d = Drive::new(self, inputs, x);
         let mut t = 0.0;
@@ -374,10 +373,10 @@ impl Params {
             #[cfg(test)]
             test_stats::record_event(mode);
             if events > MAX_EVENTS_PER_STEP {
-                return Err(format!(
-                    "motor drive: more than {MAX_EVENTS_PER_STEP} mode switches in one step at t = {} s",
-                    time + t
-                ));
+                return Err(StepError::TooManySwitches {
+                    limit: MAX_EVENTS_PER_STEP,
+                    time: time + t,
+                });
             }
             if t >= dt {
                 break;
@@ -470,7 +469,7 @@ impl StepCache {
 
     /// Validate the parameters when they differ from the ones validated last (once per
     /// simulation in practice; the FMU also validates at initialization).
-    fn check_params(&mut self, params: &Params) -> Result<(), String> {
+    fn check_params(&mut self, params: &Params) -> Result<(), StepError> {
         if self.validated.as_ref() != Some(params) {
             params.validate()?;
             self.validated = Some(params.clone());
@@ -517,11 +516,8 @@ impl StepCache {
         m: &M5,
         q_vi: &M5,
         dt: f64,
-    ) -> Result<&Segment, String> {
-        let slot = self
-            .linear
-            .get_mut(idx)
-            .ok_or_else(|| "motor drive: mode index out of range".to_string())?;
+    ) -> Result<&Segment, StepError> {
+        let slot = self.linear.get_mut(idx).ok_or(StepError::ModeIndex)?;
         let seg = slot.get_or_insert_with(|| Box::new(Segment::empty()));
         let valid = self.valid.get_mut(idx).map(|v| std::mem::replace(v, true));
         if valid != Some(true) {
@@ -535,7 +531,7 @@ impl StepCache {
         Ok(seg)
     }
 
-    fn scratch_segment(&mut self, m: &M5, q_vi: &M5, duration: f64) -> Result<&Segment, String> {
+    fn scratch_segment(&mut self, m: &M5, q_vi: &M5, duration: f64) -> Result<&Segment, StepError> {
         let seg = self
             .segment
             .get_or_insert_with(|| Box::new(Segment::empty()));

@@ -715,7 +715,7 @@ fn validate_refuses_inconsistent_parameters() {
         edit(&mut p);
         match p.validate() {
             Err(e) => assert!(
-                e.starts_with(message),
+                e.to_string().starts_with(message),
                 "{e:?} should start with {message:?}"
             ),
             Ok(()) => panic!("accepted: {message}"),
