@@ -270,8 +270,17 @@ impl Params {
         loop {
             let remaining = dt - t;
             let mode = d.classify(x);
-            let Some(traj) = cache.modal_traj(&d, mode, x) else {
-                return Ok(t);
+            // The closed form of this mode from x (the clamp core's eigen-structure computed on
+            // first use for these inputs); without one the general propagator takes over.
+            let traj = match mode {
+                Mode::Inside => match &cache.inside {
+                    Some(e) => e.traj(&d, x),
+                    None => return Ok(t),
+                },
+                _ => match cache.core.get_or_insert_with(|| CoreEig::new(&d)) {
+                    Some(e) => e.traj(&d, mode, x),
+                    None => return Ok(t),
+                },
             };
             let ends = segment_guards(&d, &traj, mode, modulating, x, &mut cache.scratch.guards);
             let p_end = modal::point(&traj.lam, traj.n, remaining);
@@ -485,20 +494,6 @@ impl StepCache {
             self.modal_key = Some(key);
             self.inside = InsideEig::new(d);
             self.core = None;
-        }
-    }
-
-    /// The closed-form trajectory of `mode` from `x`; None where the eigen-structure is
-    /// unavailable (the general propagator takes over). The clamp core's is computed on
-    /// first use for these inputs.
-    fn modal_traj(&mut self, d: &Drive, mode: Mode, x: &V4) -> Option<Traj> {
-        match mode {
-            Mode::Inside => self.inside.as_ref().map(|e| e.traj(d, x)),
-            _ => self
-                .core
-                .get_or_insert_with(|| CoreEig::new(d))
-                .as_ref()
-                .map(|e| e.traj(d, mode, x)),
         }
     }
 
