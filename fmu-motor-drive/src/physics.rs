@@ -536,9 +536,6 @@ impl StepCache {
 }
 
 #[cfg(test)]
-mod tests;
-
-#[cfg(test)]
 pub(crate) mod test_stats {
     use crate::drive::Mode;
     use std::cell::{Cell, RefCell};
@@ -571,3 +568,6 @@ fn q_i2() -> M5 {
     q[(1, 1)] = 1.0;
     q
 }
+
+#[cfg(test)]
+mod tests;
