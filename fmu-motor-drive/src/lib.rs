@@ -4,8 +4,8 @@
 //! mapping onto the FMI runtime.
 //!
 //! Modules, each using only those above it (data at the top of the list, the FMU at the end):
-//! - `params` (Params, Inputs, State, Outputs, VoltageLimit), `types` (V4, V5, M5, N_POWERS):
-//!   the data;
+//! - `params` (Params, Inputs, State, Outputs, VoltageLimit), `types` (V4, V5, M5, N_POWERS),
+//!   `error` (ParamError, StepError): the data;
 //! - `drive`: the equations for one set of parameters and held inputs (modes, guards, linear
 //!   forms); `energy`: the energy a segment adds to each account;
 //! - the propagators: `expm` (matrix exponential and exact integrals), `radau` (Radau IIA),
@@ -18,12 +18,12 @@
 //! Unit tests sit in a `tests` child of the module they test: inline when short, a
 //! `tests.rs` in the module's folder when long (`physics/tests.rs`, `modal/tests.rs`).
 
+pub mod error;
 pub mod params;
 pub mod physics;
 
 mod drive;
 mod energy;
-pub mod error;
 mod expm;
 mod general;
 mod modal;
