@@ -15,8 +15,8 @@
 //!   and the outputs; `shared_step`: identical drives share a step's result;
 //! - this file: the variable table and the `Model` impl.
 //!
-//! Unit tests sit in a `tests` child of the module they test: inline when short, a
-//! `tests.rs` in the module's folder when long (`physics/tests.rs`, `modal/tests.rs`).
+//! Unit tests sit in a `tests` child of the module they test: inline when short, a file in
+//! the module's folder when long (`modal/tests.rs`, `physics/tests/`).
 
 pub mod error;
 pub mod params;
