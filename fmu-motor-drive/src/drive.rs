@@ -17,9 +17,8 @@
 //!   solution keeps v* on the limit, z' = e - (e.u) u + (kp/ki)(u.i') u. Without this mode
 //!   the switch would chatter (Zeno) at microsecond intervals.
 
-use crate::expm::M5;
-use crate::physics::{Inputs, Params, VoltageLimit};
-use crate::radau::{N_POWERS, V4};
+use crate::params::{Inputs, Params, VoltageLimit};
+use crate::types::{M5, N_POWERS, V4};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Mode {
@@ -36,6 +35,15 @@ pub(crate) enum Mode {
 
 /// Number of linear modes (cache slots): Inside, 4 Seed Outside, 2 Seed Sliding.
 pub(crate) const N_LINEAR_MODES: usize = 7;
+
+/// What ended a segment early.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Event {
+    /// A guard of the voltage-limit mode failed: classify again.
+    ModeSwitch,
+    /// The idle inverter's current crossed the threshold: toggle `modulating`.
+    Modulation,
+}
 
 #[derive(Clone, Debug)]
 pub(crate) struct Drive {
@@ -448,7 +456,7 @@ impl Drive {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::expm::V5;
+    use crate::types::V5;
 
     /// The explicit matrices of the linear modes are the generic right-hand side, and
     /// their quadratic form is v.i with the mode's voltage.
