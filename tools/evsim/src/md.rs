@@ -21,6 +21,8 @@ pub struct ScalarVariable {
     pub kind: Kind,
     pub declared_type: Option<String>,
     pub unit: Option<String>,
+    /// The unit the model suggests showing the value in (one of the unit's DisplayUnits).
+    pub display_unit: Option<String>,
     pub start: Option<String>,
     /// The type element's `min` and `max` (inclusive, as FMI defines them).
     pub min: Option<String>,
@@ -39,6 +41,17 @@ pub struct ModelDescription {
     pub enumerations: Vec<(String, Vec<String>)>,
     /// UnitDefinitions: name -> the BaseUnit's attributes (exponents, factor, offset).
     pub units: Vec<(String, Vec<(String, String)>)>,
+    /// DisplayUnits, in document order: each unit's other names for its values.
+    pub display_units: Vec<DisplayUnit>,
+}
+
+/// A `<DisplayUnit>` of a `<Unit>`: value in it = factor * value in the unit + offset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DisplayUnit {
+    pub unit: String,
+    pub name: String,
+    pub factor: f64,
+    pub offset: f64,
 }
 
 impl ModelDescription {
@@ -86,6 +99,7 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
         variables: Vec::new(),
         enumerations: Vec::new(),
         units: Vec::new(),
+        display_units: Vec::new(),
     };
     let mut current: Option<ScalarVariable> = None;
     let mut current_enum: Option<(String, Vec<String>)> = None;
@@ -121,6 +135,23 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
             b"Unit" if current.is_none() => md
                 .units
                 .push((get(&a, "name").unwrap_or_default(), Vec::new())),
+            b"DisplayUnit" => {
+                let number = |key: &str, default: f64| match get(&a, key) {
+                    None => Ok(default),
+                    Some(t) => t
+                        .trim()
+                        .parse::<f64>()
+                        .map_err(|_| format!("DisplayUnit {:?}: {key} {t:?} is not a number", get(&a, "name"))),
+                };
+                if let Some((unit, _)) = md.units.last() {
+                    md.display_units.push(DisplayUnit {
+                        unit: unit.clone(),
+                        name: get(&a, "name").unwrap_or_default(),
+                        factor: number("factor", 1.0)?,
+                        offset: number("offset", 0.0)?,
+                    });
+                }
+            }
             b"BaseUnit" => {
                 if let Some((_, base)) = md.units.last_mut() {
                     *base = a.clone();
@@ -146,6 +177,7 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                     kind: Kind::Real,
                     declared_type: None,
                     unit: None,
+                    display_unit: None,
                     start: None,
                     min: None,
                     max: None,
@@ -167,6 +199,7 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                         _ => Kind::Enumeration,
                     };
                     sv.unit = get(&a, "unit");
+                    sv.display_unit = get(&a, "displayUnit");
                     sv.start = get(&a, "start");
                     sv.min = get(&a, "min");
                     sv.max = get(&a, "max");

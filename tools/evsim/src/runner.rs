@@ -152,22 +152,6 @@ pub struct System {
     _dir: TempDir,
 }
 
-fn parse_value(kind: Kind, var: &str, text: &str) -> Result<Value, String> {
-    let text = text.trim();
-    let bad = |what: &str| format!("{var} = '{text}' is not {what}");
-    Ok(match kind {
-        Kind::Real => Value::Real(text.parse().map_err(|_| bad("a number"))?),
-        Kind::Integer => Value::Integer(text.parse().map_err(|_| bad("an integer"))?),
-        Kind::Boolean => Value::Boolean(match text {
-            "true" | "1" => true,
-            "false" | "0" => false,
-            _ => return Err(bad("true or false")),
-        }),
-        Kind::String => Value::String(text.to_string()),
-        Kind::Enumeration => Value::Enumeration(text.to_string()),
-    })
-}
-
 impl Component {
     fn set_value(&self, var: &str, value: &Value) -> Result<(), String> {
         let sv = self.md.variable(var).ok_or_else(|| {
@@ -206,9 +190,10 @@ impl Component {
                     Some(k) => k as i32 + 1,
                     None => item.parse::<i32>().map_err(|_| {
                         format!(
-                            "{}.{var} = '{item}' is not one of {}",
+                            "{}.{var} = '{item}' is not one of {}{}",
                             self.name,
-                            items.join(", ")
+                            items.join(", "),
+                            crate::suggest::did_you_mean_name(item, items.iter().map(String::as_str))
                         )
                     })?,
                 };
@@ -270,10 +255,11 @@ impl System {
             .ok_or_else(|| {
                 let names: Vec<&str> = sets.iter().map(|s| s.name.as_str()).collect();
                 format!(
-                    "no parameter set '{}' in {}; it has: {}",
+                    "no parameter set '{}' in {}; it has: {}{}",
                     opts.parameter_set,
                     opts.ssp.display(),
-                    names.join(", ")
+                    names.join(", "),
+                    crate::suggest::did_you_mean_name(&opts.parameter_set, names.iter().copied())
                 )
             })?;
 
@@ -450,15 +436,17 @@ impl System {
             let ci = index_of(&components, inst).ok_or_else(|| {
                 let names: Vec<&str> = components.iter().map(|c| c.name.as_str()).collect();
                 format!(
-                    "--set {qualified}={text}: no instance '{inst}' (instances: {})",
-                    names.join(", ")
+                    "--set {qualified}={text}: no instance '{inst}' (instances: {}){}",
+                    names.join(", "),
+                    crate::suggest::did_you_mean_name(inst, names.iter().copied())
                 )
             })?;
             let md = &components[ci].md;
             let sv = md.variable(var).ok_or_else(|| {
                 format!(
-                    "--set {qualified}={text}: {inst} ({}.fmu) has no parameter '{var}'",
-                    md.model_identifier
+                    "--set {qualified}={text}: {inst} ({}.fmu) has no parameter '{var}'{}",
+                    md.model_identifier,
+                    crate::suggest::did_you_mean(var, md.variables.iter().filter(|v| v.causality == "parameter").map(|v| (v.name.as_str(), v.description.as_str())))
                 )
             })?;
             if sv.causality != "parameter" {
@@ -467,7 +455,7 @@ impl System {
                     sv.causality
                 ));
             }
-            let value = parse_value(sv.kind, qualified, text).map_err(|e| format!("--set {e}"))?;
+            let value = crate::quantity::parse_value(md, sv, qualified, text).map_err(|e| format!("--set {e}"))?;
             assignments.push((qualified.clone(), value));
         }
         for c in &components {

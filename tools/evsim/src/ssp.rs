@@ -810,6 +810,8 @@ pub fn parse_ssd(xml: &str) -> Result<SystemStructure, String> {
 #[derive(Clone, Debug)]
 pub struct ParameterSet {
     pub name: String,
+    /// The ParameterSet's description (in named_parameter_sets: the first non-empty one).
+    pub description: String,
     pub values: Vec<(String, Value)>,
 }
 
@@ -818,6 +820,7 @@ pub fn parse_ssv(xml: &str, file: &str) -> Result<ParameterSet, String> {
     let mut reader = quick_xml::Reader::from_str(xml);
     let mut set = ParameterSet {
         name: String::new(),
+        description: String::new(),
         values: Vec::new(),
     };
     let mut current: Option<String> = None;
@@ -852,6 +855,7 @@ pub fn parse_ssv(xml: &str, file: &str) -> Result<ParameterSet, String> {
         let parsed = match e.local_name().as_ref() {
             b"ParameterSet" => {
                 set.name = a.get("name").cloned().unwrap_or_default();
+                set.description = a.get("description").cloned().unwrap_or_default();
                 None
             }
             b"Parameter" => {
@@ -914,11 +918,15 @@ pub fn named_parameter_sets(
             None => {
                 sets.push(ParameterSet {
                     name: parsed.name.clone(),
+                    description: String::new(),
                     values: Vec::new(),
                 });
                 sets.len() - 1
             }
         };
+        if sets[index].description.is_empty() {
+            sets[index].description = parsed.description.clone();
+        }
         for (name, value) in parsed.values {
             let qualified = match &binding.component {
                 Some(c) => format!("{c}.{}{name}", binding.prefix),

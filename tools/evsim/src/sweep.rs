@@ -25,7 +25,6 @@
 //! and runs only the others.
 
 use crate::runner::{self, RunOptions, Summary};
-use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -78,24 +77,6 @@ impl Variants {
             .zip(self.rows[k].iter().cloned())
             .collect()
     }
-}
-
-/// Parses `instance.parameter=v1,v2,...`.
-pub fn parse_grid(arg: &str) -> Result<(String, Vec<String>), String> {
-    let (name, values) = arg
-        .split_once('=')
-        .ok_or_else(|| format!("--grid {arg} is not instance.parameter=v1,v2,..."))?;
-    let name = name.trim();
-    if !name.contains('.') {
-        return Err(format!(
-            "--grid {arg}: '{name}' is not of the form instance.parameter"
-        ));
-    }
-    let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
-    if values.iter().any(String::is_empty) {
-        return Err(format!("--grid {arg}: an empty value"));
-    }
-    Ok((name.to_string(), values))
 }
 
 /// The cartesian product of the grids; the first grid varies slowest.
@@ -471,21 +452,9 @@ pub fn to_csv(table: &Table, variants: &Variants, outcomes: &[Option<Outcome>]) 
     csv
 }
 
-/// Usage of `evsim sweep` (also in main.rs's usage).
-pub const USAGE: &str = "\
-  evsim sweep --ssp DIR/Mamba.ssp --parameter-set NAME [--procedure P] [--step S]
-              [--max-time S] (--grid instance.parameter=v1,v2,... ... | --list VARIANTS.csv)
-              [--set instance.parameter=value ...] [--jobs N] --out FILE.csv [--resume]
-              [--accept-untrusted] [--dry-run]
-      run every variant (the grids' cartesian product, or each row of the list) as its own
-      system on N threads (default: the available cores); one CSV row per variant, written
-      as it finishes; --resume continues an interrupted FILE.csv; exits 1 if a variant
-      failed, 2 if one is untrusted (unless --accept-untrusted); --dry-run checks the
-      arguments and prints the table's header as JSON without running anything";
-
 /// Checks --out before anything runs: the directory is created, the file must not be a
 /// directory, and must not exist unless resuming.
-fn prepare_output_file(out: &Path, resume: bool) -> Result<Option<String>, String> {
+pub fn prepare_output_file(out: &Path, resume: bool) -> Result<Option<String>, String> {
     let hint = "choose a writable file with --out";
     if out.is_dir() {
         return Err(format!("--out {}: is a directory; {hint}", out.display()));
@@ -527,237 +496,10 @@ fn prepare_output_file(out: &Path, resume: bool) -> Result<Option<String>, Strin
     Ok(None)
 }
 
-/// `evsim sweep ARGS`; the exit status: 0, 1 (a variant failed) or 2 (one is untrusted).
-pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
-    let mut ssp = None;
-    let mut set_name = None;
-    let mut out = None;
-    let mut list = None;
-    let mut grids = Vec::new();
-    let mut jobs = None;
-    let mut resume = false;
-    let mut accept_untrusted = false;
-    let mut dry_run = false;
-    let mut opts = RunOptions::new(Path::new(""), "");
-    let mut i = 0;
-    while i < rest.len() {
-        let flag = rest[i].as_str();
-        match flag {
-            "--resume" | "--accept-untrusted" | "--dry-run" => {
-                resume |= flag == "--resume";
-                accept_untrusted |= flag == "--accept-untrusted";
-                dry_run |= flag == "--dry-run";
-                i += 1;
-                continue;
-            }
-            _ => {}
-        }
-        let value = rest
-            .get(i + 1)
-            .cloned()
-            .ok_or_else(|| format!("sweep: {flag} needs a value\nusage:\n{USAGE}"));
-        match flag {
-            "--ssp" => ssp = Some(std::path::PathBuf::from(value?)),
-            "--parameter-set" => set_name = Some(value?),
-            "--procedure" => opts.procedure = Some(value?),
-            "--out" => out = Some(std::path::PathBuf::from(value?)),
-            "--list" => list = Some(std::path::PathBuf::from(value?)),
-            "--grid" => grids.push(parse_grid(&value?)?),
-            "--step" => {
-                let v = value?;
-                opts.step = v
-                    .parse()
-                    .map_err(|_| format!("sweep: --step {v} is not a number"))?;
-            }
-            "--max-time" => {
-                let v = value?;
-                opts.max_time = v
-                    .parse()
-                    .map_err(|_| format!("sweep: --max-time {v} is not a number"))?;
-            }
-            "--jobs" => {
-                let v = value?;
-                jobs = Some(
-                    v.parse::<usize>()
-                        .ok()
-                        .filter(|&j| j > 0)
-                        .ok_or_else(|| format!("sweep: --jobs {v} is not a positive integer"))?,
-                );
-            }
-            "--set" => {
-                let v = value?;
-                let (name, val) = v
-                    .split_once('=')
-                    .ok_or_else(|| format!("sweep: --set {v} is not instance.parameter=value"))?;
-                opts.sets.push((name.to_string(), val.to_string()));
-            }
-            other => return Err(format!("sweep: unknown option {other}\nusage:\n{USAGE}")),
-        }
-        i += 2;
-    }
-    opts.ssp = ssp.ok_or_else(|| format!("sweep: --ssp is required\nusage:\n{USAGE}"))?;
-    opts.parameter_set =
-        set_name.ok_or_else(|| format!("sweep: --parameter-set is required\nusage:\n{USAGE}"))?;
-    let out = out.ok_or_else(|| format!("sweep: --out is required\nusage:\n{USAGE}"))?;
-    let variants = match (list, grids.is_empty()) {
-        (Some(_), false) => return Err("sweep: give either --grid or --list, not both".into()),
-        (Some(path), true) => read_list(&path)?,
-        (None, false) => grid(&grids)?,
-        (None, true) => {
-            return Err(format!(
-                "sweep: no variants (--grid or --list)\nusage:\n{USAGE}"
-            ))
-        }
-    };
-    if variants.rows.is_empty() {
-        return Err("sweep: the variant list is empty".into());
-    }
-    runner::validate(&opts).map_err(|e| format!("sweep: {e}"))?;
-    // The system once, before any variant: the parameter names exist (and their units).
-    let system = runner::System::load(&opts)?;
-    let units = variants
-        .names
-        .iter()
-        .map(|n| system.parameter_unit(n).map_err(|e| format!("sweep: {e}")))
-        .collect::<Result<Vec<_>, _>>()?;
-    let procedure = system
-        .enumeration_item("driver.procedure")
-        .unwrap_or_else(|| "unknown".into());
-    drop(system);
-    let table = Table::new(&variants, &units, &opts);
-    if dry_run {
-        // For tools/dask_sweep.py: everything checked, nothing run, the table's format.
-        println!(
-            "{{\"procedure\": \"{}\", \"step_s\": \"{}\", \"header\": \"{}\"}}",
-            crate::verdict::json_escape(&procedure),
-            table.step,
-            crate::verdict::json_escape(&table.header)
-        );
-        return Ok(std::process::ExitCode::SUCCESS);
-    }
-    let earlier = prepare_output_file(&out, resume)?;
-    let mut outcomes = match &earlier {
-        Some(text) => resume_outcomes(text, &table, &variants, &out.display().to_string())?,
-        None => vec![None; variants.rows.len()],
-    };
-    let kept = outcomes.iter().filter(|o| o.is_some()).count();
-    // The journal: what is kept (replacing the file at once, so that an interruption now
-    // loses nothing), then each variant's line as it finishes.
-    let sorted = std::path::PathBuf::from(format!("{}.sorting", out.display()));
-    let mut journal = std::fs::write(&sorted, to_csv(&table, &variants, &outcomes))
-        .and_then(|()| std::fs::rename(&sorted, &out))
-        .and_then(|()| std::fs::OpenOptions::new().append(true).open(&out))
-        .map_err(|e| format!("{}: {e}", out.display()))?;
-    let jobs = jobs
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
-        .min(variants.rows.len() - kept)
-        .max(1);
-    let n = variants.rows.len();
-    eprintln!(
-        "sweep: {} variant(s) of {} on {jobs} thread(s){}",
-        n - kept,
-        opts.parameter_set,
-        if resume {
-            format!(" ({kept} of {n} kept from {})", out.display())
-        } else {
-            String::new()
-        }
-    );
-    let started = Instant::now();
-    let mut write_error = None;
-    let mut record = |k: usize, o: &Outcome| {
-        let line = table.line(&variants, k, o) + "\n";
-        if let Err(e) = journal
-            .write_all(line.as_bytes())
-            .and_then(|()| journal.flush())
-        {
-            write_error.get_or_insert(e);
-        }
-    };
-    sweep(
-        &opts,
-        &variants,
-        &mut outcomes,
-        jobs,
-        true,
-        &procedure,
-        &mut record,
-    );
-    if let Some(e) = write_error {
-        return Err(format!("{}: {e}", out.display()));
-    }
-    let wall = started.elapsed().as_secs_f64();
-    // In variant order, replacing the journal at once.
-    std::fs::write(&sorted, to_csv(&table, &variants, &outcomes))
-        .and_then(|()| std::fs::rename(&sorted, &out))
-        .map_err(|e| format!("{}: {e}", out.display()))?;
-    let outcomes: Vec<Outcome> = outcomes.into_iter().flatten().collect();
-    let failed: Vec<usize> = (0..n).filter(|&k| !outcomes[k].ok).collect();
-    let untrusted: Vec<usize> = (0..n).filter(|&k| outcomes[k].untrusted).collect();
-    println!(
-        "wrote {} ({n} variant(s): {} ran, {kept} kept, {} failed, {} untrusted) in {wall:.2} s wall \
-         on {jobs} thread(s)",
-        out.display(),
-        n - kept,
-        failed.len(),
-        untrusted.len(),
-    );
-    let which = |ks: &[usize]| {
-        let shown: Vec<String> = ks
-            .iter()
-            .take(10)
-            .map(|&k| {
-                let sets: Vec<String> = variants
-                    .sets(k)
-                    .iter()
-                    .map(|(a, b)| format!("{a}={b}"))
-                    .collect();
-                format!("{} ({})", k + 1, sets.join(" "))
-            })
-            .collect();
-        let more = if ks.len() > 10 {
-            format!(" and {} more", ks.len() - 10)
-        } else {
-            String::new()
-        };
-        format!("{}{more}", shown.join(", "))
-    };
-    if !failed.is_empty() {
-        eprintln!(
-            "evsim: sweep: {} of {n} variant(s) failed: {}; see the error column of {}",
-            failed.len(),
-            which(&failed),
-            out.display()
-        );
-        return Ok(std::process::ExitCode::FAILURE);
-    }
-    if !untrusted.is_empty() {
-        if accept_untrusted {
-            eprintln!(
-                "evsim: sweep: {} untrusted variant(s) accepted (--accept-untrusted)",
-                untrusted.len()
-            );
-        } else {
-            eprintln!(
-                "evsim: sweep: {} of {n} variant(s) untrusted: {}; see the verdict and warnings \
-                 columns of {}, or pass --accept-untrusted",
-                untrusted.len(),
-                which(&untrusted),
-                out.display()
-            );
-            return Ok(std::process::ExitCode::from(2));
-        }
-    }
-    Ok(std::process::ExitCode::SUCCESS)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cli::parse_grid;
 
     fn g(arg: &str) -> (String, Vec<String>) {
         parse_grid(arg).unwrap()

@@ -20,20 +20,10 @@
 //! fmu-driver/src/trace.rs), with a comment line saying how it was made.
 
 use crate::sweep::split_record;
-use std::path::PathBuf;
 
 pub const DEFAULT_WINDOW_S: f64 = 4.0;
 pub const DEFAULT_RATE_HZ: f64 = 1.0;
 pub const DEFAULT_STOP_BELOW_KMH: f64 = 2.0;
-
-/// Usage of `evsim trip` (also in main.rs's usage).
-pub const USAGE: &str = "\
-  evsim trip IN.csv --out CYCLE.csv [--time COLUMN] [--speed COLUMN] [--speed-unit kmh|mps]
-             [--grade COLUMN] [--grade-unit percent|rad] [--window S] [--rate HZ]
-             [--stop-below KMH]
-      smooth and resample a measured trip (e.g. a 10 Hz logger export) into a cycle file
-      for --procedure custom --set driver.cycle_file=CYCLE.csv: centred moving average over
-      S s (default 4), at HZ (default 1), speeds below KMH km/h (default 2) set to 0";
 
 /// A measured trip in SI units.
 #[derive(Clone, Debug, PartialEq)]
@@ -239,91 +229,6 @@ pub fn to_csv(trip: &Trip, comment: &str) -> String {
         out.push('\n');
     }
     out
-}
-
-fn positive(flag: &str, v: &str) -> Result<f64, String> {
-    v.parse::<f64>()
-        .ok()
-        .filter(|x| *x > 0.0 && x.is_finite())
-        .ok_or_else(|| format!("trip: {flag} {v} is not a positive number"))
-}
-
-/// `evsim trip ARGS`.
-pub fn command(rest: &[String]) -> Result<(), String> {
-    let mut input = None;
-    let mut out = None;
-    let mut c = Columns::default();
-    let mut window = DEFAULT_WINDOW_S;
-    let mut rate = DEFAULT_RATE_HZ;
-    let mut stop_below = DEFAULT_STOP_BELOW_KMH;
-    let mut i = 0;
-    while i < rest.len() {
-        let flag = rest[i].as_str();
-        if !flag.starts_with("--") {
-            if input.replace(PathBuf::from(flag)).is_some() {
-                return Err(format!("trip: more than one input file\nusage:\n{USAGE}"));
-            }
-            i += 1;
-            continue;
-        }
-        let v = rest
-            .get(i + 1)
-            .cloned()
-            .ok_or_else(|| format!("trip: {flag} needs a value\nusage:\n{USAGE}"))?;
-        let unit = |v: &str, a: &str, b: &str| -> Result<bool, String> {
-            match v {
-                _ if v == a => Ok(true),
-                _ if v == b => Ok(false),
-                _ => Err(format!("trip: {flag} {v} is not {a} or {b}")),
-            }
-        };
-        match flag {
-            "--out" => out = Some(PathBuf::from(v)),
-            "--time" => c.time = Some(v),
-            "--speed" => c.speed = Some(v),
-            "--speed-unit" => c.speed_kmh = Some(unit(&v, "kmh", "mps")?),
-            "--grade" => c.grade = Some(v),
-            "--grade-unit" => c.grade_percent = Some(unit(&v, "percent", "rad")?),
-            "--window" => window = positive(flag, &v)?,
-            "--rate" => rate = positive(flag, &v)?,
-            "--stop-below" => {
-                stop_below = v
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|x| *x >= 0.0 && x.is_finite())
-                    .ok_or_else(|| format!("trip: --stop-below {v} is not a number >= 0"))?
-            }
-            other => return Err(format!("trip: unknown option {other}\nusage:\n{USAGE}")),
-        }
-        i += 2;
-    }
-    let input = input.ok_or_else(|| format!("trip: no input file\nusage:\n{USAGE}"))?;
-    let out = out.ok_or_else(|| format!("trip: --out is required\nusage:\n{USAGE}"))?;
-    if out.is_dir() {
-        return Err(format!(
-            "trip: --out {} is a directory; choose a file",
-            out.display()
-        ));
-    }
-    let text = std::fs::read_to_string(&input).map_err(|e| format!("{}: {e}", input.display()))?;
-    let trip = parse(&text, &input.display().to_string(), &c)?;
-    let smoothed = smooth(&trip, window, rate, stop_below / 3.6);
-    let comment = format!(
-        "evsim trip {}: centred moving average over {window} s, {rate} Hz, speeds below \
-         {stop_below} km/h set to 0",
-        input.display()
-    );
-    std::fs::write(&out, to_csv(&smoothed, &comment))
-        .map_err(|e| format!("--out {}: {e}; choose a writable file", out.display()))?;
-    println!(
-        "wrote {} ({} points from {}); largest acceleration {:.2} m/s^2 (the log's: {:.2})",
-        out.display(),
-        smoothed.time.len(),
-        trip.time.len(),
-        max_acceleration(&smoothed.time, &smoothed.speed),
-        max_acceleration(&trip.time, &trip.speed)
-    );
-    Ok(())
 }
 
 #[cfg(test)]
