@@ -174,7 +174,14 @@ pub struct SystemArgs {
 }
 
 impl SystemArgs {
-    fn run_options(&self) -> RunOptions {
+    fn run_options(&self) -> Result<RunOptions, String> {
+        if self.ssp.is_dir() {
+            return Err(format!(
+                "--ssp {}: is a directory; give the .ssp file (e.g. {})",
+                self.ssp.display(),
+                self.ssp.join("Mamba.ssp").display()
+            ));
+        }
         let mut opts = RunOptions::new(&self.ssp, &self.parameter_set);
         opts.procedure = self.procedure.clone();
         opts.step = self.step;
@@ -182,14 +189,14 @@ impl SystemArgs {
             opts.max_time = t;
         }
         opts.sets = self.sets.clone();
-        opts
+        Ok(opts)
     }
 }
 
 fn parse_set(arg: &str) -> Result<(String, String), String> {
-    let (name, value) = arg.split_once('=').ok_or_else(|| {
-        format!("'{arg}' is not instance.parameter=value (e.g. vehicle.m=900kg)")
-    })?;
+    let (name, value) = arg
+        .split_once('=')
+        .ok_or_else(|| format!("'{arg}' is not instance.parameter=value (e.g. vehicle.m=900kg)"))?;
     Ok((name.trim().to_string(), value.to_string()))
 }
 
@@ -382,8 +389,9 @@ pub fn run(command: Command) -> Result<ExitCode, String> {
         Command::Trip(a) => trip(a).map(|()| ExitCode::SUCCESS),
         Command::Check(a) => check(a),
         Command::Swap(a) => swap(a).map(|()| ExitCode::SUCCESS),
-        Command::Study => print_out(&(crate::study_stub::definition_json() + "\n"))
-            .map(|()| ExitCode::SUCCESS),
+        Command::Study => {
+            print_out(&(crate::study_stub::definition_json() + "\n")).map(|()| ExitCode::SUCCESS)
+        }
         Command::List(a) => {
             let catalog = Catalog::open(&a.ssp)?;
             let instance = a.instance.as_deref();
@@ -414,7 +422,7 @@ fn package(a: PackageArgs) -> Result<ExitCode, String> {
 }
 
 fn range(a: RangeArgs) -> Result<ExitCode, String> {
-    let mut opts = a.system.run_options();
+    let mut opts = a.system.run_options()?;
     opts.progress = true;
     let out = a.out;
     // Everything that can be refused without running is refused before the run.
@@ -565,7 +573,7 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
              spaces: {example} (or a range START:STOP:STEP, e.g. --grid vehicle.m=600:900:100)"
         ));
     }
-    let opts = a.system.run_options();
+    let opts = a.system.run_options()?;
     let grids = a
         .grids
         .iter()
@@ -791,8 +799,7 @@ fn swap(a: SwapArgs) -> Result<(), String> {
         let (inst, path) = v
             .split_once('=')
             .ok_or_else(|| format!("swap: --replace {v} is not INSTANCE=VENDOR.fmu"))?;
-        crate::contract::role_of_instance(inst)
-            .map_err(|e| format!("swap: --replace {v}: {e}"))?;
+        crate::contract::role_of_instance(inst).map_err(|e| format!("swap: --replace {v}: {e}"))?;
         replaces.push((inst.to_string(), PathBuf::from(path)));
     }
     // `INSTANCE:a=b` binds a pair to one instance; a plain pair or a file to all of them
@@ -847,9 +854,18 @@ mod tests {
         assert_eq!(g("x.y=1:0:-0.5"), ["1.0", "0.5", "0.0"]);
         assert_eq!(g("x.y=1e-3:3e-3:1e-3"), ["0.001", "0.002", "0.003"]);
         // units: after STOP (or on each number), or after a list's last value
-        assert_eq!(g("driver.css_speed=60:120:20km/h"), ["60km/h", "80km/h", "100km/h", "120km/h"]);
-        assert_eq!(g("vehicle.m=600kg:800kg:100kg"), ["600kg", "700kg", "800kg"]);
-        assert_eq!(g("driver.css_speed=80,100,120km/h"), ["80km/h", "100km/h", "120km/h"]);
+        assert_eq!(
+            g("driver.css_speed=60:120:20km/h"),
+            ["60km/h", "80km/h", "100km/h", "120km/h"]
+        );
+        assert_eq!(
+            g("vehicle.m=600kg:800kg:100kg"),
+            ["600kg", "700kg", "800kg"]
+        );
+        assert_eq!(
+            g("driver.css_speed=80,100,120km/h"),
+            ["80km/h", "100km/h", "120km/h"]
+        );
         assert_eq!(g("vehicle.m=600kg,0.7"), ["600kg", "0.7"]);
         for bad in [
             "vehicle.m=600:900",
@@ -865,7 +881,10 @@ mod tests {
             assert!(parse_grid(bad).is_err(), "{bad}");
         }
         let e = parse_grid("vehicle.m=600:900").unwrap_err();
-        assert!(e.contains("START:STOP:STEP, e.g. vehicle.m=600:900:100"), "{e}");
+        assert!(
+            e.contains("START:STOP:STEP, e.g. vehicle.m=600:900:100"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -878,23 +897,56 @@ mod tests {
                 .collect()
         };
         let range = names("range");
-        for o in ["ssp", "parameter-set", "procedure", "out", "step", "max-time", "set", "accept-untrusted"] {
+        for o in [
+            "ssp",
+            "parameter-set",
+            "procedure",
+            "out",
+            "step",
+            "max-time",
+            "set",
+            "accept-untrusted",
+        ] {
             assert!(range.iter().any(|n| n == o), "range --{o}");
         }
         let sweep = names("sweep");
         for o in [
-            "ssp", "parameter-set", "procedure", "out", "list", "grid", "step", "max-time", "jobs",
-            "set", "resume", "accept-untrusted", "dry-run",
+            "ssp",
+            "parameter-set",
+            "procedure",
+            "out",
+            "list",
+            "grid",
+            "step",
+            "max-time",
+            "jobs",
+            "set",
+            "resume",
+            "accept-untrusted",
+            "dry-run",
         ] {
             assert!(sweep.iter().any(|n| n == o), "sweep --{o}");
         }
         let trip = names("trip");
-        for o in ["out", "time", "speed", "speed-unit", "grade", "grade-unit", "window", "rate", "stop-below"] {
+        for o in [
+            "out",
+            "time",
+            "speed",
+            "speed-unit",
+            "grade",
+            "grade-unit",
+            "window",
+            "rate",
+            "stop-below",
+        ] {
             assert!(trip.iter().any(|n| n == o), "trip --{o}");
         }
         for (cmd, opts) in [
             ("check", &["role", "map", "json"][..]),
-            ("swap", &["ssp", "replace", "map", "no-observables", "out"][..]),
+            (
+                "swap",
+                &["ssp", "replace", "map", "no-observables", "out"][..],
+            ),
             ("package", &["out", "no-build", "platforms"][..]),
         ] {
             let have = names(cmd);

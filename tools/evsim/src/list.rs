@@ -53,6 +53,8 @@ pub struct ParameterInfo {
     /// What `--set` accepts after the number: the unit, then its display units.
     pub accepted_units: Vec<String>,
     pub start: Option<String>,
+    /// The start in the display unit, with the unit (`100 km/h`), when the FMU declares one.
+    pub display_start: Option<String>,
     pub min: Option<String>,
     pub max: Option<String>,
     /// An enumeration's items, in value order.
@@ -195,7 +197,10 @@ impl Catalog {
     }
 
     /// The parameter `instance.parameter`, or an error with the closest names.
-    pub fn parameter(&self, qualified: &str) -> Result<(&ModelDescription, &ScalarVariable), String> {
+    pub fn parameter(
+        &self,
+        qualified: &str,
+    ) -> Result<(&ModelDescription, &ScalarVariable), String> {
         let (inst, var) = qualified
             .split_once('.')
             .ok_or_else(|| format!("'{qualified}' is not of the form instance.parameter"))?;
@@ -249,7 +254,10 @@ impl Catalog {
         };
         let only = instance.map(|i| self.instance_index(i)).transpose()?;
         if only.is_none() {
-            out.push_str(&format!("{}\n\nparameter sets (--parameter-set NAME):\n", self.ssp));
+            out.push_str(&format!(
+                "{}\n\nparameter sets (--parameter-set NAME):\n",
+                self.ssp
+            ));
             let sets: Vec<Named> = self
                 .parameter_sets
                 .iter()
@@ -307,6 +315,18 @@ impl Catalog {
     }
 }
 
+fn display_start(md: &ModelDescription, v: &ScalarVariable) -> Option<String> {
+    let name = v.display_unit.as_deref()?;
+    let d = md
+        .display_units
+        .iter()
+        .find(|d| Some(d.unit.as_str()) == v.unit.as_deref() && d.name == name)?;
+    let x = v.start.as_deref()?.parse::<f64>().ok()? * d.factor + d.offset;
+    // twelve significant digits: 27.77777777777778 m/s reads as 100 km/h
+    let shown: f64 = format!("{x:.11e}").parse().ok()?;
+    Some(format!("{shown} {name}"))
+}
+
 fn parameter_info(
     md: &ModelDescription,
     v: &ScalarVariable,
@@ -333,6 +353,7 @@ fn parameter_info(
                 .unwrap_or_else(|| s.clone()),
             _ => s.clone(),
         }),
+        display_start: display_start(md, v),
         min: v.min.clone(),
         max: v.max.clone(),
         items: v
@@ -359,7 +380,14 @@ fn parameter_row(p: &ParameterInfo) -> [String; 5] {
         Some((u, [])) => u.clone(),
         Some((u, others)) => format!("{u} ({})", others.join(", ")),
         None if !p.items.is_empty() => p.items.join("|"),
+        None if p.kind == "Boolean" => "true|false".into(),
+        None if p.kind == "String" => "text".into(),
         None => String::new(),
+    };
+    // a start with a display unit also in that unit: 27.77777777777778 (100 km/h)
+    let start = match (&p.start, &p.display_start) {
+        (Some(s), Some(d)) => format!("{s} ({d})"),
+        (s, _) => s.clone().unwrap_or_default(),
     };
     let range = match (&p.min, &p.max) {
         (None, None) => String::new(),
@@ -371,14 +399,12 @@ fn parameter_row(p: &ParameterInfo) -> [String; 5] {
     };
     let mut description = p.description.clone();
     if !p.set_values.is_empty() {
-        let sets: Vec<String> = p.set_values.iter().map(|(s, v)| format!("{s}: {v}")).collect();
+        let sets: Vec<String> = p
+            .set_values
+            .iter()
+            .map(|(s, v)| format!("{s}: {v}"))
+            .collect();
         description.push_str(&format!(" [{}]", sets.join(", ")));
     }
-    [
-        p.name.clone(),
-        unit,
-        p.start.clone().unwrap_or_default(),
-        range,
-        description,
-    ]
+    [p.name.clone(), unit, start, range, description]
 }

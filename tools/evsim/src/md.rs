@@ -138,10 +138,12 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
             b"DisplayUnit" => {
                 let number = |key: &str, default: f64| match get(&a, key) {
                     None => Ok(default),
-                    Some(t) => t
-                        .trim()
-                        .parse::<f64>()
-                        .map_err(|_| format!("DisplayUnit {:?}: {key} {t:?} is not a number", get(&a, "name"))),
+                    Some(t) => t.trim().parse::<f64>().map_err(|_| {
+                        format!(
+                            "DisplayUnit {:?}: {key} {t:?} is not a number",
+                            get(&a, "name")
+                        )
+                    }),
                 };
                 if let Some((unit, _)) = md.units.last() {
                     md.display_units.push(DisplayUnit {

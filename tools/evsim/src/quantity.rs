@@ -7,6 +7,12 @@
 //! offset, so the value is (x - offset) / factor); nothing else is guessed, not even SI
 //! prefixes the model does not declare, so that a value means what the model says it means.
 //! A bare number is in the declared unit, as before.
+//!
+//! A converted value is the double within 2 ulps of (x - offset) / factor that has the
+//! shortest decimal form: a factor such as bar's 1e-5 or kWh's 2.7777777777777776e-7 has no
+//! exact binary form, and the plain quotient gives 2.5 bar = 249999.99999999997 Pa and 1 kWh =
+//! 3600000.0000000005 J where 250000 and 3600000 are meant; 100 km/h stays 100 / 3.6 =
+//! 27.77777777777778 m/s (no shorter decimal is that close).
 
 use crate::md::{Kind, ModelDescription, ScalarVariable};
 use crate::ssp::Value;
@@ -33,14 +39,36 @@ pub fn split(text: &str) -> Option<(f64, Option<&str>)> {
     if let Ok(x) = text.parse::<f64>() {
         return Some((x, None));
     }
-    // the longest prefix that is a number; the rest is the unit
+    // the longest prefix that is a number; the rest is the unit, which starts with a letter
+    // or % (so that `1,200` is no number with the unit `,200`)
     (1..text.len())
         .rev()
         .filter(|&i| text.is_char_boundary(i))
         .find_map(|i| {
             let x = text[..i].trim_end().parse::<f64>().ok()?;
-            Some((x, Some(text[i..].trim())))
+            let unit = text[i..].trim();
+            let first = unit.chars().next()?;
+            (first.is_alphabetic() || first == '%').then_some((x, Some(unit)))
         })
+}
+
+/// The double within 2 ulps of `q` with the shortest decimal form (the closest to `q` among
+/// equally short ones).
+fn shortest_near(q: f64) -> f64 {
+    if !q.is_finite() || q == 0.0 {
+        return q;
+    }
+    let bits = q.to_bits() as i64;
+    (-2i64..=2)
+        .map(|k| f64::from_bits((bits + k) as u64))
+        .filter(|c| c.is_finite() && c.signum() == q.signum())
+        .min_by_key(|c| {
+            (
+                format!("{c:e}").len(),
+                (c.to_bits() as i64 - bits).unsigned_abs(),
+            )
+        })
+        .unwrap_or(q)
 }
 
 fn units_phrase(units: &[&str]) -> String {
@@ -80,7 +108,7 @@ pub fn real_in_unit(
         .iter()
         .find(|d| d.unit == declared && d.name == unit)
     {
-        Some(d) if !units.is_empty() => Ok((x - d.offset) / d.factor),
+        Some(d) if !units.is_empty() => Ok(shortest_near((x - d.offset) / d.factor)),
         _ if units.is_empty() => Err(format!(
             "{qualified} = '{}': {qualified} has no unit; give a bare number",
             text.trim()
@@ -169,26 +197,55 @@ mod tests {
         assert_eq!(value("m", " 900 kg ").unwrap(), 900.0);
         assert_eq!(value("m", "9e2kg").unwrap(), 900.0);
         // bitwise the quotient, as the FMU will read it back
-        assert_eq!(value("v", "100km/h").unwrap().to_bits(), (100.0f64 / 3.6).to_bits());
+        assert_eq!(
+            value("v", "100km/h").unwrap().to_bits(),
+            (100.0f64 / 3.6).to_bits()
+        );
         assert_eq!(value("v", "27.5m/s").unwrap(), 27.5);
-        assert_eq!(value("p", "2.5bar").unwrap().to_bits(), (2.5f64 / 1e-5).to_bits());
-        assert_eq!(value("p", "250kPa").unwrap().to_bits(), (250.0f64 / 0.001).to_bits());
+        // 2.5 / 1e-5 is 249999.99999999997: the shortest decimal within 2 ulps is meant
+        assert_eq!(value("p", "2.5bar").unwrap(), 250000.0);
+        assert_eq!(value("p", "250kPa").unwrap(), 250000.0);
+        assert_eq!(value("p", "1.013bar").unwrap(), 101300.0);
         assert_eq!(value("T", "20degC").unwrap(), 20.0 + 273.15);
+    }
+
+    #[test]
+    fn the_shortest_decimal_within_two_ulps() {
+        assert_eq!(shortest_near(2.5 / 1e-5), 250000.0);
+        assert_eq!(shortest_near(1.0 / 2.7777777777777776e-7), 3600000.0);
+        assert_eq!(shortest_near(100.0 / 3.6), 100.0 / 3.6);
+        assert_eq!(shortest_near(-2.5 / 1e-5), -250000.0);
+        // a value that is its own shortest form is kept
+        for x in [0.1, 657.0, 1e-300, 27.77777777777778] {
+            assert_eq!(shortest_near(x), x);
+        }
     }
 
     #[test]
     fn wrong_units_and_numbers_are_refused_naming_the_accepted_units() {
         let e = value("m", "900g").unwrap_err();
-        assert!(e.contains("the unit 'g' is not accepted; x.m takes kg"), "{e}");
+        assert!(
+            e.contains("the unit 'g' is not accepted; x.m takes kg"),
+            "{e}"
+        );
         let e = value("v", "100kmh").unwrap_err();
-        assert!(e.contains("x.v takes m/s or km/h; did you mean 'km/h'?"), "{e}");
+        assert!(
+            e.contains("x.v takes m/s or km/h; did you mean 'km/h'?"),
+            "{e}"
+        );
         let e = value("p", "2.5 Bar").unwrap_err();
-        assert!(e.contains("takes Pa, bar or kPa; did you mean 'bar'?"), "{e}");
+        assert!(
+            e.contains("takes Pa, bar or kPa; did you mean 'bar'?"),
+            "{e}"
+        );
         // no SI prefix the model does not declare
         assert!(value("p", "2.5MPa").is_err());
         let e = value("m", "1,200").unwrap_err();
         assert!(e.contains("'1,200' is not a number (a number in kg"), "{e}");
         assert!(value("m", "kg").unwrap_err().contains("is not a number"));
+        assert!(value("m", "900-kg")
+            .unwrap_err()
+            .contains("is not a number"));
         let e = value("k", "3kg").unwrap_err();
         assert!(e.contains("has no unit"), "{e}");
         assert_eq!(value("k", "3").unwrap(), 3.0);

@@ -193,7 +193,10 @@ impl Component {
                             "{}.{var} = '{item}' is not one of {}{}",
                             self.name,
                             items.join(", "),
-                            crate::suggest::did_you_mean_name(item, items.iter().map(String::as_str))
+                            crate::suggest::did_you_mean_name(
+                                item,
+                                items.iter().map(String::as_str)
+                            )
                         )
                     })?,
                 };
@@ -446,7 +449,13 @@ impl System {
                 format!(
                     "--set {qualified}={text}: {inst} ({}.fmu) has no parameter '{var}'{}",
                     md.model_identifier,
-                    crate::suggest::did_you_mean(var, md.variables.iter().filter(|v| v.causality == "parameter").map(|v| (v.name.as_str(), v.description.as_str())))
+                    crate::suggest::did_you_mean(
+                        var,
+                        md.variables
+                            .iter()
+                            .filter(|v| v.causality == "parameter")
+                            .map(|v| (v.name.as_str(), v.description.as_str()))
+                    )
                 )
             })?;
             if sv.causality != "parameter" {
@@ -455,7 +464,8 @@ impl System {
                     sv.causality
                 ));
             }
-            let value = crate::quantity::parse_value(md, sv, qualified, text).map_err(|e| format!("--set {e}"))?;
+            let value = crate::quantity::parse_value(md, sv, qualified, text)
+                .map_err(|e| format!("--set {e}"))?;
             assignments.push((qualified.clone(), value));
         }
         for c in &components {

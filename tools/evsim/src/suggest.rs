@@ -5,7 +5,8 @@
 //! distance (Damerau-Levenshtein, case-insensitive: at most one edit per three characters,
 //! at least one), when one of its `.`/`_`/`-` segments is the word (`pressure` finds
 //! `tyre.pressure`), or when its description has the word (`mass` finds `m`, "Vehicle mass
-//! (including driver)"). Ranked in that order; at most three are named.
+//! (including driver)"). Only the best of these kinds is named (and among edits only the
+//! fewest), at most three names.
 
 /// At most this many suggestions.
 const MAX: usize = 3;
@@ -19,7 +20,11 @@ fn words(text: &str) -> Vec<String> {
 
 /// A word and its singular (`masses` and `mass` match), for description matches.
 fn same_word(a: &str, b: &str) -> bool {
-    let stem = |w: &str| w.strip_suffix('s').filter(|s| s.len() >= 3).map(str::to_string);
+    let stem = |w: &str| {
+        w.strip_suffix('s')
+            .filter(|s| s.len() >= 3)
+            .map(str::to_string)
+    };
     a == b || stem(a).as_deref() == Some(b) || stem(b).as_deref() == Some(a)
 }
 
@@ -59,8 +64,15 @@ pub fn closest<'a>(
         scored.push((rank, distance, position, name));
     }
     scored.sort();
+    // only the best kind of match (a case-only match hides every one-letter edit)
+    let best = scored
+        .first()
+        .map(|&(rank, distance, _, _)| (rank, distance));
     let mut out: Vec<String> = Vec::new();
-    for (_, _, _, name) in scored {
+    for (rank, distance, _, name) in scored {
+        if Some(rank) != best.map(|b| b.0) || (rank == 1 && Some(distance) != best.map(|b| b.1)) {
+            break;
+        }
         if !out.iter().any(|n| n == name) {
             out.push(name.to_string());
         }
@@ -100,7 +112,10 @@ mod tests {
         ("m", "Vehicle mass (including driver)"),
         ("C_d", "Aerodynamic drag coefficient"),
         ("A_f", "Frontal area"),
-        ("tyre.pressure", "Tyre pressure (used in kPa inside SAE J2452)"),
+        (
+            "tyre.pressure",
+            "Tyre pressure (used in kPa inside SAE J2452)",
+        ),
         ("r_wheel", "Wheel radius"),
     ];
 
@@ -126,7 +141,10 @@ mod tests {
             did_you_mean_name("WLTC", procedures),
             "; did you mean 'wltc'?"
         );
-        assert_eq!(did_you_mean_name("citty", procedures), "; did you mean 'city'?");
+        assert_eq!(
+            did_you_mean_name("citty", procedures),
+            "; did you mean 'city'?"
+        );
         assert_eq!(did_you_mean_name("highway", procedures), "");
         assert_eq!(
             did_you_mean_name("mamba", ["mamba-seed", "mamba-wltp"]),
@@ -135,6 +153,10 @@ mod tests {
         assert_eq!(
             did_you_mean_name("mamba-sed", ["mamba-seed", "mamba-wltp"]),
             "; did you mean 'mamba-seed'?"
+        );
+        assert_eq!(
+            did_you_mean_name("M", ["m", "f", "r"]),
+            "; did you mean 'm'?"
         );
         let many = ["ab1", "ab2", "ab3", "ab4"];
         assert_eq!(
