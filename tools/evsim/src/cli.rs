@@ -37,10 +37,10 @@ pub enum Command {
     #[command(after_help = "Example:\n  evsim package --out dist --platforms linux64")]
     Package(PackageArgs),
     /// Co-simulate the system until the driver finishes: OUT/summary.json and OUT/trace.csv
-    #[command(after_help = run_after_help(RANGE_EXAMPLE))]
+    #[command(after_help = run_after_help("", RANGE_EXAMPLE))]
     Range(RangeArgs),
     /// Run many variants of the system (a grid or a list), one CSV row each
-    #[command(after_help = run_after_help(SWEEP_EXAMPLE))]
+    #[command(after_help = run_after_help(" or a failed variant", SWEEP_EXAMPLE))]
     Sweep(SweepArgs),
     /// Smooth and resample a measured trip (e.g. a 10 Hz logger export) into a cycle file
     #[command(after_help = TRIP_EXAMPLE)]
@@ -123,12 +123,18 @@ fn procedures_help() -> String {
     out
 }
 
-fn run_after_help(example: &str) -> String {
+fn run_after_help(failed: &str, example: &str) -> String {
+    let sets: Vec<&str> = crate::ssp::parameter_sets()
+        .iter()
+        .map(|(name, _, _)| *name)
+        .collect();
     format!(
-        "{}\n\nParameter sets in dist/Mamba.ssp: mamba-seed (the original study), mamba-wltp (the \
-         current regulation); `evsim list --ssp FILE.ssp` lists an SSP's sets and parameters.\n\n\
-         Exit status: 0 trusted (or warnings), 1 error, 2 untrusted (unless --accept-untrusted).\n\n{example}",
-        procedures_help()
+        "{}\n\nParameter sets of the Mamba.ssp `evsim package` writes: {}; `evsim list --ssp \
+         FILE.ssp` lists an SSP's sets and each instance's parameters.\n\n\
+         Exit status: 0 trusted (or warnings), 1 error{failed}, 2 untrusted (unless \
+         --accept-untrusted).\n\n{example}",
+        procedures_help(),
+        sets.join(", ")
     )
 }
 
