@@ -165,10 +165,10 @@ pub struct SystemArgs {
     #[arg(long, value_name = "NAME")]
     pub procedure: Option<String>,
     /// Communication step in seconds (results are accurate up to 0.5 s; see docs/trust.md)
-    #[arg(long, value_name = "S", default_value_t = runner::DEFAULT_STEP)]
+    #[arg(long, value_name = "S", default_value_t = runner::DEFAULT_STEP, allow_negative_numbers = true)]
     pub step: f64,
     /// Stop after S seconds of simulated time (default: when the procedure ends)
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub max_time: Option<f64>,
     /// Override a parameter after the set; a Real may carry one of its units (900kg,
     /// 100km/h, 2.5bar); repeatable
@@ -226,8 +226,8 @@ pub struct SweepArgs {
     #[arg(long, value_name = "FILE.csv", conflicts_with = "grids")]
     pub list: Option<PathBuf>,
     /// Worker threads (default: the available cores)
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-    pub jobs: Option<u64>,
+    #[arg(long, value_name = "N", value_parser = positive_integer)]
+    pub jobs: Option<usize>,
     /// The CSV to write, one row per variant as it finishes
     #[arg(long, value_name = "FILE.csv")]
     pub out: PathBuf,
@@ -252,6 +252,13 @@ pub enum SpeedUnit {
 pub enum GradeUnit {
     Percent,
     Rad,
+}
+
+fn positive_integer(v: &str) -> Result<usize, String> {
+    v.parse::<usize>()
+        .ok()
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("{v} is not a positive integer"))
 }
 
 fn positive(v: &str) -> Result<f64, String> {
@@ -292,13 +299,13 @@ pub struct TripArgs {
     #[arg(long, value_name = "UNIT")]
     pub grade_unit: Option<GradeUnit>,
     /// Width of the centred moving average, s
-    #[arg(long, value_name = "S", default_value_t = crate::trip::DEFAULT_WINDOW_S, value_parser = positive)]
+    #[arg(long, value_name = "S", default_value_t = crate::trip::DEFAULT_WINDOW_S, value_parser = positive, allow_negative_numbers = true)]
     pub window: f64,
     /// Rate of the cycle file, Hz
-    #[arg(long, value_name = "HZ", default_value_t = crate::trip::DEFAULT_RATE_HZ, value_parser = positive)]
+    #[arg(long, value_name = "HZ", default_value_t = crate::trip::DEFAULT_RATE_HZ, value_parser = positive, allow_negative_numbers = true)]
     pub rate: f64,
     /// Speeds below this (km/h; GPS jitter at rest) become 0
-    #[arg(long, value_name = "KMH", default_value_t = crate::trip::DEFAULT_STOP_BELOW_KMH, value_parser = non_negative)]
+    #[arg(long, value_name = "KMH", default_value_t = crate::trip::DEFAULT_STOP_BELOW_KMH, value_parser = non_negative, allow_negative_numbers = true)]
     pub stop_below: f64,
 }
 
@@ -381,7 +388,8 @@ pub fn main(version: &'static str) -> ExitCode {
     match run(cli.command) {
         Ok(code) => code,
         Err(msg) => {
-            eprintln!("evsim: {msg}");
+            // not eprintln!, which panics on a closed pipe (`evsim ... 2>&1 | head -1`)
+            let _ = writeln!(std::io::stderr(), "evsim: {msg}");
             ExitCode::FAILURE
         }
     }
@@ -506,6 +514,13 @@ fn expand_range(arg: &str, range: &str) -> Result<Vec<String>, String> {
         return Err(bad("the numbers must be finite"));
     }
     if h == 0.0 || (b - a) * h < 0.0 {
+        // MATLAB's order is START:STEP:STOP; say so when that reading would work
+        if b != 0.0 && (h - a) * b > 0.0 {
+            return Err(bad(&format!(
+                "STEP must be non-zero and lead from START to STOP (for {start} to {step} in \
+                 steps of {stop}, write {start}:{step}:{stop})"
+            )));
+        }
         return Err(bad("STEP must be non-zero and lead from START to STOP"));
     }
     let span = (b - a) / h;
@@ -642,7 +657,6 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
         .map_err(|e| format!("{}: {e}", out.display()))?;
     let jobs = a
         .jobs
-        .map(|j| j as usize)
         .unwrap_or_else(|| {
             std::thread::available_parallelism()
                 .map(|n| n.get())
@@ -886,6 +900,8 @@ mod tests {
         ] {
             assert!(parse_grid(bad).is_err(), "{bad}");
         }
+        let e = parse_grid("vehicle.m=600:100:900").unwrap_err();
+        assert!(e.contains("write 600:900:100"), "{e}");
         let e = parse_grid("vehicle.m=600:900").unwrap_err();
         assert!(
             e.contains("START:STOP:STEP, e.g. vehicle.m=600:900:100"),

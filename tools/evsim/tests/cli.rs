@@ -192,6 +192,24 @@ fn version_and_usage_errors() {
         "0",
     ]);
     assert_eq!(zero_jobs.status.code(), Some(1));
+    assert!(text(&zero_jobs.stderr).contains("0 is not a positive integer"));
+    // negative numbers are values (refused by the run's own check, not as unknown options)
+    let negative = evsim(&[
+        "range",
+        "--ssp",
+        "x.ssp",
+        "--parameter-set",
+        "s",
+        "--out",
+        "o",
+        "--max-time",
+        "-5",
+    ]);
+    assert!(
+        text(&negative.stderr).contains("--max-time -5 must be a positive number"),
+        "{}",
+        text(&negative.stderr)
+    );
     // a directory for --ssp is named as such
     let dir = evsim(&["range", "--ssp", ".", "--parameter-set", "s", "--out", "o"]);
     assert!(
