@@ -234,7 +234,8 @@ pub struct SweepArgs {
     /// Continue an interrupted sweep in FILE.csv (keeps its successful rows)
     #[arg(long)]
     pub resume: bool,
-    /// Check the arguments and print the table's header as JSON, without running anything
+    /// Check the arguments and print the plan as JSON (the CSV header, the variants as run),
+    /// without running anything
     #[arg(long)]
     pub dry_run: bool,
     /// Words after a --grid's value: a grid's values are separated by commas, not spaces
@@ -632,13 +633,16 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
     drop(system);
     let table = Table::new(&variants, &units, &opts);
     if a.dry_run {
-        // For the Dask sweep: everything checked, nothing run, the table's format.
-        println!(
-            "{{\"procedure\": \"{}\", \"step_s\": \"{}\", \"header\": \"{}\"}}",
-            crate::verdict::json_escape(&procedure),
-            table.step,
-            crate::verdict::json_escape(&table.header)
-        );
+        // For the Dask sweep: everything checked, nothing run, the table's format and the
+        // variants as this sweep runs them (grids expanded, values in the declared units).
+        let plan = serde_json::json!({
+            "procedure": procedure,
+            "step_s": table.step,
+            "header": table.header,
+            "names": variants.names,
+            "rows": variants.rows,
+        });
+        print_out(&format!("{plan}\n"))?;
         return Ok(ExitCode::SUCCESS);
     }
     let out = a.out;

@@ -481,6 +481,15 @@ fn grids_as_a_shell_user_types_them() {
     let ok = dry(&["vehicle.m=600:900:100", "driver.css_speed=80,100km/h"]);
     assert!(ok.status.success(), "{}", text(&ok.stderr));
     let plan: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
+    // the variants as the sweep runs them: the range expanded, km/h in m/s
+    assert_eq!(
+        plan["names"],
+        serde_json::json!(["vehicle.m", "driver.css_speed"])
+    );
+    let rows = plan["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    assert_eq!(rows[0], serde_json::json!(["600", "22.22222222222222"]));
+    assert_eq!(rows[7], serde_json::json!(["900", "27.77777777777778"]));
     assert!(
         plan["header"]
             .as_str()
