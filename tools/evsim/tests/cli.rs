@@ -144,6 +144,17 @@ fn every_command_has_help_with_its_options() {
     }
 }
 
+/// Runs evsim, which must exit 1 with `want` in its stderr.
+fn refused<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S], want: &str) {
+    let p = Command::new(env!("CARGO_BIN_EXE_evsim"))
+        .args(args)
+        .output()
+        .expect("the evsim binary runs");
+    assert_eq!(p.status.code(), Some(1), "{args:?}");
+    let e = text(&p.stderr);
+    assert!(e.contains(want), "{args:?}: {e}");
+}
+
 #[test]
 fn version_and_usage_errors() {
     let v = evsim(&["--version"]);
@@ -153,34 +164,27 @@ fn version_and_usage_errors() {
         version.starts_with(&format!("evsim {}", env!("CARGO_PKG_VERSION"))),
         "{version}"
     );
-    // usage errors are status 1 (2 means an untrusted result), with clap's suggestion
-    let e = evsim(&[
-        "range",
-        "--ssp",
-        "x.ssp",
-        "--parameter-set",
-        "s",
-        "--out",
-        "o",
-        "--sett",
-        "a=1",
-    ]);
-    assert_eq!(e.status.code(), Some(1));
-    assert!(
-        text(&e.stderr).contains("a similar argument exists: '--set'"),
-        "{}",
-        text(&e.stderr)
+    // usage errors are status 1 (2 means an untrusted result); what stderr says
+    let range = |extra: &[&str]| -> Vec<String> {
+        let base = [
+            "range",
+            "--ssp",
+            "x.ssp",
+            "--parameter-set",
+            "s",
+            "--out",
+            "o",
+        ];
+        base.iter().chain(extra).map(|a| a.to_string()).collect()
+    };
+    refused(
+        &range(&["--sett", "a=1"]),
+        "a similar argument exists: '--set'",
     );
-    assert_eq!(evsim(&[]).status.code(), Some(1));
-    assert_eq!(evsim(&["frobnicate"]).status.code(), Some(1));
-    let missing = evsim(&["range", "--ssp", "x.ssp"]);
-    assert_eq!(missing.status.code(), Some(1));
-    assert!(
-        text(&missing.stderr).contains("--parameter-set"),
-        "{}",
-        text(&missing.stderr)
-    );
-    let zero_jobs = evsim(&[
+    refused::<&str>(&[], "Usage: evsim <COMMAND>");
+    refused(&["frobnicate"], "unrecognized subcommand 'frobnicate'");
+    refused(&["range", "--ssp", "x.ssp"], "--parameter-set");
+    let sweep = [
         "sweep",
         "--ssp",
         "x",
@@ -190,25 +194,12 @@ fn version_and_usage_errors() {
         "o",
         "--jobs",
         "0",
-    ]);
-    assert_eq!(zero_jobs.status.code(), Some(1));
-    assert!(text(&zero_jobs.stderr).contains("0 is not a positive integer"));
+    ];
+    refused(&sweep, "0 is not a positive integer");
     // negative numbers are values (refused by the run's own check, not as unknown options)
-    let negative = evsim(&[
-        "range",
-        "--ssp",
-        "x.ssp",
-        "--parameter-set",
-        "s",
-        "--out",
-        "o",
-        "--max-time",
-        "-5",
-    ]);
-    assert!(
-        text(&negative.stderr).contains("--max-time -5 must be a positive number"),
-        "{}",
-        text(&negative.stderr)
+    refused(
+        &range(&["--max-time", "-5"]),
+        "--max-time -5 must be a positive number",
     );
     // a directory for --ssp is named as such
     let dir = evsim(&["range", "--ssp", ".", "--parameter-set", "s", "--out", "o"]);
