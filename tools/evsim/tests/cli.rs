@@ -144,6 +144,15 @@ fn every_command_has_help_with_its_options() {
     }
 }
 
+/// The `name` of each element of a JSON array.
+fn names_of(list: &serde_json::Value) -> Vec<&str> {
+    list.as_array()
+        .expect("an array")
+        .iter()
+        .map(|e| e["name"].as_str().expect("a name"))
+        .collect()
+}
+
 /// Runs evsim, which must exit 1 with `want` in its stderr.
 fn refused<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S], want: &str) {
     let p = Command::new(env!("CARGO_BIN_EXE_evsim"))
@@ -216,12 +225,7 @@ fn study_prints_the_definition() {
     assert!(out.status.success());
     let d: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     assert_eq!(d["format"], "evsim-study/1");
-    let names: Vec<&str> = d["procedures"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["name"].as_str().unwrap())
-        .collect();
+    let names: Vec<&str> = names_of(&d["procedures"]);
     assert_eq!(names, PROCEDURES);
 }
 
@@ -278,19 +282,9 @@ fn list_as_text_and_json() {
 
     let json = evsim(&["list", "--ssp", &ssp, "--json"]);
     let c: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON");
-    let sets: Vec<&str> = c["parameter_sets"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["name"].as_str().unwrap())
-        .collect();
+    let sets: Vec<&str> = names_of(&c["parameter_sets"]);
     assert_eq!(sets, ["mamba-seed", "mamba-wltp"]);
-    let procedures: Vec<&str> = c["procedures"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["name"].as_str().unwrap())
-        .collect();
+    let procedures: Vec<&str> = names_of(&c["procedures"]);
     assert_eq!(procedures, PROCEDURES);
     let instances = c["instances"].as_array().unwrap();
     let names: Vec<&str> = instances
