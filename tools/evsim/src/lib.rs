@@ -5,17 +5,21 @@
 //! [`mamba`] is the Mamba system that [`ssp`] writes into Mamba.ssp.
 
 pub mod check;
+pub mod cli;
 pub mod contract;
 pub mod error;
 pub mod fmu;
+pub mod list;
 pub mod mamba;
 pub mod md;
 pub mod output;
 pub mod package;
+pub mod quantity;
 pub mod runner;
 pub mod ssp;
 pub mod state;
 pub mod study;
+pub mod suggest;
 pub mod swap;
 pub mod sweep;
 pub mod system;

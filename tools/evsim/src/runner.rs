@@ -3,11 +3,12 @@
 //! the study's run and summary in [`crate::study`], its files in [`crate::output`].
 
 pub use crate::output::{prepare_output_dir, write_outputs};
+pub use crate::quantity::parse_value;
 pub use crate::state::SystemState;
 pub use crate::study::{
     energies, run, validate, Balance, Energies, RunOptions, StopReason, Summary, DEFAULT_STEP,
 };
-pub use crate::system::{parse_value, BooleanProbe, System, TraceProbe};
+pub use crate::system::{BooleanProbe, System, TraceProbe};
 use std::path::PathBuf;
 
 /// A temporary directory removed on drop (`tempfile::TempDir` with its path in `.0`, the
