@@ -1,2 +1,18 @@
-"""evsim's Python side: the FMPy master (``harness``), the report (``report``) and the Dask
-sweep (``dask_sweep``) of the evsim FMUs and their system, dist/Mamba.ssp."""
+"""evsim's Python side, for notebooks and scripts: run the study on an SSP's system with the
+native runner or the FMPy master, sweep parameters, write the report.
+
+    import evsim
+    r = evsim.run("dist/Mamba.ssp", "mamba-seed", procedure="wltc")
+    r.summary["consumption_wh_per_km"], r.trace["v"], r.units["v"]
+
+Modules: ``api`` (run, sweep, report, Result), ``harness`` (the FMPy master, also
+``python -m evsim.harness``), ``study`` (the study definition the SSP carries),
+``dask_sweep`` (``evsim sweep`` on Dask), ``report`` (the report). docs/python.md.
+"""
+
+from .api import Result, find_evsim, read_trace, report, run, sweep
+from .errors import EvsimError, FmuError
+from .study import Study, StudyError
+
+__all__ = ["run", "sweep", "report", "Result", "read_trace", "find_evsim", "Study", "EvsimError",
+           "FmuError", "StudyError"]

@@ -3,8 +3,15 @@ runner (tools/evsim/src/runner.rs), so both must give the same numbers.
 
 The SSP is the only description of the system: the instances, the FMU each one comes
 from, the connections and the parameter sets are read from SystemStructure.ssd and its
-.ssv files (with fmpy.ssp.ssd.read_ssd). Each instance is an fmpy.fmi2.FMU2Slave named as
+.ssv files (with fmpy.ssp.ssd.read_ssd; only the connections' ssc:LinearTransformations,
+which FMPy 0.3.32 looks for in the wrong namespace, are read here), and the study (trace
+columns, energy groups, stop reasons, default step) from the SSP's
+resources/evsim-study.json (evsim.study). Each instance is an fmpy.fmi2.FMU2Slave named as
 its component (motor_1 and motor_2 share one extracted MotorDrive.fmu).
+
+An FMU that refuses a call or fails raises one evsim.FmuError carrying what the FMU logged
+for that call; its warnings go to the `evsim.fmu` logger. Instances that never finished
+initialising are freed without fmi2Terminate (which the FMI state machine forbids there).
 
 Master algorithm (runner.rs), fixed communication step h:
   fmi2SetupExperiment(0) for all; parameters (the chosen .ssv, then driver.procedure, then
@@ -25,23 +32,43 @@ preallocated value-reference and value arrays: one fmi2SetReal (and Boolean) bef
 fmi2GetReal (and Boolean) after each FMU's fmi2DoStep.
 
 Command line:  python -m evsim.harness dist/Mamba.ssp mamba-seed --procedure wltc [--step 0.1]
+               [--max-time S] [--set instance.parameter=value ...] [--out DIR]
 """
 
 from __future__ import annotations
 
+import ctypes
+import itertools
 import json
+import logging
 import math
 import os
 import shutil
 import sys
 import tempfile
 import time
+import weakref
 import zipfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Real, fmi2ValueReference, fmi2Integer
+from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2Boolean,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Integer,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy.logging import addLoggerProxy
+
+from .errors import EvsimError, FmuError
+from .study import Study
 
 # fmi2Status / fmi2StatusKind
 FMI2_WARNING = 1
@@ -49,43 +76,14 @@ FMI2_DISCARD = 2
 FMI2_LAST_SUCCESSFUL_TIME = 2
 FMI2_TERMINATED = 3
 
-DEFAULT_STEP = 0.1
+FMI2_ERROR = 3
+STATUS_NAMES = ["fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending"]
 
-# trace.csv of the native runner: (column, instance.variable)
-TRACE_COLUMNS = [
-    ("time", ""),
-    ("v", "vehicle.v"),
-    ("v_ref", "driver.v_ref"),
-    ("s", "vehicle.s"),
-    ("soc", "battery.soc"),
-    ("v_bus", "battery.v_bus"),
-    ("v_terminal", "battery.v_terminal"),
-    ("i_batt", "battery.i_batt"),
-    ("T_ref", "driver.T_ref"),
-    ("T_brake", "driver.T_brake"),
-    ("T_shaft_1", "motor_1.T_shaft"),
-    ("T_shaft_2", "motor_2.T_shaft"),
-    ("P_wheel", "vehicle.P_wheel"),
-]
-
-ENERGY_GROUPS = [
-    "rolling_resistance",
-    "aerodynamic_drag",
-    "motor",
-    "drivetrain",
-    "braking",
-    "inverter",
-    "hv_cable",
-    "auxiliary",
-    "battery",
-    "unused",
-    "kinetic_final",
-    "grade",
-]
+FMU_LOG = logging.getLogger("evsim.fmu")
 
 
-class HarnessError(Exception):
-    pass
+class HarnessError(EvsimError):
+    """The system cannot be run as asked (a name, a value, an SSP the harness cannot read)."""
 
 
 # ---------------------------------------------------------------------------------------
@@ -104,14 +102,14 @@ class SystemStructure:
     observables: dict = field(default_factory=dict)
 
 
-def _read_transformations(ssp_path: str):
-    """The connections' LinearTransformations (by connection, in document order) and the
-    connections to system connectors, read with ElementTree (FMPy's reader keeps neither)."""
+def _read_transformations(ssp_path: str) -> list:
+    """(factor, offset) of each connection's ssc:LinearTransformation, in document order
+    ((1, 0) without one): FMPy's read_ssd looks for it as ssd:LinearTransformation and so
+    never finds it."""
     with zipfile.ZipFile(ssp_path) as z:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
-    system = root.find("ssd:System", _NS)
-    transforms, observables = [], {}
-    for c in system.findall("ssd:Connections/ssd:Connection", _NS):
+    transforms = []
+    for c in root.find("ssd:System", _NS).findall("ssd:Connections/ssd:Connection", _NS):
         factor, offset = 1.0, 0.0
         for t in c:
             kind = t.tag.split("}")[1]
@@ -119,13 +117,8 @@ def _read_transformations(ssp_path: str):
                 factor, offset = float(t.get("factor", "1")), float(t.get("offset", "0"))
             elif kind.endswith("Transformation"):
                 raise HarnessError(f"connection {c.get('startElement')}.{c.get('startConnector')}: ssc:{kind} is not supported")
-        if c.get("startElement") is None:
-            raise HarnessError(f"connection from the system connector {c.get('startConnector')} is not supported")
-        if c.get("endElement") is None:
-            observables[c.get("endConnector")] = (c.get("startElement"), c.get("startConnector"), factor, offset)
-        else:
-            transforms.append((factor, offset))
-    return transforms, observables
+        transforms.append((factor, offset))
+    return transforms
 
 
 def _add_binding(sets: dict, binding_values, element: str | None, prefix: str):
@@ -142,75 +135,64 @@ def _as_lists(sets: dict) -> dict:
     return {name: [(q, typ, text) for q, (typ, text) in entries.items()] for name, entries in sets.items()}
 
 
-def _read_ssp_fmpy(ssp_path: str) -> SystemStructure:
+_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+
+
+def read_ssp(ssp_path: str) -> SystemStructure:
+    """The system of an SSP, as FMPy's read_ssd reads it (plus the transformations)."""
     from fmpy.ssp.ssd import read_ssd, Component
 
     try:
-        ssd = read_ssd(ssp_path, validate=True)
-    except Exception:  # an SSD that the XSD refuses is still worth running
-        ssd = read_ssd(ssp_path, validate=False)
+        try:
+            ssd = read_ssd(ssp_path, validate=True)
+        except Exception:  # an SSD that the XSD refuses is still worth running
+            ssd = read_ssd(ssp_path, validate=False)
+        transforms = _read_transformations(ssp_path)
+    except HarnessError:
+        raise
+    except Exception as e:
+        raise HarnessError(f"{ssp_path}: cannot read the system ({type(e).__name__}: {e})") from None
     system = ssd.system
+    if len(transforms) != len(system.connections):
+        raise HarnessError("the SSD's connections and their transformations do not line up")
     elements = [e for e in system.elements if isinstance(e, Component)]
     components = [(e.name, e.source) for e in elements]
-    connections = [
-        (c.startElement, c.startConnector, c.endElement, c.endConnector)
-        for c in system.connections
-        if c.endElement is not None
-    ]
+    connections, kept, observables = [], [], {}
+    for c, (factor, offset) in zip(system.connections, transforms):
+        if c.startElement is None:
+            raise HarnessError(f"connection from the system connector {c.startConnector} is not supported")
+        if c.endElement is None:  # a system connector fed by a component: evsim swap's observables
+            observables[c.endConnector] = (c.startElement, c.startConnector, factor, offset)
+        else:
+            connections.append((c.startElement, c.startConnector, c.endElement, c.endConnector))
+            kept.append((factor, offset))
     sets = {}
     # Component-level bindings first, then the system's (which SSP 1.0 gives precedence).
     for element, bindings in [(e.name, e.parameterBindings) for e in elements] + [(None, system.parameterBindings)]:
         for binding in bindings:
             values = [(ps.name, [(p.name, p.type, p.value) for p in ps.parameters]) for ps in binding.parameterValues]
             _add_binding(sets, values, element, binding.prefix or "")
-    return SystemStructure(components, connections, _as_lists(sets))
-
-
-_NS = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-}
-
-
-def _read_ssp_etree(ssp_path: str) -> SystemStructure:
-    """Fallback reader (the subset the native runner reads)."""
-    with zipfile.ZipFile(ssp_path) as z:
-        root = ET.fromstring(z.read("SystemStructure.ssd"))
-        system = root.find("ssd:System", _NS)
-        elements = system.findall("ssd:Elements/ssd:Component", _NS)
-        components = [(c.get("name"), c.get("source")) for c in elements]
-        connections = [
-            (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
-            for c in system.findall("ssd:Connections/ssd:Connection", _NS)
-        ]
-        sets = {}
-        for element, node in [(c.get("name"), c) for c in elements] + [(None, system)]:
-            for b in node.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS):
-                ps = ET.fromstring(z.read(b.get("source")))
-                values = []
-                for p in ps.findall("ssv:Parameters/ssv:Parameter", _NS):
-                    for child in p:
-                        values.append((p.get("name"), child.tag.split("}")[1], child.get("value")))
-                _add_binding(sets, [(ps.get("name"), values)], element, b.get("prefix") or "")
-    connections = [c for c in connections if c[2] is not None]
-    return SystemStructure(components, connections, _as_lists(sets))
-
-
-def read_ssp(ssp_path: str) -> SystemStructure:
-    try:
-        ssd = _read_ssp_fmpy(ssp_path)
-    except HarnessError:
-        raise
-    except Exception:
-        ssd = _read_ssp_etree(ssp_path)
-    ssd.transforms, ssd.observables = _read_transformations(ssp_path)
-    if len(ssd.transforms) != len(ssd.connections):
-        raise HarnessError("the SSD's connections and their transformations do not line up")
-    return ssd
+    return SystemStructure(components, connections, _as_lists(sets), kept, observables)
 
 
 # ---------------------------------------------------------------------------------------
 # The loaded system
+
+
+def _log(env, instance_name, status, category, message):
+    instance = _LOGGED.get(env or 0)
+    if instance is not None:
+        instance.log(status, category, message)
+    else:  # an instance already freed, or a foreign caller
+        FMU_LOG.warning("%s: %s", (instance_name or b"?").decode("utf-8", "replace"),
+                        (message or b"").decode("utf-8", "replace"))
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_log)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
+_LOGGED = weakref.WeakValueDictionary()  # componentEnvironment -> Instance
+_KEYS = itertools.count(1)
 
 
 def _c_array(ctype, values):
@@ -218,19 +200,38 @@ def _c_array(ctype, values):
 
 
 class Instance:
-    """One FMU instance with its exchange buffers."""
+    """One FMU instance with its exchange buffers and its log."""
 
-    def __init__(self, name, md, unzip_dir):
+    def __init__(self, name, md, unzip_dir, source):
         self.name = name
         self.md = md
+        self.source = source  # the FMU it comes from, as the SSD names it
         self.vars = {v.name: v for v in md.modelVariables}
+        self.initialized = False  # fmi2ExitInitializationMode succeeded
+        self.failed = False  # a call returned fmi2Error or fmi2Fatal
+        self.errors = []  # what the FMU logged as an error, not yet reported
         self.slave = FMU2Slave(
             guid=md.guid,
             unzipDirectory=unzip_dir,
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self.slave.instantiate(visible=False, loggingOn=False)
+        # Our own logger: the FMU's errors become the FmuError's message, everything else
+        # goes to the `evsim.fmu` logger. FMPy's C proxy (which formats the variadic
+        # message) keeps one Python target for the whole process, so there is one logger
+        # function, which finds the instance by its componentEnvironment.
+        self._key = next(_KEYS)
+        _LOGGED[self._key] = self
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = _LOGGER
+        self.callbacks.allocateMemory = _ALLOCATE
+        self.callbacks.freeMemory = _FREE
+        self.callbacks.componentEnvironment = self._key
+        addLoggerProxy(ctypes.byref(self.callbacks))
+        try:
+            self.slave.instantiate(visible=False, callbacks=self.callbacks, loggingOn=False)
+        except Exception as e:
+            raise self.error("fmi2Instantiate", None, str(e)) from None
         f = self.slave._functions
         self._get_real = f["fmi2GetReal"]
         self._set_real = f["fmi2SetReal"]
@@ -266,9 +267,36 @@ class Instance:
         self.real_in_val = (fmi2Real * max(1, self.n_real_in))()
         self.bool_in_val = (fmi2Boolean * max(1, self.n_bool_in))()
 
+    def log(self, status, category, message):
+        text = (message or b"").decode("utf-8", "replace")
+        if status >= FMI2_ERROR:
+            self.errors.append(text)
+            FMU_LOG.debug("%s [%s] %s", self.name, (category or b"").decode(), text)
+        elif status >= FMI2_WARNING:
+            FMU_LOG.warning("%s: %s", self.name, text)
+        else:
+            FMU_LOG.info("%s: %s", self.name, text)
+
+    def error(self, call, status, fallback=None, where=None) -> FmuError:
+        """The FmuError of a failed call: what the FMU logged for it (else `fallback`, else
+        the status), after `where` (default: the instance's name)."""
+        messages, self.errors = self.errors, []
+        if status is None or status >= FMI2_ERROR:
+            self.failed = True
+        name = STATUS_NAMES[status] if status is not None and 0 <= status < len(STATUS_NAMES) else str(status)
+        detail = "; ".join(messages) or fallback or f"{call} returned {name} (the FMU logged nothing)"
+        return FmuError(f"{where or self.name}: {detail}", instance=self.name, call=call, status=name, messages=messages)
+
     def check(self, call, status):
         if status > FMI2_WARNING:
-            raise HarnessError(f"{self.name}: {call} returned status {status}")
+            raise self.error(call, status)
+
+    def call(self, name, method, *args, **kwargs):
+        """One of FMPy's FMU2Slave methods (which raise FMICallException on an error)."""
+        try:
+            return method(*args, **kwargs)
+        except FMICallException as e:
+            raise self.error(name, e.status) from None
 
     # single values, by name
     def variable(self, var):
@@ -311,16 +339,20 @@ class Instance:
         text = str(text).strip()
         vr = [v.valueReference]
         s = self.slave
+        try:
+            number = float(text) if v.type == "Real" else int(text) if v.type == "Integer" else None
+        except ValueError:
+            raise HarnessError(f"{self.name}.{var} = '{text}' is not a number") from None
         if v.type == "Real":
-            s.setReal(vr, [float(text)])
+            self.call("fmi2SetReal", s.setReal, vr, [number])
         elif v.type == "Integer":
-            s.setInteger(vr, [int(text)])
+            self.call("fmi2SetInteger", s.setInteger, vr, [number])
         elif v.type == "Boolean":
             if text not in ("true", "false", "1", "0"):
                 raise HarnessError(f"{self.name}.{var} = '{text}' is not true or false")
-            s.setBoolean(vr, [text in ("true", "1")])
+            self.call("fmi2SetBoolean", s.setBoolean, vr, [text in ("true", "1")])
         elif v.type == "String":
-            s.setString(vr, [text])
+            self.call("fmi2SetString", s.setString, vr, [text])
         elif v.type == "Enumeration":
             items = v.declaredType.items if v.declaredType is not None else []
             index = None
@@ -334,7 +366,7 @@ class Instance:
                     raise HarnessError(
                         f"{self.name}.{var} = '{text}' is not one of {', '.join(i.name for i in items)}"
                     ) from None
-            s.setInteger(vr, [index])
+            self.call("fmi2SetInteger", s.setInteger, vr, [index])
         else:
             raise HarnessError(f"{self.name}.{var}: unsupported type {v.type}")
 
@@ -349,6 +381,7 @@ class System:
             raise
 
     def _load(self, ssp_path, parameter_set, procedure, sets):
+        self.study = Study.from_ssp(ssp_path)
         ssd = read_ssp(ssp_path)
         if parameter_set not in ssd.parameter_sets:
             raise HarnessError(
@@ -365,7 +398,7 @@ class System:
                     z.extractall(target)
                 unpacked[source] = (target, read_model_description(target, validate=False))
             target, md = unpacked[source]
-            self.instances.append(Instance(name, md, target))
+            self.instances.append(Instance(name, md, target, source))
         self.by_name = {i.name: i for i in self.instances}
 
         # connections -> (from instance, from slot, to instance, to slot, boolean)
@@ -412,15 +445,16 @@ class System:
             assignments.append((q, v.type, text))
 
         for i in self.instances:
-            i.slave.setupExperiment(startTime=0.0)
+            i.call("fmi2SetupExperiment", i.slave.setupExperiment, startTime=0.0)
         for q, typ, text in assignments:
             inst, var = q.split(".", 1)
             self.instance(inst).set_value(var, typ, text)
         for i in self.instances:
-            i.slave.enterInitializationMode()
+            i.call("fmi2EnterInitializationMode", i.slave.enterInitializationMode)
         self.exchange()
         for i in self.instances:
-            i.slave.exitInitializationMode()
+            i.call("fmi2ExitInitializationMode", i.slave.exitInitializationMode)
+            i.initialized = True
         self.exchange()
         self.time = 0.0
 
@@ -473,13 +507,15 @@ class System:
         """Steps instance i; returns the stop time if it terminated, else None."""
         st = i._do_step(i.c, t, h, 1)
         if st == FMI2_DISCARD:
-            if i.slave.getBooleanStatus(FMI2_TERMINATED):
+            if i.call("fmi2GetBooleanStatus", i.slave.getBooleanStatus, FMI2_TERMINATED):
+                i.errors.clear()  # the FMU said why it stopped; the run ends there
                 try:
                     return i.slave.getRealStatus(FMI2_LAST_SUCCESSFUL_TIME)
-                except Exception:
+                except FMICallException:
                     return t + h
+            # a discard without termination: the step goes on, as in the native runner
         elif st > FMI2_WARNING:
-            raise HarnessError(f"{i.name} at t = {t} s: fmi2DoStep returned status {st}")
+            raise i.error("fmi2DoStep", st, where=f"{i.name} at t = {t} s")
         return None
 
     def step(self, h, master="gauss-seidel"):
@@ -547,15 +583,17 @@ class System:
         return next((item.name for item in v.declaredType.items if int(item.value) == k), None)
 
     def close(self):
+        # fmi2Terminate only where FMI 2.0 allows it: after initialisation and no error.
         for i in getattr(self, "instances", []):
-            try:
-                i.slave.terminate()
-            except Exception:
-                pass
+            if i.initialized and not i.failed:
+                try:
+                    i.call("fmi2Terminate", i.slave.terminate)
+                except FmuError as e:
+                    FMU_LOG.warning("%s", e)
             try:
                 i.slave.freeInstance()
-            except Exception:
-                pass
+            except Exception as e:  # noqa: BLE001 - freeing must not hide the run's own error
+                FMU_LOG.warning("%s: fmi2FreeInstance: %s", i.name, e)
         # the shared libraries stay loaded (ctypes cannot unload them safely); the files go
         shutil.rmtree(self.dir, ignore_errors=True)
 
@@ -565,46 +603,13 @@ class System:
 
 
 def energies(system: System):
-    r = system.real
-    o = system.real_or_zero
-    motors = ["motor_1", "motor_2"]
+    """The study's energy groups, supply and residual at the end of the run (a study.Balance,
+    in J), summed as the native runner sums them."""
 
-    def total(var):
-        return sum(o(f"{m}.{var}") for m in motors)
+    def read(qualified, required):
+        return system.real(qualified) if required else system.real_or_zero(qualified)
 
-    e_nom = r("battery.E_nom")
-    e_ocv = r("battery.E_ocv")
-    e = {
-        "rolling_resistance": r("vehicle.E_rr"),
-        "aerodynamic_drag": r("vehicle.E_aero"),
-        "motor": total("E_loss_copper") + total("E_loss_friction"),
-        "drivetrain": r("vehicle.E_drivetrain"),
-        "braking": r("vehicle.E_brake"),
-        "inverter": total("E_loss_conduction") + total("E_loss_switching"),
-        "hv_cable": r("battery.E_loss_cable") + total("E_loss_cable"),
-        "auxiliary": r("battery.E_aux"),
-        "battery": r("battery.E_loss_internal"),
-        "unused": e_nom - e_ocv,
-        "kinetic_final": r("vehicle.E_kinetic"),
-        "grade": r("vehicle.E_grade"),
-    }
-    stored = o("battery.E_rc_stored") + total("E_magnetic")
-    accounted = (
-        e["rolling_resistance"]
-        + e["aerodynamic_drag"]
-        + e["motor"]
-        + e["drivetrain"]
-        + e["braking"]
-        + e["inverter"]
-        + e["hv_cable"]
-        + e["auxiliary"]
-        + e["battery"]
-        + e["kinetic_final"]
-        + e["grade"]
-        + stored
-    )
-    residual = (e_ocv - accounted) / e_ocv if e_ocv != 0.0 else 0.0
-    return e, e_nom, e_ocv, residual
+    return system.study.balance(read, lambda name: system.instance(name).source)
 
 
 def _mark(t, s):
@@ -615,9 +620,9 @@ def run(
     ssp_path,
     parameter_set,
     procedure=None,
-    step=DEFAULT_STEP,
+    step=None,
     sets=None,
-    max_time=1e6,
+    max_time=None,
     trace=False,
     trace_extra=(),
     progress=False,
@@ -625,26 +630,38 @@ def run(
 ):
     """Runs the system like `evsim range`; returns the keys of summary.json.
 
+    step: the communication step in s (default: the study's default_step_s).
     sets: {"instance.param": value} (or a list of pairs), applied after the parameter set.
-    max_time: stop after this much simulated time even if nothing ended the run.
-    trace: also return "trace", the 1 Hz rows of trace.csv as a dict of column lists;
+    max_time: stop after this much simulated time even if nothing ended the run
+    (None: 1e6 s, as `evsim range`).
+    trace: also return "trace", the 1 Hz rows of trace.csv as a dict of column lists (and
+    "trace_units", column -> unit);
     trace_extra: further "instance.variable" columns (any numeric type, e.g. driver.segment).
     master: "gauss-seidel" (runner.rs) or "jacobi".
     """
     if master not in ("gauss-seidel", "jacobi"):
         raise HarnessError(f"master '{master}' is neither gauss-seidel nor jacobi")
-    if not (step > 0.0 and math.isfinite(step)):
-        raise HarnessError(f"--step {step} must be a positive number of seconds")
+    if max_time is None:
+        max_time = 1e6  # the native runner's default
     started = time.perf_counter()
     system = System(str(ssp_path), parameter_set, procedure, sets)
     try:
-        h = float(step)
-        columns = [c for c, _ in TRACE_COLUMNS] + list(trace_extra)
-        sources = [q for _, q in TRACE_COLUMNS[1:]] + list(trace_extra)
+        study = system.study
+        h = study.default_step_s if step is None else float(step)
+        if not (h > 0.0 and math.isfinite(h)):
+            raise HarnessError(f"--step {step} must be a positive number of seconds "
+                               f"(the default is {study.default_step_s} s)")
+        columns = [c.name for c in study.trace_columns] + list(trace_extra)
+        sources = [c.variable for c in study.trace_columns[1:]] + list(trace_extra)
+        units = {c.name: c.unit for c in study.trace_columns}
+        for q in trace_extra:
+            inst, var = q.split(".", 1)
+            units[q] = system.instance(inst).variable(var).unit or ""
+        next_rate = 1.0 / study.trace_rate_hz
         rows = []
         next_sample = 0.0
-        driver = system.instance("driver")
-        finished_inst, finished_var = system.observables.get("driver.finished", ("driver", "finished"))[:2]
+        finished_inst, finished_var = system.observables.get(
+            study.finished_variable, tuple(study.finished_variable.split(".", 1)))[:2]
         driver = system.instance(finished_inst)
         finished_vr = (fmi2ValueReference * 1)(driver.variable(finished_var).valueReference)
         finished_val = (fmi2Boolean * 1)()
@@ -658,7 +675,7 @@ def run(
                 if trace:
                     # the row's own simulated time (k h, rounded to the ns as the native runner)
                     rows.append([round(system.time * 1e9) / 1e9] + [system.value_or_zero(q) for q in sources])
-                next_sample = math.floor(system.time + 0.5 * h) + 1.0
+                next_sample = (math.floor((system.time + 0.5 * h) / next_rate) + 1.0) * next_rate
                 if progress and time.perf_counter() - last_progress > 2.0:
                     last_progress = time.perf_counter()
                     print(
@@ -683,7 +700,8 @@ def run(
         if progress:
             print(file=sys.stderr)
 
-        groups, e_nom, e_ocv, residual = energies(system)
+        balance = energies(system)
+        e_nom, e_ocv = balance.e_nom, balance.e_ocv
         r = system.real
 
         def optional_mark(t, s):  # the driver's marks are extras of our Driver.fmu
@@ -709,6 +727,9 @@ def run(
             stop_reason, end = "end_of_procedure", (finished["time_s"], finished["distance_km"])
         else:
             stop_reason, end = "end_of_procedure", (system.time, r("vehicle.s") / 1000.0)
+        if stop_reason not in study.stop_reasons:
+            raise HarnessError(f"the study defines no stop reason '{stop_reason}' "
+                               f"(it has: {', '.join(study.stop_reasons)})")
         driving_time_s, range_km = end
 
         def kwh(j):
@@ -727,13 +748,15 @@ def run(
             "simulated_time_s": system.time,
             "nominal_energy_kwh": kwh(e_nom),
             "ocv_energy_kwh": kwh(e_ocv),
-            "energy_balance_residual": residual,
+            "energy_balance_residual": balance.residual,
             "break_off": break_off,
             "depleted": depleted,
-            "energy_kwh": {g: kwh(groups[g]) for g in ENERGY_GROUPS},
+            "energy_kwh": {g.key: kwh(balance.groups[g.key]) for g in study.energy_groups},
+            "energy_groups": [{"key": g.key, "label": g.label, "kind": g.kind} for g in study.energy_groups],
         }
         if trace:
             summary["trace"] = {c: [row[j] for row in rows] for j, c in enumerate(columns)}
+            summary["trace_units"] = {c: units[c] for c in columns}
         return summary
     finally:
         system.close()
@@ -742,18 +765,36 @@ def run(
 def main(argv=None):
     import argparse
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("ssp")
-    ap.add_argument("parameter_set")
-    ap.add_argument("--procedure")
-    ap.add_argument("--step", type=float, default=DEFAULT_STEP)
-    ap.add_argument("--max-time", type=float, default=1e6)
-    ap.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
-    ap.add_argument("--master", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
+    ap = argparse.ArgumentParser(
+        prog="python -m evsim.harness",
+        description="Runs an SSP's system with the FMPy master (the algorithm of `evsim range`) "
+                    "and prints summary.json's keys.")
+    ap.add_argument("ssp", help="the system, e.g. dist/Mamba.ssp")
+    ap.add_argument("parameter_set", help="a parameter set of the SSP, e.g. mamba-seed")
+    ap.add_argument("--procedure", help="wltc, city, consecutive, stp or custom (default: the set's)")
+    ap.add_argument("--step", type=float, help="communication step, s (default: the study's)")
+    ap.add_argument("--max-time", type=float, help="stop after this much simulated time, s")
+    ap.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE",
+                    help="a parameter value after the set's (repeatable)")
+    ap.add_argument("--master", choices=["gauss-seidel", "jacobi"], default="gauss-seidel",
+                    help="the coupling scheme (default: gauss-seidel, as evsim range)")
+    ap.add_argument("--out", help="also write DIR/summary.json and DIR/trace.csv (as evsim range)")
     args = ap.parse_args(argv)
-    sets = [tuple(s.split("=", 1)) for s in args.set]
-    summary = run(args.ssp, args.parameter_set, args.procedure, args.step, sets, args.max_time,
-                  progress=True, master=args.master)
+    try:
+        sets = []
+        for s in args.set:
+            if "=" not in s:
+                raise HarnessError(f"--set {s} is not instance.parameter=value")
+            sets.append(tuple(s.split("=", 1)))
+        summary = run(args.ssp, args.parameter_set, args.procedure, args.step, sets, args.max_time,
+                      trace=args.out is not None, progress=True, master=args.master)
+        if args.out is not None:
+            from .api import Result
+
+            Result.from_harness(summary).save(args.out)
+            summary.pop("trace"), summary.pop("trace_units")
+    except EvsimError as e:
+        sys.exit(f"harness: {e}")
     print(json.dumps(summary, indent=2))
 
 
