@@ -1,24 +1,19 @@
-"""`evsim sweep` (threads in one process) and tools/dask_sweep.py (one Dask task per variant,
-each running `evsim range`) write the same CSV for the same variants."""
+"""`evsim sweep` (threads in one process) and evsim.dask_sweep (one Dask task per variant,
+each running `evsim sweep` on that variant) write the same CSV for the same variants: the
+rows are evsim's own, so the texts agree but for each run's wall time."""
 
 import csv
 import io
-import math
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-
-from evsim import dask_sweep  # noqa: E402
+from evsim import dask_sweep
 
 GRIDS = ["vehicle.m=600,800", "vehicle.C_d=0.3,0.337"]
 NAMES = ["vehicle.m", "vehicle.C_d"]
 # The header names the parameters' units.
 NAME_COLUMNS = ["vehicle.m [kg]", "vehicle.C_d [1]"]
-TEXT_COLUMNS = {"stop_reason", "error", "procedure", "parameter_set", "verdict", "warnings"}
 
 
 @pytest.fixture(scope="module")
@@ -48,50 +43,26 @@ def evsim_sweep(evsim_command, ssp, out, variants_args, jobs=2, rc=0):
     return out.read_text()
 
 
-def dask_csv(evsim_command, ssp, out, variants_args, names, rows, client):
-    """What tools/dask_sweep.py writes, through its functions on the test's cluster."""
+def dask_csv(evsim_command, ssp, out, variants_args, client):
+    """What evsim.dask_sweep writes, through its functions on the test's cluster; and the
+    variants `evsim sweep --dry-run` gave it."""
     table = dask_sweep.Table(dask_sweep.plan(evsim_command, sweep_args(ssp, out, variants_args)), "mamba-seed")
-    results = dask_sweep.sweep(ssp, "mamba-seed", names, rows, procedure="wltc",
+    results = dask_sweep.sweep(ssp, "mamba-seed", table.names, table.rows, procedure="wltc",
                                evsim=evsim_command, client=client)
-    return dask_sweep.to_csv(table, rows, results)
+    return dask_sweep.to_csv(table, table.rows, results), (table.names, table.rows)
 
 
 def assert_same(native_text, dask_text):
-    native, other = rows_of(native_text), rows_of(dask_text)
-    header = native_text.splitlines()[0]
-    assert dask_text.splitlines()[0] == header
-    assert len(native) == len(other)
-    for k, (a, b) in enumerate(zip(native, other)):
-        for column in a:
-            if column == "wall_time_s":  # each run's own wall time
-                assert (a[column] == "") == (b[column] == ""), (k, column)
-                continue
-            x, y = a[column], b[column]
-            if column in TEXT_COLUMNS or column in NAME_COLUMNS or x == "" or y == "":
-                assert x == y, (k, column, x, y)
-                continue
-            fx, fy = float(x), float(y)
-            assert math.isclose(fx, fy, rel_tol=1e-12, abs_tol=0.0) or fx == fy, (k, column, x, y)
-            # the same binary and the same number format: the same text
-            assert x == y, (k, column, x, y)
-
-
-def test_number_format_is_rusts_display():
-    # the strings Rust's `{}` writes for these (see sweep.rs's unit test)
-    assert dask_sweep.number(1.0) == "1"
-    assert dask_sweep.number(0.1 + 0.2) == "0.30000000000000004"
-    assert dask_sweep.number(1e-20) == "0.00000000000000000001"
-    assert dask_sweep.number(-9.849283914461799e-06) == "-0.000009849283914461799"
-    assert dask_sweep.number(1e16) == "10000000000000000"
-    assert dask_sweep.number(-0.0) == "-0"
-    assert dask_sweep.number(float("nan")) == "" and dask_sweep.number(None) == ""
-    assert dask_sweep.field('a,b "c"') == '"a,b ""c"""'
-
-
-def test_grid_order_matches():
-    names, rows = dask_sweep.grid([dask_sweep.parse_grid(g) for g in GRIDS])
-    assert names == NAMES
-    assert rows == [["600", "0.3"], ["600", "0.337"], ["800", "0.3"], ["800", "0.337"]]
+    """Line for line the same text but for each run's own wall time (which both have)."""
+    native, other = native_text.splitlines(), dask_text.splitlines()
+    assert other[0] == native[0] and len(other) == len(native)
+    k = next(csv.reader([native[0]])).index("wall_time_s")
+    for a, b in zip(native[1:], other[1:]):
+        fa, fb = next(csv.reader([a])), next(csv.reader([b]))
+        assert (fa[k] == "") == (fb[k] == ""), (a, b)
+        assert fa[:k] + fa[k + 1:] == fb[:k] + fb[k + 1:], (a, b)
+        wall = f",{fa[k]}," if fa[k] else None
+        assert a == (b.replace(f",{fb[k]},", wall, 1) if wall else b), (a, b)
 
 
 def test_sweep_native_and_dask_agree(evsim_command, ssp, tmp_path, client):
@@ -113,8 +84,11 @@ def test_sweep_native_and_dask_agree(evsim_command, ssp, tmp_path, client):
     c = [float(r["consumption_wh_per_km"]) for r in native]
     assert c[0] < c[1] and c[2] < c[3] and c[0] < c[2] and c[1] < c[3]
 
-    names, rows = dask_sweep.grid([dask_sweep.parse_grid(g) for g in GRIDS])
-    assert_same(native_text, dask_csv(evsim_command, ssp, tmp_path / "dask.csv", args, names, rows, client))
+    dask_text, (names, rows) = dask_csv(evsim_command, ssp, tmp_path / "dask.csv", args, client)
+    # the variants as evsim expanded the grids: the first varies slowest
+    assert names == NAMES
+    assert rows == [["600", "0.3"], ["600", "0.337"], ["800", "0.3"], ["800", "0.337"]]
+    assert_same(native_text, dask_text)
 
 
 def test_a_failing_variant_gets_an_error_and_the_others_run(evsim_command, ssp, tmp_path, client):
@@ -129,5 +103,6 @@ def test_a_failing_variant_gets_an_error_and_the_others_run(evsim_command, ssp, 
     assert native[1]["error"] == "" and float(native[1]["distance_km"]) > 10
     assert native[1]["distance_km"] == native[2]["distance_km"]
 
-    names, rows = dask_sweep.parse_list(variants.read_text())
-    assert_same(native_text, dask_csv(evsim_command, ssp, tmp_path / "dask.csv", args, names, rows, client))
+    dask_text, (names, rows) = dask_csv(evsim_command, ssp, tmp_path / "dask.csv", args, client)
+    assert (names, rows) == (NAMES, [["heavy", "0.3"], ["700", "0.32"], ["700", "0.32"]])
+    assert_same(native_text, dask_text)

@@ -626,12 +626,23 @@ pub fn command(rest: &[String]) -> Result<std::process::ExitCode, String> {
     drop(system);
     let table = Table::new(&variants, &units, &opts);
     if dry_run {
-        // For tools/dask_sweep.py: everything checked, nothing run, the table's format.
+        // For evsim.dask_sweep: everything checked, nothing run, the table's format and the
+        // variants (so that Python never expands a grid or reads a list itself).
+        let strings = |v: &[String]| {
+            let quoted: Vec<String> = v
+                .iter()
+                .map(|s| format!("\"{}\"", crate::verdict::json_escape(s)))
+                .collect();
+            format!("[{}]", quoted.join(", "))
+        };
+        let rows: Vec<String> = variants.rows.iter().map(|r| strings(r)).collect();
         println!(
-            "{{\"procedure\": \"{}\", \"step_s\": \"{}\", \"header\": \"{}\"}}",
+            "{{\"procedure\": \"{}\", \"step_s\": \"{}\", \"header\": \"{}\", \"names\": {}, \"rows\": [{}]}}",
             crate::verdict::json_escape(&procedure),
             table.step,
-            crate::verdict::json_escape(&table.header)
+            crate::verdict::json_escape(&table.header),
+            strings(&variants.names),
+            rows.join(", ")
         );
         return Ok(std::process::ExitCode::SUCCESS);
     }

@@ -1,20 +1,22 @@
 #!/usr/bin/env python3
-"""`evsim sweep` on Dask: each dask.distributed task runs one variant with the native runner
-(`evsim range ... --out TMPDIR` in a subprocess, then reads TMPDIR/summary.json), and the
-rows are written as the same CSV as `evsim sweep` writes (same columns, same order, same
-number format: see tools/evsim/src/sweep.rs).
+"""`evsim sweep` on Dask: each dask.distributed task runs `evsim sweep` itself on one variant
+(a one-value --grid per parameter, into a temporary CSV), and its row goes into the table
+verbatim, with only the variant number (the first field) set to the variant's. Rust writes
+every number and every field of the table; this module never formats one.
 
 Before a cluster starts, `evsim sweep --dry-run` checks the arguments (SSP, parameter set,
-parameter names, --step, --max-time) and gives the table's header (with the parameters'
-units) and provenance, and --out is checked here. Each row goes to --out as its variant
-finishes, and is flushed; at the end the file is rewritten in variant order. --resume keeps
-the rows of the variants that succeeded in an interrupted --out and runs the others. A
-task whose worker dies is rescheduled by Dask (up to `distributed.scheduler.allowed-failures`
-times, then that variant is reported as failed, with the reason, in its row).
+parameter names, --step, --max-time, the grids or the list) and gives the table's header,
+its provenance and the variants; --out is checked here. Each row goes to --out as its
+variant finishes, and is flushed; at the end the file is rewritten in variant order.
+--resume keeps the rows of the variants that succeeded in an interrupted --out and runs the
+others. A task whose worker dies is rescheduled by Dask (up to
+`distributed.scheduler.allowed-failures` times, then that variant is reported as failed,
+with the reason, in its row).
 
 Variants: --grid instance.parameter=v1,v2,... (repeatable; the cartesian product, the first
 grid varying slowest) or --list VARIANTS.csv (header = qualified parameter names, one row per
-variant). --set instance.parameter=value applies to every variant, before the variant's own.
+variant), as `evsim sweep` reads them. --set instance.parameter=value applies to every
+variant, before the variant's own.
 
 Cluster: a LocalCluster of --workers processes with one thread each (default: the cores), or
 an existing scheduler (--scheduler tcp://host:8786), whose workers must see the same paths.
@@ -31,11 +33,8 @@ from __future__ import annotations
 
 import argparse
 import csv
-import decimal
 import io
-import itertools
 import json
-import math
 import os
 import shlex
 import subprocess
@@ -44,166 +43,60 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-
-ENERGY_GROUPS = [
-    "rolling_resistance",
-    "aerodynamic_drag",
-    "motor",
-    "drivetrain",
-    "braking",
-    "inverter",
-    "hv_cable",
-    "auxiliary",
-    "battery",
-    "unused",
-    "kinetic_final",
-    "grade",
-]
-
 PROVENANCE_COLUMNS = ["variant", "procedure", "parameter_set", "step_s"]
-
-# After the parameter columns; then "error". As RESULT_COLUMNS in sweep.rs.
-RESULT_COLUMNS = (
-    ["range_km", "distance_km", "driving_time_s", "consumption_wh_per_km", "stop_reason",
-     "energy_balance_residual"]
-    + [f"{g}_kwh" for g in ENERGY_GROUPS]
-    + ["wall_time_s", "verdict", "warnings"]
-)
-
-# Stop reasons that end a range test (RANGE_STOPS in sweep.rs).
-RANGE_STOPS = ("depleted", "break_off")
 
 
 def default_evsim() -> list[str]:
-    """$EVSIM_BIN, else <repo>/target/release/evsim, else cargo run."""
-    env = os.environ.get("EVSIM_BIN")
-    if env:
-        return [env]
-    path = REPO / "target" / "release" / "evsim"
-    if path.is_file():
-        return [str(path)]
-    return ["cargo", "run", "--release", "-q", "-p", "evsim", "--"]
+    """The evsim command as evsim.find_evsim finds it."""
+    from .api import find_evsim
+
+    return find_evsim()
 
 
-# --- variants (as sweep.rs) ----------------------------------------------------------------
-
-
-def parse_grid(arg: str) -> tuple[str, list[str]]:
-    if "=" not in arg:
-        raise ValueError(f"--grid {arg} is not instance.parameter=v1,v2,...")
-    name, values = arg.split("=", 1)
-    name = name.strip()
-    if "." not in name:
-        raise ValueError(f"--grid {arg}: '{name}' is not of the form instance.parameter")
-    values = [v.strip() for v in values.split(",")]
-    if any(not v for v in values):
-        raise ValueError(f"--grid {arg}: an empty value")
-    return name, values
-
-
-def _check_names(names):
-    for i, n in enumerate(names):
-        if "." not in n:
-            raise ValueError(f"'{n}' is not of the form instance.parameter")
-        if n in names[:i]:
-            raise ValueError(f"parameter {n} is given twice")
-
-
-def grid(grids: list[tuple[str, list[str]]]) -> tuple[list[str], list[list[str]]]:
-    """The cartesian product; the first grid varies slowest."""
-    names = [n for n, _ in grids]
-    _check_names(names)
-    rows = [list(r) for r in itertools.product(*[v for _, v in grids])] if grids else []
-    return names, rows
-
-
-def parse_list(text: str, what: str = "list") -> tuple[list[str], list[list[str]]]:
-    lines = [
-        (i, line)
-        for i, line in enumerate(text.splitlines())
-        if line.strip() and not line.lstrip().startswith("#")
-    ]
-    if not lines:
-        raise ValueError(f"{what}: no header line")
-    names = [f.strip() for f in lines[0][1].split(",")]
-    _check_names(names)
-    rows = []
-    for i, line in lines[1:]:
-        row = [f.strip() for f in line.split(",")]
-        if len(row) != len(names):
-            raise ValueError(f"{what}:{i + 1}: {len(row)} fields, the header has {len(names)}")
-        if any(not f for f in row):
-            raise ValueError(f"{what}:{i + 1}: an empty field")
-        rows.append(row)
-    return names, rows
-
-
-# --- the CSV format of sweep.rs --------------------------------------------------------------
-
-
-def number(x) -> str:
-    """A float as Rust's `{}` writes it (shortest round-trip digits, never an exponent);
-    empty for null and non-finite values."""
-    if x is None:
-        return ""
-    x = float(x)
-    if not math.isfinite(x):
-        return ""
-    text = format(decimal.Decimal(repr(x)), "f")
-    if "." in text:
-        text = text.rstrip("0").rstrip(".")
-    return text
-
-
-def field(text: str) -> str:
-    if any(c in text for c in ',"\n\r'):
-        return '"' + text.replace('"', '""') + '"'
-    return text
-
-
-def result_fields(summary: dict) -> list[str]:
-    """The result columns from a summary.json."""
-    e = summary["energy_kwh"]
-    stop = summary["stop_reason"]
-    warnings = "; ".join(f"{w['check']}: {w['message']}" for w in summary.get("warnings", []))
-    return (
-        [
-            number(summary["range_km"]) if stop in RANGE_STOPS else "",
-            number(summary["range_km"]),
-            number(summary["driving_time_s"]),
-            number(summary["consumption_wh_per_km"]),
-            field(stop),
-            number(summary["energy_balance_residual"]),
-        ]
-        + [number(e[g]) for g in ENERGY_GROUPS]
-        + [number(summary["wall_time_s"]), summary["verdict"], field(warnings)]
-    )
+def _records(text: str) -> list:
+    """(fields, raw text without its line end) of each complete CSV record of `text`; a last
+    record without its line end (cut off by an interruption) is dropped."""
+    lines = text.splitlines(keepends=True)
+    reader = csv.reader(lines)
+    out, start = [], 0
+    for fields in reader:
+        end = reader.line_num
+        raw = "".join(lines[start:end])
+        start = end
+        if raw.endswith("\n"):
+            out.append((fields, raw[:-1].rstrip("\r")))
+    return out
 
 
 class Table:
-    """The header and the provenance `evsim sweep --dry-run` reported."""
+    """The header, provenance and variants `evsim sweep --dry-run` reported."""
 
     def __init__(self, plan: dict, parameter_set: str):
         self.header = plan["header"]
         self.procedure = plan["procedure"]
         self.step = plan["step_s"]
         self.parameter_set = parameter_set
+        self.names = plan.get("names", [])
+        self.rows = plan.get("rows", [])
+        self.columns = next(csv.reader([self.header]))
+        # the result columns between the parameters and `error`
+        self.results = self.columns[len(PROVENANCE_COLUMNS) + len(self.names):-1]
 
     def line(self, k: int, row: list[str], result: dict) -> str:
-        fields = [str(k + 1), field(result.get("procedure") or self.procedure),
-                  field(self.parameter_set), self.step]
-        fields += [field(v) for v in row]
-        if "error" in result:
-            fields += [""] * len(RESULT_COLUMNS) + [field(result["error"])]
-        else:
-            fields += result["fields"] + [""]
-        return ",".join(fields)
+        """Variant k's line: evsim's own row with k + 1 as its number, or, for a variant
+        whose evsim never wrote a row (a lost task), the failure alone."""
+        if "line" in result:
+            return f"{k + 1},{result['line']}"
+        out = io.StringIO()
+        csv.writer(out, lineterminator="").writerow(
+            [k + 1, result.get("procedure") or self.procedure, self.parameter_set, self.step]
+            + list(row) + [""] * len(self.results) + [result["error"]])
+        return out.getvalue()
 
 
 def to_csv(table: Table, rows, results) -> str:
-    """The CSV in variant order; results: per variant, {"fields": [...], "procedure": ...},
-    {"error": "..."} or None (not run: no line)."""
+    """The CSV in variant order; results: per variant, what run_variant returned, or None
+    (not run: no line)."""
     lines = [table.header]
     lines += [table.line(k, row, r) for k, (row, r) in enumerate(zip(rows, results)) if r is not None]
     return "\n".join(lines) + "\n"
@@ -211,16 +104,14 @@ def to_csv(table: Table, rows, results) -> str:
 
 def resume_results(text: str, table: Table, rows, what: str) -> list:
     """The successful rows of an earlier run of this sweep in `text`, by variant (None: to run)."""
-    records = list(csv.reader(io.StringIO(text)))
-    if not text.endswith("\n") and records:
-        records.pop()  # a line cut off by the interruption
-    if not records or records[0] != next(csv.reader([table.header])):
+    records = _records(text)
+    if not records or records[0][0] != table.columns:
         raise ValueError(f"--resume: {what} is not a table of this sweep (its header differs); "
                          "choose another --out")
     p, n = len(PROVENANCE_COLUMNS), len(rows[0]) if rows else 0
     results = [None] * len(rows)
-    for rec in records[1:]:
-        if len(rec) != len(records[0]):
+    for rec, raw in records[1:]:
+        if len(rec) != len(table.columns):
             continue
         if rec[2] != table.parameter_set or rec[3] != table.step:
             raise ValueError(f"--resume: {what} holds a sweep of parameter set '{rec[2]}' at step "
@@ -229,44 +120,57 @@ def resume_results(text: str, table: Table, rows, what: str) -> list:
             continue  # a failed variant runs again
         for k, row in enumerate(rows):
             if results[k] is None and row == rec[p:p + n]:
-                results[k] = {"fields": [field(f) for f in rec[p + n:-1]], "procedure": rec[1]}
+                results[k] = _result(rec, raw, table.columns, p + n)
                 break
     return results
+
+
+def _result(fields: list, raw: str, header: list, first_result: int) -> dict:
+    """A variant's result from its row: the row after the variant number (verbatim), its
+    result fields (and by column name) and, if it failed, its error."""
+    result = {"line": raw.split(",", 1)[1], "fields": fields[first_result:-1], "procedure": fields[1],
+              "values": dict(zip(header, fields))}
+    if fields[-1]:
+        result["error"] = fields[-1]
+    return result
 
 
 # --- one variant (a Dask task) -----------------------------------------------------------------
 
 
-def run_variant(evsim: list[str], ssp: str, parameter_set: str, procedure, step, sets, max_time=None) -> dict:
-    """Runs `evsim range` for one variant; returns {"fields": [...], "procedure": ...} or
-    {"error": "..."}. An untrusted result is a result (its verdict is in its fields)."""
-    with tempfile.TemporaryDirectory(prefix="dask-sweep-") as out:
-        cmd = list(evsim) + ["range", "--ssp", ssp, "--parameter-set", parameter_set, "--out", out,
-                             "--accept-untrusted"]
-        if max_time is not None:
-            cmd += ["--max-time", str(max_time)]
-        if procedure is not None:
-            cmd += ["--procedure", procedure]
-        if step is not None:
-            cmd += ["--step", str(step)]
+def run_variant(evsim: list[str], ssp: str, parameter_set: str, procedure, step, sets, variant,
+                max_time=None) -> dict:
+    """Runs `evsim sweep` on one variant (`variant`: [(name, value)], one --grid each);
+    returns its result (see _result), or {"error": ...} if evsim wrote no row. An untrusted
+    result is a result (its verdict is in its fields)."""
+    with tempfile.TemporaryDirectory(prefix="dask-sweep-") as tmp:
+        out = os.path.join(tmp, "variant.csv")
+        cmd = list(evsim) + ["sweep", "--ssp", ssp, "--parameter-set", parameter_set, "--out", out,
+                             "--jobs", "1", "--accept-untrusted"]
+        for flag, value in [("--procedure", procedure), ("--step", step), ("--max-time", max_time)]:
+            if value is not None:
+                cmd += [flag, str(value)]
         for name, value in sets:
             cmd += ["--set", f"{name}={value}"]
+        for name, value in variant:
+            cmd += ["--grid", f"{name}={value}"]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True)
         except OSError as e:
             return {"error": f"cannot run {cmd[0]}: {e}"}
-        if proc.returncode != 0:
+        try:
+            with open(out, newline="") as f:
+                records = _records(f.read())
+        except OSError:
+            records = []
+        if len(records) != 2:
             message = "\n".join(line for line in proc.stderr.strip().splitlines()
-                                 if not line.startswith("\r"))
+                                 if not line.startswith("\r") and not line.startswith("sweep: "))
             if message.startswith("evsim: "):
                 message = message[len("evsim: "):]
-            return {"error": message or f"evsim exited with status {proc.returncode}"}
-        try:
-            with open(os.path.join(out, "summary.json")) as f:
-                summary = json.load(f)
-            return {"fields": result_fields(summary), "procedure": summary["procedure"]}
-        except (OSError, ValueError, KeyError) as e:
-            return {"error": f"summary.json: {e}"}
+            return {"error": message or f"evsim exited with status {proc.returncode} and wrote no row"}
+        (header, _), (fields, raw) = records
+        return _result(fields, raw, header, len(PROVENANCE_COLUMNS) + len(variant))
 
 
 def sweep(
@@ -313,7 +217,7 @@ def sweep(
     try:
         futures = {
             client.submit(run_variant, evsim, ssp, parameter_set, procedure, step,
-                          base + list(zip(names, rows[k])), max_time, pure=False): k
+                          base, list(zip(names, rows[k])), max_time, pure=False): k
             for k in todo
         }
         for count, future in enumerate(as_completed(futures), 1):
@@ -326,9 +230,10 @@ def sweep(
             if finished is not None:
                 finished(k, result)
             if progress:
+                v = result.get("values", {})
                 what = (f"error: {result['error'].splitlines()[0] if result['error'] else ''}"
                         if "error" in result else
-                        f"{result['fields'][4]} after {float(result['fields'][1]):.2f} km, {result['fields'][-2]}")
+                        f"{v['stop_reason']} after {float(v['distance_km']):.2f} km, {v['verdict']}")
                 print(f"  [{count}/{len(todo)}, {time.perf_counter() - started:.1f} s] variant {k + 1}: {what}",
                       file=sys.stderr, flush=True)
         return results
@@ -407,14 +312,6 @@ def main(argv=None):
     try:
         if args.list and args.grid:
             raise ValueError("give either --grid or --list, not both")
-        if args.list:
-            names, rows = parse_list(Path(args.list).read_text(), args.list)
-        elif args.grid:
-            names, rows = grid([parse_grid(g) for g in args.grid])
-        else:
-            raise ValueError("no variants (--grid or --list)")
-        if not rows:
-            raise ValueError("the variant list is empty")
         sets = []
         for s in args.set:
             if "=" not in s:
@@ -430,6 +327,7 @@ def main(argv=None):
         for s in args.set:
             passed += ["--set", s]
         table = Table(plan(evsim, passed), args.parameter_set)
+        names, rows = table.names, table.rows
         earlier = prepare_out(out, args.resume)
         done = resume_results(earlier, table, rows, str(out)) if earlier is not None else None
     except (ValueError, OSError) as e:
@@ -474,7 +372,7 @@ def main(argv=None):
     sorted_path.write_text(to_csv(table, rows, results))
     os.replace(sorted_path, out)
     failed = [k for k, r in enumerate(results) if "error" in r]
-    untrusted = [k for k, r in enumerate(results) if "fields" in r and r["fields"][-2] == "untrusted"]
+    untrusted = [k for k, r in enumerate(results) if r.get("values", {}).get("verdict") == "untrusted"]
     print(f"wrote {out} ({len(results)} variant(s): {len(results) - kept} ran, {kept} kept, "
           f"{len(failed)} failed, {len(untrusted)} untrusted) in {wall:.2f} s wall")
 
