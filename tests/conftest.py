@@ -5,6 +5,8 @@ test another directory. A missing FMU is a failure, never a skip.
 """
 
 import os
+import shutil
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -42,13 +44,55 @@ def battery_fmu(dist: Path) -> str:
     return fmu_file(dist, "Battery")
 
 
+STUDY_ENTRY = "resources/evsim-study.json"
+
+
 @pytest.fixture(scope="session")
-def ssp(dist: Path) -> Path:
-    """dist/Mamba.ssp (written by `evsim package` once all four FMUs exist)."""
+def ssp(dist: Path, tmp_path_factory) -> Path:
+    """dist/Mamba.ssp (written by `evsim package` once all four FMUs exist), which carries
+    the study definition the Python side reads."""
     path = dist / "Mamba.ssp"
     if not path.is_file():
         pytest.fail(f"{path} does not exist: {BUILD_HINT}", pytrace=False)
-    return path
+    with zipfile.ZipFile(path) as z:
+        if STUDY_ENTRY in z.namelist():
+            return path
+    if (REPO / "tools" / "evsim" / "src" / "study.rs").is_file():
+        pytest.fail(f"{path} carries no {STUDY_ENTRY}: {BUILD_HINT}", pytrace=False)
+    # Until the study branch (tools/evsim/src/study.rs, which packages the definition) is
+    # merged: a copy with the CONTRACT-format fixture. The lead removes this and
+    # tests/fixtures/evsim-study.json at that merge.
+    copy = tmp_path_factory.mktemp("ssp") / "Mamba.ssp"
+    shutil.copyfile(path, copy)
+    with zipfile.ZipFile(copy, "a") as z:
+        z.write(REPO / "tests" / "fixtures" / "evsim-study.json", STUDY_ENTRY)
+    return copy
+
+
+def packaged_study():
+    """The study definition of the packaged SSP, for module-level constants (the default
+    step); the tests' own `ssp` and `study` fixtures are the same."""
+    from evsim import Study
+
+    env = os.environ.get("EVSIM_DIST")
+    path = (Path(env) if env else REPO / "dist") / "Mamba.ssp"
+    path = path if path.is_absolute() else REPO / path
+    try:
+        with zipfile.ZipFile(path) as z:
+            if STUDY_ENTRY in z.namelist() or (REPO / "tools" / "evsim" / "src" / "study.rs").is_file():
+                return Study.from_ssp(path)
+    except (OSError, zipfile.BadZipFile):
+        pass  # the `ssp` fixture fails the tests with the build hint
+    # until the study branch is merged (see `ssp`)
+    return Study.from_json((REPO / "tests" / "fixtures" / "evsim-study.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def study(ssp: Path):
+    """The study definition the SSP carries (evsim.Study)."""
+    from evsim import Study
+
+    return Study.from_ssp(ssp)
 
 
 @pytest.fixture(scope="session")

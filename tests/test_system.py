@@ -1,5 +1,5 @@
 """System tests of dist/Mamba.ssp: the native runner (`evsim range`) and the FMPy harness
-(tests/harness.py) run the same SSP (the other masters: tests/test_other_tools.py).
+(evsim.harness) run the same SSP (the other masters: tests/test_other_tools.py).
 
 Nothing is packaged here: CI runs `evsim package` first. The native runner is
 $EVSIM_BIN, else <repo>/target/release/evsim, else `cargo run --release -q -p evsim --`.
@@ -10,12 +10,8 @@ Run: python -m pytest tests/test_system.py -q -s   (-s prints the convergence ta
 the wall times).
 """
 
-import csv
-import math
 import os
-import re
 import subprocess
-import sys
 import time
 import json
 from concurrent.futures import ThreadPoolExecutor
@@ -24,29 +20,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evsim import harness  # noqa: E402
-from conftest import REPO  # noqa: E402
+import evsim
+from evsim import harness
+from conftest import REPO, packaged_study
 
 SEED = "mamba-seed"
 SOC_REGEN = 0.96
 PROCEDURES = ["wltc", "city", "consecutive", "stp", "custom"]
 
 
-def default_step() -> float:
-    """runner.rs DEFAULT_STEP (the lead may change it)."""
-    text = (REPO / "tools" / "evsim" / "src" / "runner.rs").read_text()
-    m = re.search(r"pub const DEFAULT_STEP: f64 = ([0-9.eE+-]+);", text)
-    return float(m.group(1)) if m else 0.1
-
-
-H = default_step()
+# The study's default step (the SSP's resources/evsim-study.json).
+H = packaged_study().default_step_s
 
 
 def load_trace(path: Path) -> dict:
-    with path.open() as f:
-        rows = list(csv.reader(f))
-    header, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
-    return {name: data[:, j] for j, name in enumerate(header)}
+    frame = evsim.read_trace(path)
+    return {name: frame[name].to_numpy(dtype=float) for name in frame.columns}
 
 
 class NativeRun:
@@ -133,7 +122,7 @@ def rel(a, b):
 # ---------------------------------------------------------------------------------------
 
 
-def test_harness_matches_native_wltc(native, ssp):
+def test_harness_matches_native_wltc(native, ssp, study):
     """The FMPy harness implements the runner's master algorithm: same numbers."""
     n = native.get("wltc").summary
     started = time.perf_counter()
@@ -144,7 +133,7 @@ def test_harness_matches_native_wltc(native, ssp):
     for key in ["range_km", "driving_time_s", "simulated_time_s", "nominal_energy_kwh", "ocv_energy_kwh"]:
         assert rel(f[key], n[key]) <= 1e-6, (key, f[key], n[key])
     assert abs(f["energy_balance_residual"] - n["energy_balance_residual"]) <= 1e-6
-    assert set(f["energy_kwh"]) == set(n["energy_kwh"]) == set(harness.ENERGY_GROUPS)
+    assert list(f["energy_kwh"]) == list(n["energy_kwh"]) == study.group_keys
     for group, value in n["energy_kwh"].items():
         # 1e-6 relative; a floor of 1e-9 kWh (3.6 mJ) for the groups that end at zero
         assert abs(f["energy_kwh"][group] - value) <= 1e-6 * abs(value) + 1e-9, (group, f["energy_kwh"][group], value)

@@ -1,4 +1,5 @@
-"""The notebook API: run a study, sweep parameters, write the report.
+"""The notebook API: run a study, sweep parameters, write the report (write_report: the
+name `report` is the report module's).
 
     import evsim
     r = evsim.run("dist/Mamba.ssp", procedure="wltc")
@@ -148,7 +149,7 @@ class Result:
             units = self.units
             frame = self.trace.copy()
             frame.columns = [f"{c} [{units[c]}]" if units.get(c) else str(c) for c in frame.columns]
-            frame.to_csv(out / "trace.csv", index=False, float_format=repr, lineterminator="\n")
+            frame.to_csv(out / "trace.csv", index=False, float_format=lambda x: repr(float(x)), lineterminator="\n")
         self.out = out
         return out
 
@@ -298,11 +299,13 @@ def sweep(
         shutil.rmtree(work, ignore_errors=True)
 
 
-def report(out_dir, runs, title=None) -> Path:
+def write_report(out_dir, runs, title=None) -> Path:
     """Writes the report of `runs` (Results, run directories, or a list of them) into
     out_dir with evsim.report; returns out_dir/report.md. Results without a directory are
     saved first (in a temporary directory named after each result)."""
-    from . import report as report_module
+    import importlib
+
+    report_module = importlib.import_module("evsim.report")
 
     runs = [runs] if isinstance(runs, (Result, str, os.PathLike)) else list(runs)
     scratch = Path(tempfile.mkdtemp(prefix="evsim-report-"))
