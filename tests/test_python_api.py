@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 import evsim
-from evsim import harness
 
 SEED = "mamba-seed"
 # fmi2SetReal's refusal, as Vehicle.fmu words it (the declared range of vehicle.m)

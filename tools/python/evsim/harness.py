@@ -1,5 +1,5 @@
 """An independent FMPy master for dist/Mamba.ssp: the same master algorithm as the native
-runner (tools/evsim/src/runner.rs), so both must give the same numbers.
+runner (`evsim range`, tools/evsim), so both must give the same numbers.
 
 The SSP is the only description of the system: the instances, the FMU each one comes
 from, the connections and the parameter sets are read from SystemStructure.ssd and its
@@ -13,7 +13,7 @@ An FMU that refuses a call or fails raises one evsim.FmuError carrying what the 
 for that call; its warnings go to the `evsim.fmu` logger. Instances that never finished
 initialising are freed without fmi2Terminate (which the FMI state machine forbids there).
 
-Master algorithm (runner.rs), fixed communication step h:
+Master algorithm (that of `evsim range`), fixed communication step h:
   fmi2SetupExperiment(0) for all; parameters (the chosen .ssv, then driver.procedure, then
   the overrides) set before fmi2EnterInitializationMode; enter initialization; one
   exchange (all outputs of all connections read, then all inputs set); exit
@@ -27,8 +27,8 @@ Master algorithm (runner.rs), fixed communication step h:
   gives the earlier scheme instead (every FMU steps with the inputs of the last exchange,
   then one exchange), for comparison.
 
-The hot loop calls the FMI functions through FMPy's loaded ctypes function pointers with
-preallocated value-reference and value arrays: one fmi2SetReal (and Boolean) before and one
+The hot loop calls the FMI functions through FMPy's loaded ctypes function pointers (see
+Instance.__init__ for why not its public methods) with preallocated value-reference and value arrays: one fmi2SetReal (and Boolean) before and one
 fmi2GetReal (and Boolean) after each FMU's fmi2DoStep.
 
 Command line:  python -m evsim.harness dist/Mamba.ssp mamba-seed --procedure wltc [--step 0.1]
@@ -232,6 +232,10 @@ class Instance:
             self.slave.instantiate(visible=False, callbacks=self.callbacks, loggingOn=False)
         except Exception as e:
             raise self.error("fmi2Instantiate", None, str(e)) from None
+        # FMPy's loaded ctypes functions, not its public fmi2GetReal & co.: those wrap every
+        # call in Python (_call: a dict lookup, the optional call logger, a status check
+        # that raises on fmi2Discard, the normal end of a depletion run). One WLTC (5 runs,
+        # medians): 0.93-0.95 s through these, 1.06-1.09 s through the public methods.
         f = self.slave._functions
         self._get_real = f["fmi2GetReal"]
         self._set_real = f["fmi2SetReal"]
@@ -332,7 +336,7 @@ class Instance:
         raise HarnessError(f"{self.name}.{var}: type {t} has no numeric value")
 
     def set_value(self, var, typ, text):
-        """Sets a parameter from its text as in an .ssv / --set (runner.rs parse_value)."""
+        """Sets a parameter from its text as in an .ssv / --set (as `evsim range --set` reads it)."""
         v = self.variable(var)
         if v.causality not in ("parameter", "input"):
             raise HarnessError(f"{self.name}.{var} is a variable of causality '{v.causality}', not a parameter")
@@ -599,7 +603,7 @@ class System:
 
 
 # ---------------------------------------------------------------------------------------
-# Energies and the run (runner.rs `energies`, `run`)
+# Energies and the run (as the native runner)
 
 
 def energies(system: System):
@@ -637,7 +641,7 @@ def run(
     trace: also return "trace", the 1 Hz rows of trace.csv as a dict of column lists (and
     "trace_units", column -> unit);
     trace_extra: further "instance.variable" columns (any numeric type, e.g. driver.segment).
-    master: "gauss-seidel" (runner.rs) or "jacobi".
+    master: "gauss-seidel" (as `evsim range`) or "jacobi".
     """
     if master not in ("gauss-seidel", "jacobi"):
         raise HarnessError(f"master '{master}' is neither gauss-seidel nor jacobi")
