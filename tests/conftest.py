@@ -13,6 +13,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
+
 BUILD_HINT = (
     "build and package the FMUs first: "
     "cargo build --release -p fmu-battery && cargo run --release -p evsim -- package --out dist"

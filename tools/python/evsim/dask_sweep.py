@@ -43,6 +43,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .errors import EvsimError
+
 PROVENANCE_COLUMNS = ["variant", "procedure", "parameter_set", "step_s"]
 
 
@@ -302,11 +304,16 @@ def main(argv=None):
                     help="a fixed parameter value for every variant (repeatable)")
     ap.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     ap.add_argument("--scheduler", help="address of a running Dask scheduler instead")
-    ap.add_argument("--evsim", help="the evsim command (default: $EVSIM_BIN or target/release/evsim)")
+    ap.add_argument("--evsim", help="the evsim command (default: $EVSIM_BIN, else target/release/evsim, else evsim on the PATH)")
     ap.add_argument("--out", required=True, help="the CSV to write (rows appear as variants finish)")
     ap.add_argument("--resume", action="store_true", help="continue an interrupted --out")
     ap.add_argument("--accept-untrusted", action="store_true", help="exit 0 despite untrusted variants")
     args = ap.parse_args(argv)
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError as e:
+        sys.exit(f"dask_sweep: {e}: run it with the project's Python (.venv/bin/python -m evsim.dask_sweep), "
+                 "which tools/setup.sh installs with dask")
     evsim = shlex.split(args.evsim) if args.evsim else None
     out = Path(args.out)
     try:
@@ -330,7 +337,7 @@ def main(argv=None):
         names, rows = table.names, table.rows
         earlier = prepare_out(out, args.resume)
         done = resume_results(earlier, table, rows, str(out)) if earlier is not None else None
-    except (ValueError, OSError) as e:
+    except (ValueError, OSError, EvsimError) as e:
         sys.exit(f"dask_sweep: {e}")
     kept = sum(r is not None for r in done) if done else 0
     # What is kept replaces the file at once (an interruption now loses nothing); then each

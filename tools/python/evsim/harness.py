@@ -38,7 +38,6 @@ Command line:  python -m evsim.harness dist/Mamba.ssp mamba-seed --procedure wlt
 from __future__ import annotations
 
 import ctypes
-import itertools
 import json
 import logging
 import math
@@ -53,12 +52,10 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from fmpy import read_model_description
-from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2Boolean,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
     fmi2Integer,
@@ -180,19 +177,21 @@ def read_ssp(ssp_path: str) -> SystemStructure:
 
 
 def _log(env, instance_name, status, category, message):
-    instance = _LOGGED.get(env or 0)
+    instance = _BY_NAME.get((instance_name or b"").decode("utf-8", "replace"))
     if instance is not None:
         instance.log(status, category, message)
-    else:  # an instance already freed, or a foreign caller
-        FMU_LOG.warning("%s: %s", (instance_name or b"?").decode("utf-8", "replace"),
-                        (message or b"").decode("utf-8", "replace"))
+    else:  # an FMU this module did not instantiate: FMPy's default
+        printLogMessage(env, instance_name, status, category, message)
 
 
+# FMPy's defaultCallbacks go through one C proxy with one Python target for the process
+# (fmpy/logging): that target becomes _log, which keeps FMPy's printing for every
+# instance but the live ones of this module (by instance name; the latest of a name).
 _LOGGER = fmi2CallbackLoggerTYPE(_log)
-_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
-_FREE = fmi2CallbackFreeMemoryTYPE(free)
-_LOGGED = weakref.WeakValueDictionary()  # componentEnvironment -> Instance
-_KEYS = itertools.count(1)
+_BY_NAME = weakref.WeakValueDictionary()  # instance name -> Instance
+_TARGET = fmi2CallbackFunctions()
+_TARGET.logger = _LOGGER
+addLoggerProxy(ctypes.byref(_TARGET))
 
 
 def _c_array(ctype, values):
@@ -216,20 +215,12 @@ class Instance:
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        # Our own logger: the FMU's errors become the FmuError's message, everything else
-        # goes to the `evsim.fmu` logger. FMPy's C proxy (which formats the variadic
-        # message) keeps one Python target for the whole process, so there is one logger
-        # function, which finds the instance by its componentEnvironment.
-        self._key = next(_KEYS)
-        _LOGGED[self._key] = self
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = _LOGGER
-        self.callbacks.allocateMemory = _ALLOCATE
-        self.callbacks.freeMemory = _FREE
-        self.callbacks.componentEnvironment = self._key
-        addLoggerProxy(ctypes.byref(self.callbacks))
+        # FMPy's own callbacks, whose C proxy (it formats the variadic message) calls
+        # _log, which finds this instance by its name: the FMU's errors become the
+        # FmuError's message, everything else goes to the `evsim.fmu` logger.
+        _BY_NAME[name] = self
         try:
-            self.slave.instantiate(visible=False, callbacks=self.callbacks, loggingOn=False)
+            self.slave.instantiate(visible=False, loggingOn=False)
         except Exception as e:
             raise self.error("fmi2Instantiate", None, str(e)) from None
         # FMPy's loaded ctypes functions, not its public fmi2GetReal & co.: those wrap every
@@ -598,7 +589,6 @@ class System:
                 i.slave.freeInstance()
             except Exception as e:  # noqa: BLE001 - freeing must not hide the run's own error
                 FMU_LOG.warning("%s: fmi2FreeInstance: %s", i.name, e)
-        # the shared libraries stay loaded (ctypes cannot unload them safely); the files go
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
