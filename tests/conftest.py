@@ -5,11 +5,13 @@ test another directory. A missing FMU is a failure, never a skip.
 """
 
 import os
+import zipfile
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
+
 
 BUILD_HINT = (
     "build and package the FMUs first: "
@@ -42,13 +44,41 @@ def battery_fmu(dist: Path) -> str:
     return fmu_file(dist, "Battery")
 
 
+STUDY_ENTRY = "resources/evsim-study.json"
+
+
 @pytest.fixture(scope="session")
 def ssp(dist: Path) -> Path:
-    """dist/Mamba.ssp (written by `evsim package` once all four FMUs exist)."""
+    """dist/Mamba.ssp (written by `evsim package` once all four FMUs exist), which carries
+    the study definition the Python side reads."""
     path = dist / "Mamba.ssp"
     if not path.is_file():
         pytest.fail(f"{path} does not exist: {BUILD_HINT}", pytrace=False)
+    with zipfile.ZipFile(path) as z:
+        if STUDY_ENTRY not in z.namelist():
+            pytest.fail(f"{path} carries no {STUDY_ENTRY}: {BUILD_HINT}", pytrace=False)
     return path
+
+
+def packaged_study():
+    """The study definition of the packaged SSP, for module-level constants (the default
+    step); the tests' own `ssp` and `study` fixtures are the same."""
+    from evsim import Study
+
+    env = os.environ.get("EVSIM_DIST")
+    path = (Path(env) if env else REPO / "dist") / "Mamba.ssp"
+    path = path if path.is_absolute() else REPO / path
+    if not path.is_file():
+        raise RuntimeError(f"{path} does not exist: {BUILD_HINT}")
+    return Study.from_ssp(path)
+
+
+@pytest.fixture(scope="session")
+def study(ssp: Path):
+    """The study definition the SSP carries (evsim.Study)."""
+    from evsim import Study
+
+    return Study.from_ssp(ssp)
 
 
 @pytest.fixture(scope="session")
