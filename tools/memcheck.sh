@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# A memory-checked short fuzz for CI: the release-built C-ABI fuzzer (tools/evsim/src/bin/
-# evsim-fuzz.rs) runs MEMCHECK_SEQUENCES random call sequences per FMU (default 200) and
+# A memory-checked short fuzz for CI: the release-built C-ABI fuzzer (tools/fmi-fuzz, binary
+# evsim-fuzz) runs MEMCHECK_SEQUENCES random call sequences per FMU (default 200) and
 # MEMCHECK_LOAD_CYCLES load/instantiate/step/free/unload cycles per FMU (default 50) under
 # valgrind memcheck. Exits non-zero on any invalid access, use of uninitialised memory, definite
 # leak, fuzz failure or crash; prints valgrind's summary either way. ("still reachable" from
@@ -23,7 +23,7 @@ fi
 if [ "${MEMCHECK_NO_PACKAGE:-0}" != 1 ] || [ ! -f "$dist/Battery.fmu" ]; then
     cargo run --release --quiet -p evsim -- package --out "$dist" >/dev/null
 fi
-cargo build --release --quiet -p evsim --bin evsim-fuzz
+cargo build --release --quiet -p fmi-fuzz --bin evsim-fuzz
 target=${CARGO_TARGET_DIR:-$root/target}
 fuzz="$target/release/evsim-fuzz"
 

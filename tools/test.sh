@@ -21,7 +21,7 @@ cargo test --release --workspace
 # seed 20261217 pass sequences 127,261 and 130,214, where a longer run found a parameter that
 # read back wrong (issue 19). One core for about 5 minutes (Battery's 131,072 took 91 s on the
 # shared 2-core machine); the whole suite stays far inside CI's 90.
-cargo run --release --quiet -p evsim --bin evsim-fuzz -- --sequences 131072 --seed 20261217
+cargo run --release --quiet -p fmi-fuzz --bin evsim-fuzz -- --sequences 131072 --seed 20261217
 # The win64 DLLs under Wine: evsim.exe against the Linux runs and the C-ABI tests
 # (cross-builds them first; docs/platforms.md has the time).
 [ "${EVSIM_PLATFORMS:-}" = linux64 ] || tools/test-wine.sh

@@ -1,25 +1,20 @@
-//! A fuzzer of the C ABI of every packaged FMU (dist/<Id>.fmu): random sequences of FMI calls
+//! A fuzzer of the C ABI of every packaged FMU (<dist>/<Id>.fmu): random sequences of FMI calls
 //! with random arguments (NULL pointers, unknown value references, NaN/inf/huge values, calls in
 //! every state, FMU states own/foreign/freed/truncated/corrupted/forged, the status functions,
 //! SetDebugLogging, unsupported functions, Reset, FreeInstance, several instances at once),
-//! checked against a model of the state machine of tools/fmi-export/src/instance.rs: no crash,
-//! no hang (watchdog), refusals return fmi2Error (or fmi2Discard/fmi2Fatal where due) with a
-//! log line, allowed calls return fmi2OK, values read back are the values set.
+//! checked against the oracle's FMI 2.0 state machine: no crash, no hang (watchdog), refusals
+//! return fmi2Error (or fmi2Discard/fmi2Fatal where due) with a log line, allowed calls return
+//! fmi2OK, values read back are the values set.
 //!
-//! The engine is the long-run fuzzer's (src/bin/evsim-fuzz.rs, included as a module): a failure
-//! prints the sequence number, which that binary replays call by call:
-//!     cargo run --release -p evsim --bin evsim-fuzz -- --fmu ID --replay N --seed S
+//! The engine is the fmi-fuzz library, the long-run binary's: a failure prints the sequence
+//! number, which that binary replays call by call:
+//!     cargo run --release -p fmi-fuzz --bin evsim-fuzz -- --fmu ID --replay N --seed S
 //! EVSIM_FUZZ_SEQUENCES (per FMU, default 500) and EVSIM_FUZZ_SEED change the run. Every
 //! sequence that ever failed is listed in fuzz_failures.txt and replayed here; tools/test.sh
 //! also runs the long-run binary for a fixed number of sequences (see there).
 
-mod common;
-
-#[path = "../src/bin/evsim-fuzz.rs"]
-#[allow(dead_code)]
-mod engine;
-
-use engine::{Config, Foreign, Stats, Target, FMU_IDS};
+use fmi_fuzz::watchdog::start_watchdog;
+use fmi_fuzz::{panic_text, run_sequence, sample_blob, Config, Foreign, Stats, Target, FMU_IDS};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
 
@@ -33,11 +28,13 @@ fn env_u64(name: &str, default: u64) -> u64 {
 }
 
 fn targets() -> Vec<Target> {
+    let dist = fmi_fuzz::dist::test_dist();
     FMU_IDS
         .iter()
         .map(|id| {
-            let f = common::fmu(id);
-            Target::new(f.lib.clone(), &f.xml, &f.resource_uri).unwrap_or_else(|e| panic!("{e}"))
+            fmi_fuzz::dist::load(&dist, id)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .target
         })
         .collect()
 }
@@ -46,7 +43,7 @@ fn targets() -> Vec<Target> {
 fn foreign(targets: &[Target]) -> (Vec<Foreign>, Vec<evsim::fmu::Instance>) {
     let samples: Vec<(Vec<u8>, evsim::fmu::Instance)> = targets
         .iter()
-        .map(|t| engine::sample_blob(t).unwrap_or_else(|e| panic!("{}: {e}", t.id)))
+        .map(|t| sample_blob(t).unwrap_or_else(|e| panic!("{}: {e}", t.id)))
         .collect();
     let per_fmu = (0..targets.len())
         .map(|i| Foreign {
@@ -80,10 +77,10 @@ fn fuzz(
     let mut failures = Vec::new();
     for seq in range {
         let r = catch_unwind(AssertUnwindSafe(|| {
-            engine::run_sequence(t, i, foreign, &cfg, seed, seq, stats)
+            run_sequence(t, i, foreign, &cfg, seed, seq, stats)
         }));
         if let Err(p) = r {
-            failures.push(format!("seed {seed}: {}", engine::panic_text(&*p)));
+            failures.push(format!("seed {seed}: {}", panic_text(&*p)));
             if failures.len() >= 5 {
                 break;
             }
@@ -94,7 +91,7 @@ fn fuzz(
 
 #[test]
 fn fuzz_the_c_abi_of_every_fmu() {
-    engine::start_watchdog(Duration::from_secs(30));
+    start_watchdog(Duration::from_secs(30));
     let n = env_u64("EVSIM_FUZZ_SEQUENCES", 500);
     let seed = env_u64("EVSIM_FUZZ_SEED", DEFAULT_SEED);
     let targets = targets();
@@ -144,7 +141,7 @@ fn fuzz_the_c_abi_of_every_fmu() {
 /// Every sequence that ever failed (tests/fuzz_failures.txt: seed, FMU, sequence), replayed.
 #[test]
 fn replay_every_sequence_that_ever_failed() {
-    engine::start_watchdog(Duration::from_secs(30));
+    start_watchdog(Duration::from_secs(30));
     let list = include_str!("fuzz_failures.txt");
     let targets = targets();
     let (foreign, _live) = foreign(&targets);
@@ -190,7 +187,7 @@ fn replay_every_sequence_that_ever_failed() {
 /// Two threads fuzz each library at once (distinct instances; the runtime has no global state).
 #[test]
 fn fuzz_two_threads_per_library() {
-    engine::start_watchdog(Duration::from_secs(30));
+    start_watchdog(Duration::from_secs(30));
     let n = env_u64("EVSIM_FUZZ_SEQUENCES", 500) / 5;
     let seed = env_u64("EVSIM_FUZZ_SEED", DEFAULT_SEED) ^ 0x7472_6561_6473;
     let targets = targets();
