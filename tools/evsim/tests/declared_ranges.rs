@@ -18,8 +18,6 @@ use common::{expect_error, fmu, Fmu, Value};
 use evsim::fmu::Instance;
 use evsim::md::{Kind, ScalarVariable};
 
-const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
-
 /// One end of a declared range: the bound, the nearest value beyond it, and the strict rule
 /// the FMU's message gives when it refuses the bound itself.
 struct End {
@@ -161,7 +159,7 @@ fn check_variable(f: &Fmu, inst: &Instance, v: &ScalarVariable, phase: &str) -> 
 
 #[test]
 fn declared_ranges_are_the_enforced_ranges() {
-    for id in FMUS {
+    for id in fmi_fuzz::FMU_IDS {
         let f = fmu(id);
         let settable = |v: &&ScalarVariable| v.causality == "parameter" || v.causality == "input";
         let inst = f.instantiate("ranges");

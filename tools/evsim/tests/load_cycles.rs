@@ -6,6 +6,7 @@
 mod common;
 
 use evsim::fmu::{self, Instance, Library};
+use fmi_fuzz::cycles::{is_mapped, rss_bytes};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -13,30 +14,13 @@ const WARMUP: usize = 50;
 /// Allowed growth of the resident set between the end of the warm-up and the last cycle.
 const MAX_GROWTH: u64 = 8 << 20;
 
-/// Resident set size of this process, bytes (/proc/self/statm: pages of 4 KiB on x86_64 Linux).
-fn rss_bytes() -> u64 {
-    let statm = std::fs::read_to_string("/proc/self/statm").expect("/proc/self/statm");
-    let pages: u64 = statm
-        .split_whitespace()
-        .nth(1)
-        .and_then(|v| v.parse().ok())
-        .expect("resident pages in /proc/self/statm");
-    pages * 4096
-}
-
-fn is_mapped(path: &Path) -> bool {
-    let maps = std::fs::read_to_string("/proc/self/maps").expect("/proc/self/maps");
-    let p = path.to_string_lossy();
-    maps.lines().any(|l| l.ends_with(&*p))
-}
-
 /// A private extraction of dist/<id>.fmu, so that no other handle keeps this .so loaded.
 fn private_copy(id: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join("load-cycles")
         .join(format!("{id}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    common::extract(&common::fmu_path(id), &dir).unwrap_or_else(|e| panic!("{e}"));
+    fmi_fuzz::dist::extract_into(&common::fmu_path(id), &dir).unwrap_or_else(|e| panic!("{e}"));
     dir
 }
 
@@ -70,11 +54,11 @@ fn load_instantiate_free_unload_cycles() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(1000)
         .max(WARMUP + 1);
-    for id in ["Battery", "Vehicle", "Driver", "MotorDrive"] {
+    for id in fmi_fuzz::FMU_IDS {
         let dir = private_copy(id);
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap();
         let guid = evsim::md::parse(&xml).unwrap().guid;
-        let so = dir.join("binaries/linux64").join(format!("{id}.so"));
+        let so = fmu::binary_path(&dir, id);
         let resources = fmu::file_uri(&dir.join("resources"));
         let started = Instant::now();
         let mut after_warmup = 0;

@@ -19,12 +19,7 @@ const T_END: f64 = 1800.0;
 /// A private copy of dist/Mamba.ssp (a concurrent `evsim package` cannot change it under us).
 fn ssp_copy(dir: &TempDir) -> PathBuf {
     let src = common::dist_dir().join("Mamba.ssp");
-    assert!(
-        src.is_file(),
-        "{} does not exist: {}",
-        src.display(),
-        common::BUILD_HINT
-    );
+    assert!(src.is_file(), "{} does not exist", src.display());
     let dst = dir.0.join("Mamba.ssp");
     std::fs::copy(&src, &dst).expect("copy Mamba.ssp");
     dst

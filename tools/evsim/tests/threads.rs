@@ -48,12 +48,7 @@ fn eight_concurrent_wltc_runs_match_the_serial_run_bitwise() {
     // A private copy of the SSP: a concurrent `evsim package` cannot change it between runs.
     let dir = TempDir::new("evsim-threads").expect("temp dir");
     let src = common::dist_dir().join("Mamba.ssp");
-    assert!(
-        src.is_file(),
-        "{} does not exist: {}",
-        src.display(),
-        common::BUILD_HINT
-    );
+    assert!(src.is_file(), "{} does not exist", src.display());
     let ssp = dir.0.join("Mamba.ssp");
     std::fs::copy(&src, &ssp).expect("copy Mamba.ssp");
     let mut opts = RunOptions::new(&ssp, "mamba-seed");

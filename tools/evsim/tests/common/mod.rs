@@ -11,89 +11,28 @@ use std::ffi::{c_char, c_void, CStr};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
-pub const BUILD_HINT: &str =
-    "build and package first: cargo build --release -p fmu-battery && cargo run --release -p evsim -- package --out dist";
-
 pub fn workspace_root() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    root.canonicalize().unwrap_or(root)
+    evsim::package::workspace_root()
 }
 
-/// Where the packaged FMUs are: $EVSIM_DIST (relative paths from the workspace root) or
-/// <workspace>/dist.
+/// Where the packaged FMUs are: $EVSIM_DIST (relative paths from the workspace root), else
+/// target/test-dist, built and packaged from the current sources once per test run
+/// (`fmi_fuzz::dist::test_dist`).
 pub fn dist_dir() -> PathBuf {
-    match std::env::var_os("EVSIM_DIST") {
-        Some(d) if !d.is_empty() => {
-            let d = PathBuf::from(d);
-            if d.is_absolute() {
-                d
-            } else {
-                workspace_root().join(d)
-            }
-        }
-        _ => workspace_root().join("dist"),
-    }
+    fmi_fuzz::dist::test_dist()
 }
 
-/// dist/<id>.fmu; panics with the build command when it is missing.
+/// <dist>/<id>.fmu.
 pub fn fmu_path(id: &str) -> PathBuf {
     let path = dist_dir().join(format!("{id}.fmu"));
-    assert!(
-        path.is_file(),
-        "{} does not exist: {BUILD_HINT}",
-        path.display()
-    );
+    assert!(path.is_file(), "{} does not exist", path.display());
     path
 }
 
-/// The FNV-1a hash the runtime checksums FMU states with (tools/fmi-export/src/blob.rs).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    for &b in bytes {
-        hash ^= u64::from(b);
-        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    hash
-}
-
-/// Extracts the .fmu archive into `dest` (created).
-pub fn extract(fmu: &Path, dest: &Path) -> Result<(), String> {
-    let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
-    let mut archive = zip::ZipArchive::new(file)
-        .map_err(|e| format!("{}: not a zip archive: {e}", fmu.display()))?;
-    std::fs::create_dir_all(dest).map_err(|e| format!("{}: {e}", dest.display()))?;
-    archive
-        .extract(dest)
-        .map_err(|e| format!("extracting {} into {}: {e}", fmu.display(), dest.display()))
-}
-
-/// Extracts into a directory under the test target's temp dir named by the archive's content
-/// hash, so that concurrent test binaries share one copy and a rebuilt FMU gets a new one.
-fn extracted_dir(id: &str, fmu: &Path) -> PathBuf {
-    let bytes = std::fs::read(fmu).unwrap_or_else(|e| panic!("{}: {e}", fmu.display()));
-    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("extracted-fmus");
-    let dir = base.join(format!("{id}-{:016x}", fnv1a(&bytes)));
-    if dir.join(".complete").is_file() {
-        return dir;
-    }
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let tmp = base.join(format!(".{id}-{}-{nanos}", std::process::id()));
-    extract(fmu, &tmp).unwrap_or_else(|e| panic!("{e}"));
-    std::fs::write(tmp.join(".complete"), b"").unwrap();
-    if std::fs::rename(&tmp, &dir).is_err() {
-        // Another process got there first: use its copy.
-        let _ = std::fs::remove_dir_all(&tmp);
-        assert!(
-            dir.join(".complete").is_file(),
-            "cannot extract {} into {}",
-            fmu.display(),
-            dir.display()
-        );
-    }
-    dir
+/// Extracts the .fmu archive into a directory of the shared cache named by its content hash.
+fn extracted_dir(fmu: &Path) -> PathBuf {
+    fmi_fuzz::dist::extract_cached(fmu, &fmi_fuzz::dist::cache_dir())
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A packaged FMU, extracted and loaded once per test process.
@@ -123,7 +62,7 @@ pub fn fmu(id: &str) -> &'static Fmu {
         return f;
     }
     let path = fmu_path(id);
-    let dir = extracted_dir(id, &path);
+    let dir = extracted_dir(&path);
     let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap_or_else(|e| {
         panic!(
             "{}: no modelDescription.xml at the archive root: {e}",
@@ -467,54 +406,6 @@ pub fn expect_error<T>(result: Result<T, fmu::CallError>, needles: &[&str]) -> S
                 .unwrap_or_else(|| panic!("fmi2Error, but no message contains {needles:?}: {e}"))
         }
     }
-}
-
-/// A step-by-step record of one instance's outputs (bit patterns), as the ABI tests' profile
-/// runners return it: `run(instance, first step index, h, steps)`.
-pub type ProfileRun = fn(&Instance, usize, f64, usize) -> Vec<Vec<u64>>;
-
-/// Two instances of one FMU with different parameters give bitwise the results each gives
-/// alone, whether they are stepped interleaved (in blocks of 100 steps) or at once on two
-/// threads, and the two results differ. `after_interleaved` gets both instances after the
-/// interleaved run, for the FMU's own checks that the parameters did not leak.
-pub fn check_instances_independent(
-    f: &Fmu,
-    names: [&str; 2],
-    params: [&[(&str, Value)]; 2],
-    run: ProfileRun,
-    (h, n): (f64, usize),
-    after_interleaved: impl FnOnce(&Instance, &Instance),
-) {
-    let a = f.start_instance(names[0], None, params[0]);
-    let b = f.start_instance(names[1], None, params[1]);
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
-    for k in 0..n / 100 {
-        ta.extend(run(&a, k * 100, h, 100));
-        tb.extend(run(&b, k * 100, h, 100));
-    }
-    after_interleaved(&a, &b);
-    drop((a, b));
-
-    let a_alone = run(&f.start_instance(names[0], None, params[0]), 0, h, n);
-    let b_alone = run(&f.start_instance(names[1], None, params[1]), 0, h, n);
-    assert!(ta == a_alone, "instance a differs when b runs beside it");
-    assert!(tb == b_alone, "instance b differs when a runs beside it");
-    assert!(ta != tb, "different parameters gave identical results");
-
-    let (a, b) = (
-        f.start_instance(names[0], None, params[0]),
-        f.start_instance(names[1], None, params[1]),
-    );
-    let ja = std::thread::spawn(move || run(&a, 0, h, n));
-    let jb = std::thread::spawn(move || run(&b, 0, h, n));
-    assert!(
-        ja.join().unwrap() == a_alone,
-        "instance a differs on a thread"
-    );
-    assert!(
-        jb.join().unwrap() == b_alone,
-        "instance b differs on a thread"
-    );
 }
 
 /// The FMI 2.0 co-simulation state machine of one FMU, through its C ABI: every call made in
