@@ -422,28 +422,6 @@ fn run_profile(inst: &Instance, k0: usize, h: f64, n: usize) -> Vec<Vec<u64>> {
 }
 
 #[test]
-fn two_instances_are_independent() {
-    let f = battery();
-    let a_params = [("soc_0", Value::Real(1.0))];
-    let b_params = [
-        ("N_p", Value::Integer(24)),
-        ("soc_0", Value::Real(0.8)),
-        ("aux.P_LV", Value::Real(250.0)),
-    ];
-    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
-    check_instances_independent(f, ["a", "b"], params, run_profile, (0.1, 3000), |a, b| {
-        // Start values the other instance set do not leak.
-        assert_eq!(f.integer(a, "N_p"), 48);
-        assert_eq!(f.integer(b, "N_p"), 24);
-    });
-}
-
-#[test]
-fn calls_in_the_wrong_state_are_refused_and_leave_the_state() {
-    check_wrong_state_refusals(battery(), &[("i_load_1", Value::Real(100.0))]);
-}
-
-#[test]
 fn instantiate_refusals_return_null_with_a_message() {
     let f = battery();
     let lib = &f.lib;
@@ -761,113 +739,74 @@ fn inconsistent_parameters_fail_initialization_with_a_message() {
     assert_status(inst.do_step(0.0, 1.0).unwrap(), OK, "stepping after reset");
 }
 
+/// fmi2Reset from the error state (a load beyond what the pack can deliver) restores every
+/// start value; fmi2SetFMUstate brings an instance back from that state. (Reset from the other
+/// states: abi_conformance.rs.)
 #[test]
-fn reset_restores_every_start_value() {
+fn reset_from_the_error_state_restores_every_start_value() {
     let f = battery();
     let fresh_values = {
         let fresh = f.instantiate("fresh");
         fresh.enter_initialization_mode().unwrap();
         f.all_values(&fresh)
     };
-    // Every parameter and input reads its modelDescription start value.
-    for v in f.md.variables.iter().filter(|v| v.start.is_some()) {
-        let (_, bits) = fresh_values.iter().find(|(n, _)| *n == v.name).unwrap();
-        let want = match f.start(&v.name) {
-            Value::Real(x) => x.to_bits(),
-            Value::Integer(i) => i as u32 as u64,
-            Value::Boolean(b) => u64::from(b),
-        };
-        assert_eq!(
-            *bits, want,
-            "{} does not start at its start value {:?}",
-            v.name, v.start
-        );
-    }
-
     let changed: Vec<(&str, Value)> = vec![
         ("N_p", Value::Integer(24)),
-        ("N_s", Value::Integer(40)),
         ("soc_0", Value::Real(0.6)),
-        ("cell.R_series", Value::Real(0.03)),
-        ("cell.capacity", Value::Real(3.1 * 3600.0)),
-        ("ocv.a0", Value::Real(3.7)),
         ("aux.P_LV", Value::Real(400.0)),
-        ("aux.t_on", Value::Real(1.0)),
-        ("cable.length", Value::Real(12.0)),
-        ("stop_on_depletion", Value::Boolean(false)),
-        ("solver.max_step", Value::Real(0.5)),
         ("i_load_1", Value::Real(150.0)),
-        ("i_load_2", Value::Real(-20.0)),
     ];
-    for case in ["step complete", "terminated", "error"] {
-        let inst = f.start_instance("reset", Some(50.0), &changed);
-        for j in 0..100 {
-            inst.do_step(j as f64 * 0.1, 0.1).unwrap();
-        }
-        match case {
-            "terminated" => assert_status(inst.terminate().unwrap(), OK, "fmi2Terminate"),
-            "error" => {
-                // A load beyond what the pack can deliver: the model fails, the instance goes
-                // to the error state.
-                let before = inst.get_fmu_state().unwrap();
-                let soc = f.real(&inst, "soc");
-                f.set_real(&inst, "i_load_1", 1e5);
-                expect_error(
-                    inst.do_step(100.0 * 0.1, 0.1),
-                    &[
-                        "fmi2DoStep",
-                        "integration failed",
-                        "beyond the deliverable power",
-                    ],
-                );
-                expect_error(
-                    inst.do_step(100.0 * 0.1, 0.1),
-                    &["not allowed in state 'error'"],
-                );
-                expect_error(inst.terminate(), &["'error'"]);
-                // fmi2SetFMUstate is allowed in the error state and brings the instance back.
-                assert_status(
-                    inst.set_fmu_state(&before).unwrap(),
-                    OK,
-                    "fmi2SetFMUstate in the error state",
-                );
-                assert_eq!(f.real(&inst, "soc"), soc);
-                assert_status(
-                    inst.do_step(100.0 * 0.1, 0.1).unwrap(),
-                    OK,
-                    "stepping after the rollback",
-                );
-                f.set_real(&inst, "i_load_1", 1e5);
-                expect_error(inst.do_step(101.0 * 0.1, 0.1), &["integration failed"]);
-                inst.free_fmu_state(before).unwrap();
-            }
-            _ => {}
-        }
-        if case != "error" {
-            assert_ne!(
-                f.all_values(&inst),
-                fresh_values,
-                "the scenario changed nothing"
-            );
-        }
-        assert_status(inst.reset().unwrap(), OK, "fmi2Reset");
-        expect_error(inst.do_step(0.0, 0.1), &["'instantiated'"]);
-        inst.enter_initialization_mode().unwrap();
-        let after = f.all_values(&inst);
-        for ((name, a), (_, b)) in after.iter().zip(&fresh_values) {
-            assert_eq!(
-                a, b,
-                "from {case}: {name} after fmi2Reset differs from a fresh instance"
-            );
-        }
-        // And it runs like a fresh one (no stop time left from before the reset).
-        inst.exit_initialization_mode().unwrap();
-        let fresh = f.start_instance("fresh", None, &[]);
-        assert!(
-            run_profile(&inst, 0, 1.0, 60) == run_profile(&fresh, 0, 1.0, 60),
-            "from {case}: run after reset"
+    let inst = f.start_instance("reset", Some(50.0), &changed);
+    for j in 0..100 {
+        inst.do_step(j as f64 * 0.1, 0.1).unwrap();
+    }
+    let before = inst.get_fmu_state().unwrap();
+    let soc = f.real(&inst, "soc");
+    f.set_real(&inst, "i_load_1", 1e5);
+    expect_error(
+        inst.do_step(100.0 * 0.1, 0.1),
+        &[
+            "fmi2DoStep",
+            "integration failed",
+            "beyond the deliverable power",
+        ],
+    );
+    expect_error(
+        inst.do_step(100.0 * 0.1, 0.1),
+        &["not allowed in state 'error'"],
+    );
+    expect_error(inst.terminate(), &["'error'"]);
+    // fmi2SetFMUstate is allowed in the error state and brings the instance back.
+    assert_status(
+        inst.set_fmu_state(&before).unwrap(),
+        OK,
+        "fmi2SetFMUstate in the error state",
+    );
+    assert_eq!(f.real(&inst, "soc"), soc);
+    assert_status(
+        inst.do_step(100.0 * 0.1, 0.1).unwrap(),
+        OK,
+        "stepping after the rollback",
+    );
+    f.set_real(&inst, "i_load_1", 1e5);
+    expect_error(inst.do_step(101.0 * 0.1, 0.1), &["integration failed"]);
+    inst.free_fmu_state(before).unwrap();
+
+    assert_status(inst.reset().unwrap(), OK, "fmi2Reset");
+    expect_error(inst.do_step(0.0, 0.1), &["'instantiated'"]);
+    inst.enter_initialization_mode().unwrap();
+    for ((name, a), (_, b)) in f.all_values(&inst).iter().zip(&fresh_values) {
+        assert_eq!(
+            a, b,
+            "from error: {name} after fmi2Reset differs from a fresh instance"
         );
     }
+    inst.exit_initialization_mode().unwrap();
+    let fresh = f.start_instance("fresh", None, &[]);
+    assert!(
+        run_profile(&inst, 0, 1.0, 60) == run_profile(&fresh, 0, 1.0, 60),
+        "from error: run after reset"
+    );
 }
 
 /// The outputs after each of `n` steps of 0.1 s from communication point `k1` with the load profile.

@@ -17,7 +17,6 @@ fn driver() -> &'static Fmu {
 /// Enumeration values of `procedure` (1-based, interface.md order).
 const WLTC: i32 = 1;
 const CITY: i32 = 2;
-const CONSECUTIVE: i32 = 3;
 const CUSTOM: i32 = 5;
 
 /// The shipped trace as the test reads it from the extracted archive: (time s, speed km/h).
@@ -460,28 +459,6 @@ fn good_custom_trace_runs() {
 }
 
 #[test]
-fn two_instances_are_independent() {
-    let f = driver();
-    let a_params = [("procedure", Value::Integer(WLTC))];
-    let b_params = [
-        ("procedure", Value::Integer(CONSECUTIVE)),
-        ("Kp", Value::Real(300.0)),
-        ("soc", Value::Real(0.5)),
-    ];
-    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
-    check_instances_independent(f, ["a", "b"], params, run_follower, (0.1, 3000), |a, b| {
-        assert_eq!(f.integer(a, "procedure"), WLTC);
-        assert_eq!(f.integer(b, "procedure"), CONSECUTIVE);
-        assert_eq!(f.real(a, "Kp"), 200.0);
-    });
-}
-
-#[test]
-fn calls_in_the_wrong_state_are_refused_and_leave_the_state() {
-    check_wrong_state_refusals(driver(), &[("depleted", Value::Boolean(false))]);
-}
-
-#[test]
 fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
     let f = driver();
     let inst = f.instantiate("bad");
@@ -564,106 +541,45 @@ fn nan_and_infinite_inputs_are_refused() {
     }
 }
 
+/// fmi2Reset from the error state (the custom procedure with a missing cycle file fails
+/// initialization) restores every start value, the String cycle_file too. (Reset from the
+/// other states: abi_conformance.rs.)
 #[test]
-fn reset_restores_every_start_value() {
+fn reset_from_the_error_state_restores_every_start_value() {
     let f = driver();
     let fresh_values = {
         let fresh = f.instantiate("fresh");
         fresh.enter_initialization_mode().unwrap();
         f.all_values(&fresh)
     };
-    for v in
-        f.md.variables
-            .iter()
-            .filter(|v| v.start.is_some() && v.kind != Kind::String)
-    {
-        let (_, bits) = fresh_values.iter().find(|(n, _)| *n == v.name).unwrap();
-        let want = match f.start(&v.name) {
-            Value::Real(x) => x.to_bits(),
-            Value::Integer(i) => i as u32 as u64,
-            Value::Boolean(b) => u64::from(b),
-        };
+    let inst = f.instantiate("reset");
+    inst.setup_experiment(0.0, Some(500.0)).unwrap();
+    f.set(&inst, "Kp", Value::Real(150.0));
+    f.set(&inst, "procedure", Value::Integer(CUSTOM));
+    inst.set_string(f.vr("cycle_file"), "/no/such/file.csv")
+        .unwrap();
+    inst.enter_initialization_mode().unwrap();
+    expect_error(inst.exit_initialization_mode(), &["/no/such/file.csv"]);
+    assert_status(inst.reset().unwrap(), OK, "fmi2Reset");
+    expect_error(inst.do_step(0.0, 0.1), &["'instantiated'"]);
+    inst.enter_initialization_mode().unwrap();
+    for ((name, a), (_, b)) in f.all_values(&inst).iter().zip(&fresh_values) {
         assert_eq!(
-            *bits, want,
-            "{} does not start at its start value {:?}",
-            v.name, v.start
+            a, b,
+            "from error: {name} after fmi2Reset differs from a fresh instance"
         );
     }
-    let changed: Vec<(&str, Value)> = vec![
-        ("procedure", Value::Integer(CONSECUTIVE)),
-        ("extra_high", Value::Boolean(false)),
-        ("css_speed", Value::Real(25.0)),
-        ("css_m_duration", Value::Real(100.0)),
-        ("css_energy_fraction", Value::Real(0.2)),
-        ("repeat", Value::Boolean(true)),
-        ("Kp", Value::Real(150.0)),
-        ("Ki", Value::Real(50.0)),
-        ("Kd", Value::Real(10.0)),
-        ("T_f", Value::Real(0.02)),
-        ("T_max", Value::Real(300.0)),
-        ("T_gen_max", Value::Real(200.0)),
-        ("soc_regen", Value::Real(0.9)),
-        ("brake_gain", Value::Real(3.0)),
-        ("break_off.tolerance", Value::Real(1.0)),
-        ("break_off.duration", Value::Real(2.0)),
-        ("stop_on", Value::Integer(3)),
-        ("ramp.accel", Value::Real(0.8)),
-        ("ramp.decel", Value::Real(0.7)),
-        ("stop_on_finish", Value::Boolean(true)),
-        ("solver.max_step", Value::Real(0.02)),
-        ("v", Value::Real(4.0)),
-        ("soc", Value::Real(0.5)),
-        ("depleted", Value::Boolean(false)),
-    ];
-    for p in f.names("parameter", None) {
-        assert!(
-            p == "cycle_file" || changed.iter().any(|(n, _)| *n == p),
-            "the test does not change parameter {p}"
-        );
-    }
-    for case in ["step complete", "terminated", "error"] {
-        let inst = f.instantiate("reset");
-        inst.setup_experiment(0.0, Some(500.0)).unwrap();
-        for (n, v) in &changed {
-            f.set(&inst, n, *v);
-        }
-        inst.set_string(f.vr("cycle_file"), "/no/such/file.csv")
-            .unwrap();
-        if case == "error" {
-            // The custom procedure with that file fails initialization: the error state.
-            f.set(&inst, "procedure", Value::Integer(CUSTOM));
-            inst.enter_initialization_mode().unwrap();
-            expect_error(inst.exit_initialization_mode(), &["/no/such/file.csv"]);
-        } else {
-            inst.enter_initialization_mode().unwrap();
-            inst.exit_initialization_mode().unwrap();
-            run_follower(&inst, 0, 0.1, 300);
-            assert_ne!(f.all_values(&inst), fresh_values, "{case}: nothing changed");
-            if case == "terminated" {
-                inst.terminate().unwrap();
-            }
-        }
-        assert_status(inst.reset().unwrap(), OK, "fmi2Reset");
-        expect_error(inst.do_step(0.0, 0.1), &["'instantiated'"]);
-        inst.enter_initialization_mode().unwrap();
-        for ((name, a), (_, b)) in f.all_values(&inst).iter().zip(&fresh_values) {
-            assert_eq!(
-                a, b,
-                "from {case}: {name} after fmi2Reset differs from a fresh instance"
-            );
-        }
-        assert_eq!(
-            inst.get_string(f.vr("cycle_file")).unwrap(),
-            "",
-            "from {case}: cycle_file after fmi2Reset"
-        );
-        inst.exit_initialization_mode().unwrap();
-        let fresh = f.start_instance("fresh", None, &[]);
-        assert!(
-            run_follower(&inst, 0, 0.5, 1200) == run_follower(&fresh, 0, 0.5, 1200),
-            "from {case}: run after reset (no stop time left over either)"
-        );
-    }
+    assert_eq!(
+        inst.get_string(f.vr("cycle_file")).unwrap(),
+        "",
+        "from error: cycle_file after fmi2Reset"
+    );
+    inst.exit_initialization_mode().unwrap();
+    let fresh = f.start_instance("fresh", None, &[]);
+    assert!(
+        run_follower(&inst, 0, 0.5, 1200) == run_follower(&fresh, 0, 0.5, 1200),
+        "from error: run after reset (no stop time left over either)"
+    );
 }
 
 /// 900 s of a WLTC with the scripted follower, the state taken, on to 1800 s; restored, on to

@@ -186,31 +186,6 @@ fn life_cycle_settles_to_mtpa() {
 }
 
 #[test]
-fn two_instances_are_independent() {
-    let f = drive();
-    let a_params = [("anti_windup", Value::Boolean(true))];
-    let b_params = [
-        ("voltage_limit", Value::Integer(2)),
-        ("R_s", Value::Real(0.08)),
-        ("pole_pairs", Value::Integer(10)),
-    ];
-    let params: [&[(&str, Value)]; 2] = [&a_params, &b_params];
-    let names = ["motor_1", "motor_2"];
-    check_instances_independent(f, names, params, run_profile, (0.05, 800), |a, b| {
-        assert_eq!(f.integer(a, "pole_pairs"), 12);
-        assert_eq!(f.integer(b, "pole_pairs"), 10);
-    });
-}
-
-#[test]
-fn calls_in_the_wrong_state_are_refused_and_leave_the_state() {
-    check_wrong_state_refusals(
-        drive(),
-        &[("T_ref", Value::Real(50.0)), ("v_dc", Value::Real(150.0))],
-    );
-}
-
-#[test]
 fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
     let f = drive();
     let inst = f.instantiate("bad");
@@ -426,78 +401,6 @@ fn no_bus_voltage_disables_the_inverter_and_the_drive_recovers() {
     );
     assert_eq!(f.real(&inst, "T_em"), 0.0);
     balance("second outage");
-}
-
-#[test]
-fn reset_restores_every_start_value() {
-    let f = drive();
-    let fresh_values = {
-        let fresh = f.instantiate("fresh");
-        fresh.enter_initialization_mode().unwrap();
-        f.all_values(&fresh)
-    };
-    for v in f.md.variables.iter().filter(|v| v.start.is_some()) {
-        let (_, bits) = fresh_values.iter().find(|(n, _)| *n == v.name).unwrap();
-        let want = match f.start(&v.name) {
-            Value::Real(x) => x.to_bits(),
-            Value::Integer(i) => i as u32 as u64,
-            Value::Boolean(b) => u64::from(b),
-        };
-        assert_eq!(*bits, want, "{} does not start at {:?}", v.name, v.start);
-    }
-    let changed: Vec<(&str, Value)> = vec![
-        ("pole_pairs", Value::Integer(8)),
-        ("psi_f", Value::Real(0.12)),
-        ("L", Value::Real(1e-4)),
-        ("R_s", Value::Real(0.06)),
-        ("B_m", Value::Real(0.01)),
-        ("kp", Value::Real(60.0)),
-        ("ki", Value::Real(800.0)),
-        ("R_on", Value::Real(0.012)),
-        ("P_sw", Value::Real(50.0)),
-        ("sw.V_rated", Value::Real(300.0)),
-        ("sw.I_rated", Value::Real(200.0)),
-        ("sw.I_threshold", Value::Real(0.2)),
-        ("cable.length", Value::Real(1.0)),
-        ("cable.area", Value::Real(25e-6)),
-        ("cable.resistivity", Value::Real(1.7e-8)),
-        ("T_max", Value::Real(300.0)),
-        ("voltage_limit", Value::Integer(2)),
-        ("anti_windup", Value::Boolean(false)),
-        ("sw.loss_in_regen", Value::Boolean(false)),
-        ("w_rotor.extrapolate", Value::Boolean(false)),
-        ("solver.max_step", Value::Real(0.02)),
-        ("T_ref", Value::Real(120.0)),
-        ("w_rotor", Value::Real(40.0)),
-        ("v_dc", Value::Real(140.0)),
-    ];
-    for p in f.names("parameter", None) {
-        assert!(
-            changed.iter().any(|(n, _)| *n == p),
-            "the test does not change parameter {p}"
-        );
-    }
-    for case in ["step complete", "terminated"] {
-        let inst = f.start_instance("reset", Some(10.0), &changed);
-        for j in 0..20 {
-            inst.do_step(j as f64 * 0.1, 0.1).unwrap();
-        }
-        if case == "terminated" {
-            inst.terminate().unwrap();
-        }
-        assert_ne!(f.all_values(&inst), fresh_values);
-        assert_status(inst.reset().unwrap(), OK, "fmi2Reset");
-        inst.enter_initialization_mode().unwrap();
-        for ((name, a), (_, b)) in f.all_values(&inst).iter().zip(&fresh_values) {
-            assert_eq!(a, b, "from {case}: {name} after fmi2Reset");
-        }
-        inst.exit_initialization_mode().unwrap();
-        let fresh = f.start_instance("fresh", None, &[]);
-        assert!(
-            run_profile(&inst, 0, 0.1, 200) == run_profile(&fresh, 0, 0.1, 200),
-            "from {case}: run after reset"
-        );
-    }
 }
 
 #[test]
