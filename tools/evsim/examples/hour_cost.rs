@@ -1,12 +1,27 @@
 //! The cost of one simulated hour at a 0.1 s communication step, per FMU, through the C ABI
 //! of the packaged FMUs: each step sets representative inputs, steps and reads every output,
-//! as a master does. Printed with `--nocapture` (the figures of the issue notes); the test
-//! asserts that every step succeeds and the outputs stay finite.
+//! as a master does. A benchmark, not a test:
+//!     cargo run --release -p evsim --example hour_cost
+//! (the FMUs from $EVSIM_DIST, else built and packaged into target/test-dist). That an hour of
+//! each FMU steps cleanly with finite outputs is a test: abi_conformance.rs.
 
-mod common;
-
-use common::{fmu, Value};
+use evsim::fmu::Instance;
+use fmi_fuzz::Target;
 use std::time::Instant;
+
+/// A start value of the hour's instance.
+#[derive(Clone, Copy)]
+enum Value {
+    Real(f64),
+}
+
+fn vr(t: &Target, name: &str) -> u32 {
+    t.vars
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("{} has no variable {name}", t.id))
+        .vr
+}
 
 /// Steps `id` for one simulated hour with `inputs(t)` and returns the wall time per hour.
 fn hour(
@@ -15,11 +30,24 @@ fn hour(
     inputs: &[&str],
     signal: fn(f64) -> Vec<f64>,
 ) -> std::time::Duration {
-    let f = fmu(id);
-    let inst = f.start_instance("hour", None, start);
-    let in_vrs = f.vrs(inputs);
-    let out_names = f.names("output", Some(evsim::md::Kind::Real));
-    let out_vrs = f.vrs(&out_names);
+    let loaded =
+        fmi_fuzz::dist::load(&fmi_fuzz::dist::test_dist(), id).unwrap_or_else(|e| panic!("{e}"));
+    let t = &loaded.target;
+    let inst = Instance::instantiate(&t.lib, "hour", &t.guid, Some(&t.resource_uri), false, false)
+        .unwrap_or_else(|e| panic!("{e}"));
+    inst.setup_experiment(0.0, None).unwrap();
+    for (name, Value::Real(v)) in start {
+        inst.set_real(&[vr(t, name)], &[*v]).unwrap();
+    }
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let in_vrs: Vec<u32> = inputs.iter().map(|n| vr(t, n)).collect();
+    let out_vrs: Vec<u32> = t
+        .vars
+        .iter()
+        .filter(|v| v.causality == "output" && v.base == fmi_fuzz::Base::Real)
+        .map(|v| v.vr)
+        .collect();
     let mut out = vec![0.0; out_vrs.len()];
     let (h, steps) = (0.1, 36_000usize);
     let t0 = Instant::now();
@@ -37,8 +65,7 @@ fn hour(
     elapsed
 }
 
-#[test]
-fn one_simulated_hour_per_fmu() {
+fn main() {
     let battery = hour("Battery", &[], &["i_load_1", "i_load_2"], |t| {
         let i = 30.0 + 25.0 * (0.02 * t).sin();
         vec![i, i]
