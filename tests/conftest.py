@@ -8,7 +8,14 @@ import os
 import zipfile
 from pathlib import Path
 
+import fmpy.fmi1
 import pytest
+
+# FMPy's freeInstance() dlcloses the FMU's library. The vendor FMUs of the swap tests are
+# PythonFMU FMUs running Python in this process: the objects they leave behind have their
+# code in that library, and the garbage collector then crashes the test process at some
+# later test. The test process keeps every library it loaded (evsim.harness does the same).
+fmpy.fmi1.freeLibrary = lambda handle: None
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -52,17 +52,17 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from fmpy import read_model_description
-from fmpy.fmi1 import FMICallException, printLogMessage
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2Boolean,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    defaultCallbacks,
     fmi2Integer,
     fmi2Real,
     fmi2ValueReference,
 )
-from fmpy.logging import addLoggerProxy
 
 from .errors import EvsimError, FmuError
 from .study import Study
@@ -176,22 +176,36 @@ def read_ssp(ssp_path: str) -> SystemStructure:
 # The loaded system
 
 
-def _log(env, instance_name, status, category, message):
+def _log(env, instance_name, status, category, fmt, arg):
+    # fmi2CallbackLogger is variadic, which ctypes cannot receive. Our FMUs call it as
+    # logger(env, name, status, category, "%s", text), and on the x86-64 and AArch64 Linux
+    # C ABIs a variadic pointer argument arrives where a sixth fixed one would: so the text
+    # is read from there when the format is exactly "%s" (and only then: another FMU's
+    # format is shown as it is, its arguments unread).
+    if fmt == b"%s" and arg:
+        message = ctypes.string_at(arg)
+    else:
+        message = fmt or b""
     instance = _BY_NAME.get((instance_name or b"").decode("utf-8", "replace"))
     if instance is not None:
         instance.log(status, category, message)
-    else:  # an FMU this module did not instantiate: FMPy's default
-        printLogMessage(env, instance_name, status, category, message)
+    else:
+        FMU_LOG.info("%s: %s", (instance_name or b"").decode("utf-8", "replace"),
+                     message.decode("utf-8", "replace"))
 
 
-# FMPy's defaultCallbacks go through one C proxy with one Python target for the process
-# (fmpy/logging): that target becomes _log, which keeps FMPy's printing for every
-# instance but the live ones of this module (by instance name; the latest of a name).
-_LOGGER = fmi2CallbackLoggerTYPE(_log)
-_BY_NAME = weakref.WeakValueDictionary()  # instance name -> Instance
-_TARGET = fmi2CallbackFunctions()
-_TARGET.logger = _LOGGER
-addLoggerProxy(ctypes.byref(_TARGET))
+# One set of callbacks for every instance of this module, alive as long as the process
+# (an FMU may keep the pointer until fmi2FreeInstance). Not FMPy's defaultCallbacks: their
+# C proxy (fmpy.logging.addLoggerProxy) has one process-wide target that FMPy's own
+# simulate_fmu re-points to callbacks it then frees, which crashed the test process.
+_LOGGER_TYPE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int,
+                                ctypes.c_char_p, ctypes.c_char_p, ctypes.c_void_p)
+_LOGGER = _LOGGER_TYPE(_log)
+_BY_NAME = weakref.WeakValueDictionary()  # instance name -> Instance (the latest of a name)
+_CALLBACKS = fmi2CallbackFunctions()
+_CALLBACKS.logger = ctypes.cast(_LOGGER, fmi2CallbackLoggerTYPE)
+_CALLBACKS.allocateMemory = defaultCallbacks.allocateMemory
+_CALLBACKS.freeMemory = defaultCallbacks.freeMemory
 
 
 def _c_array(ctype, values):
@@ -220,7 +234,7 @@ class Instance:
         # FmuError's message, everything else goes to the `evsim.fmu` logger.
         _BY_NAME[name] = self
         try:
-            self.slave.instantiate(visible=False, loggingOn=False)
+            self.slave.instantiate(visible=False, callbacks=_CALLBACKS, loggingOn=False)
         except Exception as e:
             raise self.error("fmi2Instantiate", None, str(e)) from None
         # FMPy's loaded ctypes functions, not its public fmi2GetReal & co.: those wrap every
@@ -586,7 +600,10 @@ class System:
                 except FmuError as e:
                     FMU_LOG.warning("%s", e)
             try:
-                i.slave.freeInstance()
+                # fmi2FreeInstance only: FMPy's freeInstance() also dlcloses the library, and an
+                # FMU that runs Python in this process (PythonFMU) leaves objects behind whose
+                # code is in that library; the garbage collector then crashes the process.
+                i.slave.fmi2FreeInstance(i.slave.component)
             except Exception as e:  # noqa: BLE001 - freeing must not hide the run's own error
                 FMU_LOG.warning("%s: fmi2FreeInstance: %s", i.name, e)
         shutil.rmtree(self.dir, ignore_errors=True)
