@@ -15,7 +15,6 @@ pub mod md;
 pub mod output;
 pub mod package;
 pub mod quantity;
-pub mod runner;
 pub mod ssp;
 pub mod state;
 pub mod study;

@@ -1,5 +1,5 @@
 //! Parameter sweeps: many variants of one system, each run as its own set of instances
-//! (its own extracted SSP, its own copies of the FMU binaries, its own `runner::run`), spread
+//! (its own extracted SSP, its own copies of the FMU binaries, its own `study::run`), spread
 //! over worker threads that take the next variant from a shared atomic index.
 //!
 //! A variant is a list of `instance.parameter=value` overrides, applied after the parameter

@@ -383,12 +383,12 @@ fn misspelt_names_get_a_suggestion_before_anything_runs() {
 fn units_are_converted_to_the_declared_unit_and_read_back_so() {
     let ssp = PathBuf::from(ssp());
     let read_back = |sets: &[(&str, &str)], variable: &str| -> f64 {
-        let mut opts = evsim::runner::RunOptions::new(&ssp, "mamba-seed");
+        let mut opts = evsim::study::RunOptions::new(&ssp, "mamba-seed");
         opts.sets = sets
             .iter()
             .map(|(a, b)| (a.to_string(), b.to_string()))
             .collect();
-        let system = evsim::runner::System::load(&opts).unwrap();
+        let system = evsim::system::System::load(&opts).unwrap();
         system.real(variable).unwrap()
     };
     let m = read_back(&[("vehicle.m", "900kg")], "vehicle.m");

@@ -1,4 +1,4 @@
-//! FMU state of the whole system (runner::System::get_state / set_state / serialize_state /
+//! FMU state of the whole system (System::get_state / set_state / serialize_state /
 //! deserialize_state): a WLTC (mamba-seed) is run to 900 s, the state taken, and the run
 //! continued to 1800 s recording every connection output after every step. Restoring the
 //! state, serializing it to bytes and deserializing it (into the same system and into a
@@ -10,7 +10,9 @@
 mod common;
 
 use evsim::md::Kind;
-use evsim::runner::{RunOptions, System, TempDir, DEFAULT_STEP};
+use evsim::study::{RunOptions, DEFAULT_STEP};
+use evsim::system::System;
+use tempfile::TempDir;
 use std::path::PathBuf;
 
 const T_STATE: f64 = 900.0;
@@ -20,7 +22,7 @@ const T_END: f64 = 1800.0;
 fn ssp_copy(dir: &TempDir) -> PathBuf {
     let src = common::dist_dir().join("Mamba.ssp");
     assert!(src.is_file(), "{} does not exist", src.display());
-    let dst = dir.0.join("Mamba.ssp");
+    let dst = dir.path().join("Mamba.ssp");
     std::fs::copy(&src, &dst).expect("copy Mamba.ssp");
     dst
 }
@@ -51,7 +53,7 @@ fn connection_outputs(ssp: &PathBuf) -> Vec<(String, bool)> {
     out
 }
 
-/// Steps as `runner::run` does (time = k h) until `t_end`; returns the bits of the time and of
+/// Steps as `study::run` does (time = k h) until `t_end`; returns the bits of the time and of
 /// every connection output after each step.
 fn run_to(system: &mut System, outputs: &[(String, bool)], t_end: f64) -> Vec<Vec<u64>> {
     let h = DEFAULT_STEP;
@@ -94,7 +96,7 @@ fn first_difference(a: &[Vec<u64>], b: &[Vec<u64>], outputs: &[(String, bool)]) 
 
 #[test]
 fn whole_system_state_restores_and_serializes_bitwise() {
-    let dir = TempDir::new("evsim-system-state").expect("temp dir");
+    let dir = tempfile::Builder::new().prefix("evsim-system-state-").tempdir().expect("temp dir");
     let ssp = ssp_copy(&dir);
     let outputs = connection_outputs(&ssp);
     let mut opts = RunOptions::new(&ssp, "mamba-seed");

@@ -1,5 +1,5 @@
 //! Eight systems at once: eight threads, each loading its own complete system from the SSP
-//! (runner::run -> System::load, each with its own temporary directory and its own copies
+//! (study::run -> System::load, each with its own temporary directory and its own copies
 //! of the FMU binaries) and running one WLTC (mamba-seed) at the same time, must give the
 //! serial run's Summary numbers and 1 Hz trace rows bitwise.
 //!
@@ -7,7 +7,7 @@
 
 mod common;
 
-use evsim::runner::{run, RunOptions, Summary, TempDir};
+use evsim::study::{run, RunOptions, Summary};
 
 const THREADS: usize = 8;
 
@@ -46,10 +46,10 @@ fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
 #[test]
 fn eight_concurrent_wltc_runs_match_the_serial_run_bitwise() {
     // A private copy of the SSP: a concurrent `evsim package` cannot change it between runs.
-    let dir = TempDir::new("evsim-threads").expect("temp dir");
+    let dir = tempfile::Builder::new().prefix("evsim-threads-").tempdir().expect("temp dir");
     let src = common::dist_dir().join("Mamba.ssp");
     assert!(src.is_file(), "{} does not exist", src.display());
-    let ssp = dir.0.join("Mamba.ssp");
+    let ssp = dir.path().join("Mamba.ssp");
     std::fs::copy(&src, &ssp).expect("copy Mamba.ssp");
     let mut opts = RunOptions::new(&ssp, "mamba-seed");
     opts.procedure = Some("wltc".into());
