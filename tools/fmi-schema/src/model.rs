@@ -29,7 +29,8 @@ pub struct ModelDescription {
     pub type_definitions: Vec<SimpleType>,
     pub log_categories: Vec<LogCategory>,
     pub default_experiment: Option<DefaultExperiment>,
-    pub model_variables: Vec<ScalarVariable>,
+    /// ModelVariables: a ScalarVariable's index in ModelStructure is its position here + 1.
+    pub variables: Vec<ScalarVariable>,
     pub model_structure: ModelStructure,
 }
 
@@ -287,7 +288,7 @@ impl ModelDescription {
     }
 
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
-        self.model_variables.iter().find(|v| v.name == name)
+        self.variables.iter().find(|v| v.name == name)
     }
 
     pub fn unit(&self, name: &str) -> Option<&Unit> {

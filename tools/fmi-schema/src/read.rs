@@ -216,7 +216,7 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
             version: fmi_version,
         }));
     }
-    let model_variables = root
+    let variables = root
         .child("ModelVariables")?
         .ok_or_else(|| {
             root.error(ErrorKind::MissingElement {
@@ -279,10 +279,10 @@ pub fn parse(text: &str) -> Result<ModelDescription, Error> {
             })
             .transpose()?,
         model_structure: match root.child("ModelStructure")? {
-            Some(s) => model_structure(s, model_variables.len())?,
+            Some(s) => model_structure(s, variables.len())?,
             None => ModelStructure::default(),
         },
-        model_variables,
+        variables,
     })
 }
 

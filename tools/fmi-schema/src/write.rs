@@ -138,7 +138,7 @@ fn root(md: &ModelDescription) -> El {
     }
     // ModelVariables and ModelStructure are required, even when empty.
     let mut vars = El::new("ModelVariables");
-    vars.children = md.model_variables.iter().map(scalar_variable).collect();
+    vars.children = md.variables.iter().map(scalar_variable).collect();
     let s = &md.model_structure;
     let structure = El::new("ModelStructure")
         .list("Outputs", s.outputs.iter().map(unknown).collect())

@@ -19,7 +19,7 @@ fn committed_descriptions_round_trip_byte_for_byte() {
         let xml = committed(id);
         let md = parse(&xml).unwrap_or_else(|e| panic!("{id}: {e}"));
         assert_eq!(md.model_identifier(), *id);
-        assert!(!md.model_variables.is_empty());
+        assert!(!md.variables.is_empty());
         assert_eq!(write(&md), xml, "{id}: written back differently");
     }
 }
@@ -28,7 +28,7 @@ fn committed_descriptions_round_trip_byte_for_byte() {
 fn typed_fields_carry_the_values() {
     let md = parse(&committed("Driver")).unwrap();
     let procedure = md
-        .model_variables
+        .variables
         .iter()
         .find(|v| v.kind == Kind::Enumeration)
         .expect("the driver has an Enumeration parameter");
@@ -40,7 +40,7 @@ fn typed_fields_carry_the_values() {
     assert_eq!(items[0].value, 1);
     assert!(matches!(procedure.start, Some(Value::Enumeration(_))));
     // Every Real with a bound has it as a Real.
-    for v in &md.model_variables {
+    for v in &md.variables {
         for b in [&v.min, &v.max, &v.start].into_iter().flatten() {
             assert_eq!(b.kind(), v.kind, "{}", v.name);
         }
@@ -71,7 +71,7 @@ fn refusal(xml: &str) -> fmi_schema::Error {
 #[test]
 fn a_minimal_document_reads_with_the_xsd_defaults() {
     let md = parse(MINIMAL).unwrap();
-    let x = &md.model_variables[0];
+    let x = &md.variables[0];
     assert_eq!(x.variability, Variability::Continuous);
     assert_eq!(md.model_structure.outputs[0].dependencies, None);
     assert_eq!(parse(&write(&md)).unwrap(), md);
