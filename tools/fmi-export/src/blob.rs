@@ -5,6 +5,7 @@
 //! Layout (little endian): magic "EVSIMFMU" | format u32 | guid length u16 | guid bytes |
 //! payload length u64 | payload | FNV-1a 64 of everything before.
 
+use crate::hash::fnv1a;
 use bincode::Options;
 use serde::{de::DeserializeOwned, Serialize};
 
@@ -13,15 +14,6 @@ const MAGIC: &[u8; 8] = b"EVSIMFMU";
 pub const FORMAT_VERSION: u32 = 2;
 /// Refuse payloads larger than this: nothing of ours comes near, and it bounds allocation.
 const MAX_PAYLOAD: u64 = 64 << 20;
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    for &b in bytes {
-        hash ^= u64::from(b);
-        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    hash
-}
 
 fn codec() -> impl Options {
     bincode::DefaultOptions::new()

@@ -4,7 +4,7 @@
 use crate::model::Model;
 use crate::units::UNITS;
 use crate::variables::{value_reference, Access, Bound, Causality, Variable};
-use crate::xml::{format_real, start_value};
+use fmi_schema::format_real;
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -71,7 +71,7 @@ pub fn documentation<M: Model>() -> String {
             ),
         };
         let start_text = if v.has_start() {
-            start_value(v, &start)
+            v.value(&start).to_string()
         } else {
             String::new()
         };
@@ -184,7 +184,7 @@ fn markdown_start<M>(var: &Variable<M>, model: &M) -> String {
             }
         }
         Access::String { get, .. } => format!("\"{}\"", get(model)),
-        _ => start_value(var, model),
+        _ => var.value(model).to_string(),
     }
 }
 

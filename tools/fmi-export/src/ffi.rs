@@ -7,7 +7,8 @@
 //! lengths, and a component is one this runtime returned from fmi2Instantiate.
 #![allow(clippy::missing_safety_doc)]
 
-use crate::instance::{Category, Instance, LogSink, Status, STATUS};
+use crate::instance::{Instance, STATUS};
+use crate::logging::{Category, LogSink, Status};
 use crate::model::Model;
 use crate::{documentation, model_description, resource};
 use fmi_sys::fmi2::*;

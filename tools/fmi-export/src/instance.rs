@@ -3,95 +3,16 @@
 //! (ffi.rs) only converts arguments and forwards here.
 
 use crate::blob;
+use crate::logging::{Category, LogSink, Status, CATEGORIES};
 use crate::model::{EventLog, InitContext, Model, StepOutcome};
 use crate::variables::{
-    boolean_reads, check_integer_range, check_real_range, real_in_range, wrong_value_reference,
-    Access, BaseType, Causality, Read, RealSlot,
+    boolean_reads, check_integer_range, check_item, check_real_range, real_in_range,
+    wrong_value_reference, Access, Causality, Kind, Read, RealSlot,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::ffi::CString;
 use std::path::PathBuf;
-
-/// FMI status, in increasing severity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Status {
-    Ok,
-    Warning,
-    Discard,
-    Error,
-    Fatal,
-}
-
-/// The log categories declared in modelDescription.xml.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Category {
-    Events,
-    Warning,
-    Discard,
-    Error,
-    Fatal,
-    All,
-}
-
-pub const CATEGORIES: &[(Category, &str, &str)] = &[
-    (
-        Category::Events,
-        "logEvents",
-        "Model events: depletion, segment changes, stops",
-    ),
-    (
-        Category::Warning,
-        "logStatusWarning",
-        "Calls that return fmi2Warning",
-    ),
-    (
-        Category::Discard,
-        "logStatusDiscard",
-        "Calls that return fmi2Discard",
-    ),
-    (
-        Category::Error,
-        "logStatusError",
-        "Calls that return fmi2Error: what was wrong",
-    ),
-    (
-        Category::Fatal,
-        "logStatusFatal",
-        "Calls that return fmi2Fatal",
-    ),
-    (Category::All, "logAll", "Every FMI call with its arguments"),
-];
-
-impl Category {
-    pub fn name(self) -> &'static str {
-        CATEGORIES
-            .iter()
-            .find(|c| c.0 == self)
-            .map_or("logAll", |c| c.1)
-    }
-    /// The category's bit in the enabled/disabled masks: its position in CATEGORIES (a
-    /// test checks the two agree). A match, because every fmi2DoStep asks twice.
-    const fn bit(self) -> u8 {
-        1 << match self {
-            Category::Events => 0,
-            Category::Warning => 1,
-            Category::Discard => 2,
-            Category::Error => 3,
-            Category::Fatal => 4,
-            Category::All => 5,
-        }
-    }
-    /// Status categories are on unless disabled by name; debug ones need loggingOn.
-    fn is_debug(self) -> bool {
-        matches!(self, Category::Events | Category::All)
-    }
-}
-
-/// Where log lines go: the importer's logger callback, or a test's buffer.
-pub trait LogSink {
-    fn emit(&self, status: Status, category: Category, message: &str);
-}
 
 /// The states of the FMI 2.0 co-simulation state machine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -450,7 +371,9 @@ impl<M: Model> Instance<M> {
             warnings_on,
             warned: false,
         };
-        match self.s.model.initialize(&ctx, &mut events) {
+        let checked = check_declared_ranges(&self.s.model)
+            .and_then(|()| self.s.model.initialize(&ctx, &mut events));
+        match checked {
             Ok(()) => {
                 self.s.needs_init = false;
                 self.invalidate_outputs();
@@ -500,7 +423,7 @@ impl<M: Model> Instance<M> {
     // ---- values --------------------------------------------------------------------------
 
     /// The table index of value reference `vr` if it names a variable of `base`.
-    fn lookup(&self, call: &str, base: BaseType, vr: u32) -> Result<usize, Status> {
+    fn lookup(&self, call: &str, base: Kind, vr: u32) -> Result<usize, Status> {
         let vars = M::variables();
         match vars.get(vr as usize) {
             Some(v) if v.base_type() == base => Ok(vr as usize),
@@ -551,7 +474,7 @@ impl<M: Model> Instance<M> {
     fn get_values<T>(
         &mut self,
         call: &str,
-        base: BaseType,
+        base: Kind,
         vrs: &[u32],
         out: &mut [T],
         read: impl Fn(&Access<M>, &M) -> T,
@@ -579,7 +502,7 @@ impl<M: Model> Instance<M> {
         if self.get_real_fast(vrs, out) {
             return Status::Ok;
         }
-        let status = self.get_values("fmi2GetReal", BaseType::Real, vrs, out, |a, m| match a {
+        let status = self.get_values("fmi2GetReal", Kind::Real, vrs, out, |a, m| match a {
             Access::Real { get, .. } => get(m),
             _ => f64::NAN,
         });
@@ -605,16 +528,10 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
-        self.get_values(
-            "fmi2GetInteger",
-            BaseType::Integer,
-            vrs,
-            out,
-            |a, m| match a {
-                Access::Integer { get, .. } | Access::Enumeration { get, .. } => get(m),
-                _ => 0,
-            },
-        )
+        self.get_values("fmi2GetInteger", Kind::Integer, vrs, out, |a, m| match a {
+            Access::Integer { get, .. } | Access::Enumeration { get, .. } => get(m),
+            _ => 0,
+        })
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
@@ -626,16 +543,10 @@ impl<M: Model> Instance<M> {
         ) {
             return Status::Ok;
         }
-        self.get_values(
-            "fmi2GetBoolean",
-            BaseType::Boolean,
-            vrs,
-            out,
-            |a, m| match a {
-                Access::Boolean { get, .. } => get(m),
-                _ => false,
-            },
-        )
+        self.get_values("fmi2GetBoolean", Kind::Boolean, vrs, out, |a, m| match a {
+            Access::Boolean { get, .. } => get(m),
+            _ => false,
+        })
     }
 
     /// The returned C strings stay valid until the next fmi2GetString on this instance.
@@ -644,7 +555,7 @@ impl<M: Model> Instance<M> {
         let vars = M::variables();
         let mut strings = Vec::with_capacity(vrs.len());
         for vr in vrs {
-            let i = self.lookup("fmi2GetString", BaseType::String, *vr)?;
+            let i = self.lookup("fmi2GetString", Kind::String, *vr)?;
             if let Access::String { get, .. } = &vars[i].access {
                 let text = get(&self.s.model).replace('\0', " ");
                 strings.push(CString::new(text).unwrap_or_default());
@@ -658,7 +569,7 @@ impl<M: Model> Instance<M> {
     fn set_values<T: Copy>(
         &mut self,
         call: &str,
-        base: BaseType,
+        base: Kind,
         vrs: &[u32],
         values: &[T],
         check: impl Fn(&Access<M>, &'static str, T) -> Result<(), String>,
@@ -791,7 +702,7 @@ impl<M: Model> Instance<M> {
         }
         self.set_values(
             "fmi2SetReal",
-            BaseType::Real,
+            Kind::Real,
             vrs,
             values,
             |a, name, v| match a {
@@ -809,28 +720,14 @@ impl<M: Model> Instance<M> {
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
         self.set_values(
             "fmi2SetInteger",
-            BaseType::Integer,
+            Kind::Integer,
             vrs,
             values,
             |a, name, v| match a {
                 Access::Integer { min, max, .. } => check_integer_range(name, v, *min, *max),
                 Access::Enumeration {
                     items, type_name, ..
-                } => {
-                    if v >= 1 && (v as usize) <= items.len() {
-                        Ok(())
-                    } else {
-                        let names: Vec<String> = items
-                            .iter()
-                            .enumerate()
-                            .map(|(k, it)| format!("{} = {}", k + 1, it.0))
-                            .collect();
-                        Err(format!(
-                            "{name} = {v} is not an item of {type_name}: must be one of {}",
-                            names.join(", ")
-                        ))
-                    }
-                }
+                } => check_item(name, v, type_name, items),
                 _ => Ok(()),
             },
             |a, m, v| match a {
@@ -844,7 +741,7 @@ impl<M: Model> Instance<M> {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Status {
         self.set_values(
             "fmi2SetBoolean",
-            BaseType::Boolean,
+            Kind::Boolean,
             vrs,
             values,
             |_, _, _| Ok(()),
@@ -859,7 +756,7 @@ impl<M: Model> Instance<M> {
     pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Status {
         self.set_values(
             "fmi2SetString",
-            BaseType::String,
+            Kind::String,
             vrs,
             values,
             |_, _, _| Ok(()),
@@ -1143,42 +1040,15 @@ fn validate_restored<M: Model>(s: &Snapshot<M>) -> Result<(), String> {
     }
     // Parameters and inputs only: outputs are recomputed after a restore, and a calculated
     // parameter (rho L / A) may overflow before initialization checks the parameters together.
-    for var in M::variables().iter().filter(|v| v.is_settable()) {
-        match &var.access {
-            Access::Real {
-                get,
-                min,
-                max,
-                unit,
-                ..
-            } => {
-                check_real_range(var.name, get(&s.model), *min, *max, unit).or_else(refuse)?;
-            }
-            Access::Integer { get, min, max, .. } => {
-                check_integer_range(var.name, get(&s.model), *min, *max).or_else(refuse)?;
-            }
-            Access::Enumeration { get, items, .. } => {
-                let v = get(&s.model);
-                if v < 1 || v as usize > items.len() {
-                    return refuse(format!("{} = {v} is not an item", var.name));
-                }
-            }
-            _ => {}
-        }
-    }
+    check_declared_ranges(&s.model).or_else(refuse)?;
     s.model.validate_restored(!s.needs_init).or_else(refuse)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The mask bits the log filter uses are the categories' positions in CATEGORIES, the
-    /// order modelDescription.xml declares them in.
-    #[test]
-    fn category_bits_are_their_positions() {
-        for (k, (category, _, _)) in CATEGORIES.iter().enumerate() {
-            assert_eq!(category.bit(), 1 << k, "{}", category.name());
-        }
-    }
+/// Every parameter and input within its declared range (the variable table is the one
+/// declaration of single-variable ranges; the models' own checks relate several).
+fn check_declared_ranges<M: Model>(model: &M) -> Result<(), String> {
+    M::variables()
+        .iter()
+        .filter(|v| v.is_settable())
+        .try_for_each(|v| v.check_range(model))
 }

@@ -1,51 +1,8 @@
 //! The variable table: each FMU declares its variables once, here, and the value references,
 //! modelDescription.xml, the documentation and the get/set dispatch all come from that table.
 
-use crate::xml::format_real;
-
-/// FMI 2.0 causality.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Causality {
-    Parameter,
-    CalculatedParameter,
-    Input,
-    Output,
-    Local,
-}
-
-impl Causality {
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculatedParameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-        }
-    }
-}
-
-/// FMI 2.0 variability.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Variability {
-    Constant,
-    Fixed,
-    Tunable,
-    Discrete,
-    Continuous,
-}
-
-impl Variability {
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Variability::Constant => "constant",
-            Variability::Fixed => "fixed",
-            Variability::Tunable => "tunable",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        }
-    }
-}
+use fmi_schema::{format_real, Initial, Value};
+pub use fmi_schema::{Causality, Kind, Variability};
 
 /// One end of the allowed range of a Real. FMI's `min`/`max` are inclusive; an exclusive bound
 /// is written as the same number in the XML and enforced strictly by the runtime.
@@ -97,26 +54,6 @@ pub enum Access<M> {
         get: fn(&M) -> i32,
         set: Option<fn(&mut M, i32)>,
     },
-}
-
-/// The FMI base type a variable is accessed with (Enumeration goes through Integer).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BaseType {
-    Real,
-    Integer,
-    Boolean,
-    String,
-}
-
-impl BaseType {
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            BaseType::Real => "Real",
-            BaseType::Integer => "Integer",
-            BaseType::Boolean => "Boolean",
-            BaseType::String => "String",
-        }
-    }
 }
 
 /// One declared variable.
@@ -391,13 +328,20 @@ impl<M> Variable<M> {
         self
     }
 
-    pub const fn base_type(&self) -> BaseType {
+    /// The element the XML declares it with.
+    pub const fn kind(&self) -> Kind {
         match self.access {
-            Access::Real { .. } => BaseType::Real,
-            Access::Integer { .. } | Access::Enumeration { .. } => BaseType::Integer,
-            Access::Boolean { .. } => BaseType::Boolean,
-            Access::String { .. } => BaseType::String,
+            Access::Real { .. } => Kind::Real,
+            Access::Integer { .. } => Kind::Integer,
+            Access::Enumeration { .. } => Kind::Enumeration,
+            Access::Boolean { .. } => Kind::Boolean,
+            Access::String { .. } => Kind::String,
         }
+    }
+
+    /// The kind of fmi2Get/fmi2Set it is accessed with (an Enumeration through Integer).
+    pub const fn base_type(&self) -> Kind {
+        self.kind().access()
     }
 
     pub const fn is_settable(&self) -> bool {
@@ -405,13 +349,13 @@ impl<M> Variable<M> {
     }
 
     /// The FMI `initial` attribute implied by causality (None where it must be omitted).
-    pub const fn initial(&self) -> Option<&'static str> {
+    pub const fn initial(&self) -> Option<Initial> {
         match self.causality {
-            Causality::Parameter => Some("exact"),
+            Causality::Parameter => Some(Initial::Exact),
             Causality::CalculatedParameter | Causality::Output | Causality::Local => {
-                Some("calculated")
+                Some(Initial::Calculated)
             }
-            Causality::Input => None,
+            Causality::Input | Causality::Independent => None,
         }
     }
 
@@ -419,6 +363,64 @@ impl<M> Variable<M> {
     pub const fn has_start(&self) -> bool {
         self.is_settable()
     }
+
+    /// The variable's value in `model`, typed as the XML writes it.
+    pub fn value(&self, model: &M) -> Value {
+        match &self.access {
+            Access::Real { get, .. } => Value::Real(get(model)),
+            Access::Integer { get, .. } => Value::Integer(get(model)),
+            Access::Enumeration { get, .. } => Value::Enumeration(get(model)),
+            Access::Boolean { get, .. } => Value::Boolean(get(model)),
+            Access::String { get, .. } => Value::String(get(model).to_string()),
+        }
+    }
+
+    /// Whether the value in `model` lies in the declared range (an Enumeration: is one of its
+    /// items); the message names the variable, its range and the value. What every set checks,
+    /// and initialization and a restored FMU state check for every parameter and input.
+    pub fn check_range(&self, model: &M) -> Result<(), String> {
+        match &self.access {
+            Access::Real {
+                get,
+                min,
+                max,
+                unit,
+                ..
+            } => check_real_range(self.name, get(model), *min, *max, unit),
+            Access::Integer { get, min, max, .. } => {
+                check_integer_range(self.name, get(model), *min, *max)
+            }
+            Access::Enumeration {
+                get,
+                items,
+                type_name,
+                ..
+            } => check_item(self.name, get(model), type_name, items),
+            Access::Boolean { .. } | Access::String { .. } => Ok(()),
+        }
+    }
+}
+
+/// Whether `value` is one of the (1-based) items of Enumeration `type_name`; the message
+/// lists them.
+pub fn check_item(
+    name: &str,
+    value: i32,
+    type_name: &str,
+    items: &[(&str, &str)],
+) -> Result<(), String> {
+    if value >= 1 && value as usize <= items.len() {
+        return Ok(());
+    }
+    let names: Vec<String> = items
+        .iter()
+        .enumerate()
+        .map(|(k, it)| format!("{} = {}", k + 1, it.0))
+        .collect();
+    Err(format!(
+        "{name} = {value} is not an item of {type_name}: must be one of {}",
+        names.join(", ")
+    ))
 }
 
 /// Whether `value` is finite and within its bounds (the test every fmi2SetReal makes).
@@ -518,16 +520,16 @@ pub const fn value_reference(table_index: usize) -> u32 {
 /// Why value reference `vr` names no variable of `base`, for the refusal.
 #[cold]
 #[inline(never)]
-pub fn wrong_value_reference<M>(vars: &[Variable<M>], base: BaseType, vr: u32) -> String {
+pub fn wrong_value_reference<M>(vars: &[Variable<M>], base: Kind, vr: u32) -> String {
     match vars.get(vr as usize) {
         Some(v) => {
             let kind = match v.access {
                 Access::Enumeration { .. } => "an Enumeration (accessed as Integer)",
                 _ => match v.base_type() {
-                    BaseType::Real => "a Real",
-                    BaseType::Integer => "an Integer",
-                    BaseType::Boolean => "a Boolean",
-                    BaseType::String => "a String",
+                    Kind::Real => "a Real",
+                    Kind::Integer | Kind::Enumeration => "an Integer",
+                    Kind::Boolean => "a Boolean",
+                    Kind::String => "a String",
                 },
             };
             format!(

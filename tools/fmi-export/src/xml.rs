@@ -1,48 +1,12 @@
-//! modelDescription.xml, written with quick-xml from the variable table, in the XSD's element
-//! order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, DefaultExperiment,
-//! ModelVariables, ModelStructure.
+//! modelDescription.xml from the variable table: the table becomes the typed schema value
+//! (fmi-schema), which writes it, in the XSD's element order.
 
-use crate::instance::CATEGORIES;
+use crate::logging::CATEGORIES;
 use crate::model::Model;
 use crate::units;
 use crate::variables::{value_reference, Access, Causality, Variable};
-use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
-use quick_xml::Writer;
-use std::io::Cursor;
-
-/// A number as FMI tools read it back bit for bit: the shortest round-trip form, in
-/// exponent notation where the plain one would be long.
-pub fn format_real(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && !(1e-4..1e15).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
-type W = Writer<Cursor<Vec<u8>>>;
-
-fn empty(w: &mut W, name: &str, attrs: &[(&str, String)]) -> Result<(), String> {
-    let mut e = BytesStart::new(name);
-    for (k, v) in attrs {
-        e.push_attribute((*k, v.as_str()));
-    }
-    w.write_event(Event::Empty(e)).map_err(|e| e.to_string())
-}
-
-fn open(w: &mut W, name: &str, attrs: &[(&str, String)]) -> Result<(), String> {
-    let mut e = BytesStart::new(name);
-    for (k, v) in attrs {
-        e.push_attribute((*k, v.as_str()));
-    }
-    w.write_event(Event::Start(e)).map_err(|e| e.to_string())
-}
-
-fn close(w: &mut W, name: &str) -> Result<(), String> {
-    w.write_event(Event::End(BytesEnd::new(name)))
-        .map_err(|e| e.to_string())
-}
+use fmi_schema as schema;
+use fmi_schema::Value;
 
 /// The units the FMU's Real variables use, in first-use order.
 fn used_units<M>(vars: &[Variable<M>]) -> Result<Vec<&'static units::UnitDefinition>, String> {
@@ -70,263 +34,179 @@ fn used_units<M>(vars: &[Variable<M>]) -> Result<Vec<&'static units::UnitDefinit
     Ok(used)
 }
 
-/// The start value of a settable variable, as written in the XML.
-pub fn start_value<M>(var: &Variable<M>, model: &M) -> String {
-    match &var.access {
-        Access::Real { get, .. } => format_real(get(model)),
-        Access::Integer { get, .. } | Access::Enumeration { get, .. } => get(model).to_string(),
-        Access::Boolean { get, .. } => get(model).to_string(),
-        Access::String { get, .. } => get(model).to_string(),
-    }
-}
-
-pub fn model_description<M: Model>() -> Result<String, String> {
+/// The description of model `M` as the typed schema: what [`model_description`] writes.
+pub fn schema<M: Model>() -> Result<schema::ModelDescription, String> {
     let info = &M::INFO;
     let vars = M::variables();
     let start = M::new();
     check_table(vars)?;
-    let mut w = Writer::new_with_indent(Cursor::new(Vec::new()), b' ', 2);
-    w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))
-        .map_err(|e| e.to_string())?;
-    open(
-        &mut w,
-        "fmiModelDescription",
-        &[
-            ("fmiVersion", "2.0".into()),
-            ("modelName", info.name.into()),
-            ("guid", info.guid.into()),
-            ("description", info.description.into()),
-            ("author", "evsim".into()),
-            ("version", info.version.into()),
-            (
-                "generationTool",
-                concat!("evsim fmi-export ", env!("CARGO_PKG_VERSION")).into(),
-            ),
-            ("variableNamingConvention", "structured".into()),
-            ("numberOfEventIndicators", "0".into()),
-        ],
-    )?;
-    empty(
-        &mut w,
-        "CoSimulation",
-        &[
-            ("modelIdentifier", info.identifier.into()),
-            ("needsExecutionTool", "false".into()),
-            ("canHandleVariableCommunicationStepSize", "true".into()),
-            ("canInterpolateInputs", "false".into()),
-            ("maxOutputDerivativeOrder", "0".into()),
-            ("canRunAsynchronuously", "false".into()),
-            ("canBeInstantiatedOnlyOncePerProcess", "false".into()),
-            ("canNotUseMemoryManagementFunctions", "true".into()),
-            ("canGetAndSetFMUstate", "true".into()),
-            ("canSerializeFMUstate", "true".into()),
-            ("providesDirectionalDerivative", "false".into()),
-        ],
-    )?;
-
-    open(&mut w, "UnitDefinitions", &[])?;
-    for u in used_units(vars)? {
-        open(&mut w, "Unit", &[("name", u.name.into())])?;
-        let b = u.base;
-        let attrs: Vec<(&str, String)> = [
-            ("kg", b.kg),
-            ("m", b.m),
-            ("s", b.s),
-            ("A", b.a),
-            ("rad", b.rad),
-        ]
+    let unit_definitions = used_units(vars)?
         .into_iter()
-        .filter(|(_, e)| *e != 0)
-        .map(|(k, e)| (k, e.to_string()))
+        .map(|u| schema::Unit {
+            name: u.name.into(),
+            base_unit: Some(schema::BaseUnit {
+                kg: u.base.kg,
+                m: u.base.m,
+                s: u.base.s,
+                a: u.base.a,
+                rad: u.base.rad,
+                ..schema::BaseUnit::default()
+            }),
+            display_units: u
+                .display
+                .iter()
+                .map(|d| schema::DisplayUnit {
+                    name: d.name.into(),
+                    factor: d.factor,
+                    offset: 0.0,
+                })
+                .collect(),
+        })
         .collect();
-        empty(&mut w, "BaseUnit", &attrs)?;
-        for d in u.display {
-            empty(
-                &mut w,
-                "DisplayUnit",
-                &[("name", d.name.into()), ("factor", format_real(d.factor))],
-            )?;
+    let mut type_definitions: Vec<schema::SimpleType> = Vec::new();
+    for v in vars {
+        if let Access::Enumeration {
+            type_name, items, ..
+        } = &v.access
+        {
+            if type_definitions.iter().any(|t| t.name == *type_name) {
+                continue;
+            }
+            type_definitions.push(schema::SimpleType {
+                name: (*type_name).into(),
+                description: None,
+                kind: schema::SimpleTypeKind::Enumeration {
+                    quantity: None,
+                    items: items
+                        .iter()
+                        .zip(1..)
+                        .map(|((name, description), value)| schema::Item {
+                            name: (*name).into(),
+                            value,
+                            description: Some((*description).into()),
+                        })
+                        .collect(),
+                },
+            });
         }
-        close(&mut w, "Unit")?;
     }
-    close(&mut w, "UnitDefinitions")?;
-
-    let enums: Vec<&Variable<M>> = vars
+    let variables = vars
         .iter()
-        .filter(|v| matches!(v.access, Access::Enumeration { .. }))
+        .enumerate()
+        .map(|(i, v)| scalar_variable(v, i, &start))
         .collect();
-    if !enums.is_empty() {
-        open(&mut w, "TypeDefinitions", &[])?;
-        let mut written: Vec<&str> = Vec::new();
-        for v in enums {
-            if let Access::Enumeration {
-                type_name, items, ..
-            } = &v.access
-            {
-                if written.contains(type_name) {
-                    continue;
-                }
-                written.push(type_name);
-                open(&mut w, "SimpleType", &[("name", (*type_name).into())])?;
-                open(&mut w, "Enumeration", &[])?;
-                for (k, (name, description)) in items.iter().enumerate() {
-                    empty(
-                        &mut w,
-                        "Item",
-                        &[
-                            ("name", (*name).into()),
-                            ("value", (k + 1).to_string()),
-                            ("description", (*description).into()),
-                        ],
-                    )?;
-                }
-                close(&mut w, "Enumeration")?;
-                close(&mut w, "SimpleType")?;
-            }
-        }
-        close(&mut w, "TypeDefinitions")?;
-    }
-
-    open(&mut w, "LogCategories", &[])?;
-    for (_, name, description) in CATEGORIES {
-        empty(
-            &mut w,
-            "Category",
-            &[
-                ("name", (*name).into()),
-                ("description", (*description).into()),
-            ],
-        )?;
-    }
-    close(&mut w, "LogCategories")?;
-
-    empty(
-        &mut w,
-        "DefaultExperiment",
-        &[
-            ("startTime", "0".into()),
-            ("stopTime", format_real(info.default_stop)),
-            ("stepSize", format_real(info.default_step)),
-        ],
-    )?;
-
-    open(&mut w, "ModelVariables", &[])?;
-    for (i, v) in vars.iter().enumerate() {
-        let mut attrs = vec![
-            ("name", v.name.to_string()),
-            ("valueReference", value_reference(i).to_string()),
-            ("description", v.description.to_string()),
-            ("causality", v.causality.as_str().to_string()),
-            ("variability", v.variability.as_str().to_string()),
-        ];
-        if let Some(initial) = v.initial() {
-            attrs.push(("initial", initial.to_string()));
-        }
-        open(&mut w, "ScalarVariable", &attrs)?;
-        let mut type_attrs: Vec<(&str, String)> = Vec::new();
-        let element = match &v.access {
-            Access::Real {
-                unit,
-                display_unit,
-                min,
-                max,
-                ..
-            } => {
-                type_attrs.push(("unit", (*unit).into()));
-                if let Some(d) = display_unit {
-                    type_attrs.push(("displayUnit", (*d).into()));
-                }
-                if let Some(lo) = min.value() {
-                    type_attrs.push(("min", format_real(lo)));
-                }
-                if let Some(hi) = max.value() {
-                    type_attrs.push(("max", format_real(hi)));
-                }
-                "Real"
-            }
-            Access::Integer { min, max, .. } => {
-                if let Some(lo) = min {
-                    type_attrs.push(("min", lo.to_string()));
-                }
-                if let Some(hi) = max {
-                    type_attrs.push(("max", hi.to_string()));
-                }
-                "Integer"
-            }
-            Access::Enumeration { type_name, .. } => {
-                type_attrs.push(("declaredType", (*type_name).into()));
-                "Enumeration"
-            }
-            Access::Boolean { .. } => "Boolean",
-            Access::String { .. } => "String",
-        };
-        if v.has_start() {
-            type_attrs.push(("start", start_value(v, &start)));
-        }
-        empty(&mut w, element, &type_attrs)?;
-        close(&mut w, "ScalarVariable")?;
-    }
-    close(&mut w, "ModelVariables")?;
-
-    open(&mut w, "ModelStructure", &[])?;
-    // Every Unknown carries its dependencies: a missing attribute would mean "depends on
-    // every known", and masters would see algebraic loops that are not there.
-    let unknown = |w: &mut W, i: usize, names: &[&str]| -> Result<(), String> {
-        let mut deps: Vec<usize> = names
+    Ok(schema::ModelDescription {
+        fmi_version: "2.0".into(),
+        model_name: info.name.into(),
+        guid: info.guid.into(),
+        description: Some(info.description.into()),
+        author: Some("evsim".into()),
+        version: Some(info.version.into()),
+        copyright: None,
+        license: None,
+        generation_tool: Some(concat!("evsim fmi-export ", env!("CARGO_PKG_VERSION")).into()),
+        generation_date_and_time: None,
+        variable_naming_convention: Some(schema::NamingConvention::Structured),
+        number_of_event_indicators: Some(0),
+        model_exchange: None,
+        co_simulation: Some(schema::CoSimulation {
+            model_identifier: info.identifier.into(),
+            can_handle_variable_communication_step_size: true,
+            can_not_use_memory_management_functions: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            ..schema::CoSimulation::default()
+        }),
+        unit_definitions,
+        type_definitions,
+        log_categories: CATEGORIES
             .iter()
-            .filter_map(|n| vars.iter().position(|v| v.name == *n).map(|k| k + 1))
+            .map(|(_, name, description)| schema::LogCategory {
+                name: (*name).into(),
+                description: Some((*description).into()),
+            })
+            .collect(),
+        default_experiment: Some(schema::DefaultExperiment {
+            start_time: Some(0.0),
+            stop_time: Some(info.default_stop),
+            tolerance: None,
+            step_size: Some(info.default_step),
+        }),
+        variables,
+        model_structure: model_structure(vars),
+    })
+}
+
+/// modelDescription.xml of model `M`.
+pub fn model_description<M: Model>() -> Result<String, String> {
+    Ok(schema::write(&schema::<M>()?))
+}
+
+fn scalar_variable<M>(v: &Variable<M>, i: usize, start: &M) -> schema::ScalarVariable {
+    let mut sv = schema::ScalarVariable::new(v.name, value_reference(i), v.kind());
+    sv.description = Some(v.description.into());
+    sv.causality = v.causality;
+    sv.variability = v.variability;
+    sv.initial = v.initial();
+    match &v.access {
+        Access::Real {
+            unit,
+            display_unit,
+            min,
+            max,
+            ..
+        } => {
+            sv.unit = Some((*unit).into());
+            sv.display_unit = display_unit.map(Into::into);
+            // FMI's bounds are inclusive: an exclusive one is written as the same number.
+            sv.min = min.value().map(Value::Real);
+            sv.max = max.value().map(Value::Real);
+        }
+        Access::Integer { min, max, .. } => {
+            sv.min = min.map(Value::Integer);
+            sv.max = max.map(Value::Integer);
+        }
+        Access::Enumeration { type_name, .. } => sv.declared_type = Some((*type_name).into()),
+        Access::Boolean { .. } | Access::String { .. } => {}
+    }
+    if v.has_start() {
+        sv.start = Some(v.value(start));
+    }
+    sv
+}
+
+/// Every Unknown carries its dependencies: a missing attribute would mean "depends on every
+/// known", and masters would see algebraic loops that are not there.
+fn model_structure<M>(vars: &[Variable<M>]) -> schema::ModelStructure {
+    let unknown = |i: usize, names: &[&str]| {
+        let mut deps: Vec<u32> = names
+            .iter()
+            .filter_map(|n| vars.iter().position(|v| v.name == *n).map(|k| k as u32 + 1))
             .collect();
         // FMI 2.0: the indices in ascending order.
         deps.sort_unstable();
-        let mut attrs = vec![
-            ("index", (i + 1).to_string()),
-            (
-                "dependencies",
-                deps.iter()
-                    .map(|k| k.to_string())
-                    .collect::<Vec<_>>()
-                    .join(" "),
-            ),
-        ];
-        if !deps.is_empty() {
-            attrs.push(("dependenciesKind", vec!["dependent"; deps.len()].join(" ")));
+        schema::Unknown {
+            index: i as u32 + 1,
+            dependencies_kind: (!deps.is_empty())
+                .then(|| vec![schema::DependencyKind::Dependent; deps.len()]),
+            dependencies: Some(deps),
         }
-        empty(w, "Unknown", &attrs)
     };
-    let outputs: Vec<(usize, &Variable<M>)> = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.causality == Causality::Output)
-        .collect();
-    if !outputs.is_empty() {
-        open(&mut w, "Outputs", &[])?;
-        for (i, v) in &outputs {
-            unknown(&mut w, *i, v.depends_on)?;
-        }
-        close(&mut w, "Outputs")?;
+    let unknowns = |pick: fn(Causality) -> bool, deps: fn(&Variable<M>) -> &[&str]| {
+        vars.iter()
+            .enumerate()
+            .filter(|(_, v)| pick(v.causality))
+            .map(|(i, v)| unknown(i, deps(v)))
+            .collect()
+    };
+    schema::ModelStructure {
+        outputs: unknowns(|c| c == Causality::Output, |v| v.depends_on),
+        derivatives: Vec::new(),
+        initial_unknowns: unknowns(
+            |c| matches!(c, Causality::Output | Causality::CalculatedParameter),
+            |v| v.initial_depends_on,
+        ),
     }
-    let initial_unknowns: Vec<(usize, &Variable<M>)> = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| {
-            matches!(
-                v.causality,
-                Causality::Output | Causality::CalculatedParameter
-            )
-        })
-        .collect();
-    if !initial_unknowns.is_empty() {
-        open(&mut w, "InitialUnknowns", &[])?;
-        for (i, v) in &initial_unknowns {
-            unknown(&mut w, *i, v.initial_depends_on)?;
-        }
-        close(&mut w, "InitialUnknowns")?;
-    }
-    close(&mut w, "ModelStructure")?;
-    close(&mut w, "fmiModelDescription")?;
-    let mut xml = String::from_utf8(w.into_inner().into_inner()).map_err(|e| e.to_string())?;
-    xml.push('\n');
-    Ok(xml)
 }
 
 /// The table's own consistency: unique names, dependencies naming inputs, start values in range.
@@ -369,26 +249,10 @@ pub fn check_table<M: Model>(vars: &[Variable<M>]) -> Result<(), String> {
             }
         }
         if v.is_settable() {
-            match &v.access {
-                Access::Real {
-                    get,
-                    min,
-                    max,
-                    unit,
-                    set,
-                    ..
-                } => {
-                    crate::variables::check_real_range(v.name, get(&start), *min, *max, unit)
-                        .map_err(|e| format!("start value: {e}"))?;
-                    if set.is_none() {
-                        return Err(format!("'{}' is settable but has no setter", v.name));
-                    }
-                }
-                Access::Integer { get, min, max, .. } => {
-                    crate::variables::check_integer_range(v.name, get(&start), *min, *max)
-                        .map_err(|e| format!("start value: {e}"))?;
-                }
-                _ => {}
+            v.check_range(&start)
+                .map_err(|e| format!("start value: {e}"))?;
+            if matches!(v.access, Access::Real { set: None, .. }) {
+                return Err(format!("'{}' is settable but has no setter", v.name));
             }
         }
     }
