@@ -270,64 +270,14 @@ impl Params {
         }
     }
 
-    /// Checks every parameter and the constraints between them; the message names the
-    /// parameter by its interface name, its value and the allowed range.
+    /// The rules that relate several parameters; the message names the parameters, the
+    /// values and the rule. Each parameter's own range is declared once, in the variable
+    /// table (lib.rs), and the runtime checks it at every set, at initialization and on a
+    /// restored FMU state, before this runs; only `ocv.x_scale != 0`, which no range can
+    /// say, is checked here for one parameter.
     pub fn validate(&self) -> Result<(), String> {
-        let positive_int = |name: &str, value: i32| {
-            if value >= 1 {
-                Ok(())
-            } else {
-                Err(format!("{name} = {value} is out of range: must be >= 1"))
-            }
-        };
-        positive_int("N_s", self.n_s)?;
-        positive_int("N_p", self.n_p)?;
-
-        let gt0 = |v: f64| v > 0.0;
-        let ge0 = |v: f64| v >= 0.0;
         let c = &self.cell;
-        require(
-            "soc_0",
-            self.soc_0,
-            |v| (0.0..=1.0).contains(&v),
-            "in [0, 1]",
-        )?;
-        require("cell.R_series", c.r_series, ge0, ">= 0 ohm")?;
-        require("cell.R_ts", c.r_ts, gt0, "> 0 ohm")?;
-        require("cell.C_ts", c.c_ts, gt0, "> 0 F")?;
-        require("cell.R_tl", c.r_tl, gt0, "> 0 ohm")?;
-        require("cell.C_tl", c.c_tl, gt0, "> 0 F")?;
-        require("cell.capacity", c.capacity, gt0, "> 0 Ah")?;
-        require("cell.V_nom", c.v_nom, gt0, "> 0 V")?;
-        require("cell.V_min", c.v_min, ge0, ">= 0 V")?;
-        let o = &self.ocv;
-        let any = |_: f64| true;
-        require("ocv.a0", o.a0, any, "finite (V)")?;
-        require("ocv.a1", o.a1, any, "finite")?;
-        require("ocv.a2", o.a2, any, "finite (V)")?;
-        require("ocv.a3", o.a3, any, "finite")?;
-        require("ocv.x_mean", o.x_mean, any, "finite")?;
-        require("ocv.x_scale", o.x_scale, |v| v != 0.0, "!= 0")?;
-        let a = &self.aux;
-        require("aux.P_LV", a.p_lv, ge0, ">= 0 W")?;
-        require("aux.P_HV", a.p_hv, ge0, ">= 0 W")?;
-        require(
-            "aux.eta_dcdc",
-            a.eta_dcdc,
-            |v| v > 0.0 && v <= 1.0,
-            "in (0, 1]",
-        )?;
-        require("aux.t_on", a.t_on, ge0, ">= 0 s")?;
-        require("cable.length", self.cable.length, ge0, ">= 0 m")?;
-        require("cable.area", self.cable.area, gt0, "> 0 m^2")?;
-        require(
-            "cable.resistivity",
-            self.cable.resistivity,
-            ge0,
-            ">= 0 ohm m",
-        )?;
-        require("solver.max_step", self.max_step, gt0, "> 0 s")?;
-
+        require("ocv.x_scale", self.ocv.x_scale, |v| v != 0.0, "!= 0")?;
         if c.v_min >= c.v_nom {
             return Err(format!(
                 "cell.V_min = {} is out of range: must be below cell.V_nom = {} V",

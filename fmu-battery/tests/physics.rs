@@ -5,9 +5,11 @@
 // Tests read best as edits of the Mamba defaults.
 #![allow(clippy::field_reassign_with_default)]
 
+use fmi_export::{Access, Model};
 use fmu_battery::physics::{
     outputs, solve_bus, step, Inputs, OcvFit, Outputs, Params, State, StepOutcome,
 };
+use fmu_battery::Battery;
 
 /// What the runtime does with a communication step: n = ceil(h / max_step) equal internal steps.
 fn communication_step(p: &Params, s: &mut State, inputs: &Inputs, h: f64) -> StepOutcome {
@@ -555,45 +557,74 @@ fn load_beyond_the_deliverable_power_is_an_error_not_nan() {
     assert_eq!(s, before);
 }
 
+/// What the variable table's declared range (the one single-variable declaration, which the
+/// runtime checks at every set and at initialization) says about `name` = `value`.
+fn table_check(name: &str, value: f64) -> Result<(), String> {
+    let var = Battery::variables()
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"));
+    let mut m = Battery::new();
+    match var.access {
+        Access::Real { set: Some(set), .. } => set(&mut m, value),
+        Access::Integer { set: Some(set), .. } => set(&mut m, value as i32),
+        _ => panic!("{name} is not a settable number"),
+    }
+    var.check_range(&m)
+}
+
 #[test]
-fn validate_accepts_the_defaults_and_names_each_bad_parameter() {
+fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
     assert_eq!(Params::default().validate(), Ok(()));
     let mut zero_cable = Params::default();
     zero_cable.cable.length = 0.0;
     assert_eq!(zero_cable.validate(), Ok(()));
 
+    // Single parameters: refused by their declared range, naming variable, value and range.
+    let declared: [(&str, f64); 20] = [
+        ("cell.capacity", 0.0),
+        ("cell.capacity", f64::NAN),
+        ("aux.eta_dcdc", 1.1),
+        ("aux.eta_dcdc", 0.0),
+        ("N_s", 0.0),
+        ("N_p", -3.0),
+        ("cable.length", -1.0),
+        ("cable.area", 0.0),
+        ("cable.resistivity", -1e-8),
+        ("cell.R_series", -0.01),
+        ("cell.R_ts", 0.0),
+        ("cell.C_tl", -1.0),
+        ("cell.C_ts", f64::INFINITY),
+        ("soc_0", 1.5),
+        ("solver.max_step", 0.0),
+        ("aux.P_LV", -5.0),
+        ("aux.t_on", -1.0),
+        ("ocv.a0", f64::NAN),
+        ("cell.V_min", -1.0),
+        ("i_load_1", 2e5),
+    ];
+    for (name, value) in declared {
+        let err = table_check(name, value).expect_err(name);
+        let shown = if value.is_nan() {
+            "NaN".to_string()
+        } else if value.is_infinite() {
+            "inf".to_string()
+        } else {
+            fmi_export::format_real(value)
+        };
+        assert!(
+            err.starts_with(&format!("{name} = {shown}"))
+                && (err.contains("out of range: must be") || err.contains("not a finite number")),
+            "{name} = {value}: {err}"
+        );
+    }
+    assert_eq!(table_check("soc_0", 1.0), Ok(()));
+    assert_eq!(table_check("cable.length", 0.0), Ok(()));
+
+    // Rules relating parameters (and x_scale != 0, which no range can say): validate's.
     type Edit = fn(&mut Params);
-    let cases: [(Edit, &str); 22] = [
-        (
-            |p| p.cell.capacity = 0.0,
-            "cell.capacity = 0 is out of range: must be > 0 Ah",
-        ),
-        (|p| p.cell.capacity = f64::NAN, "cell.capacity = NaN"),
-        (
-            |p| p.aux.eta_dcdc = 1.1,
-            "aux.eta_dcdc = 1.1 is out of range: must be in (0, 1]",
-        ),
-        (|p| p.aux.eta_dcdc = 0.0, "aux.eta_dcdc = 0"),
-        (|p| p.n_s = 0, "N_s = 0 is out of range: must be >= 1"),
-        (|p| p.n_p = -3, "N_p = -3"),
-        (
-            |p| p.cable.length = -1.0,
-            "cable.length = -1 is out of range: must be >= 0 m",
-        ),
-        (|p| p.cable.area = 0.0, "cable.area = 0"),
-        (|p| p.cable.resistivity = -1e-8, "cable.resistivity"),
-        (|p| p.cell.r_series = -0.01, "cell.R_series = -0.01"),
-        (|p| p.cell.r_ts = 0.0, "cell.R_ts = 0"),
-        (|p| p.cell.c_tl = -1.0, "cell.C_tl = -1"),
-        (|p| p.cell.c_ts = f64::INFINITY, "cell.C_ts = inf"),
-        (
-            |p| p.soc_0 = 1.5,
-            "soc_0 = 1.5 is out of range: must be in [0, 1]",
-        ),
+    let cases: [(Edit, &str); 5] = [
         (|p| p.ocv.x_scale = 0.0, "ocv.x_scale = 0"),
-        (|p| p.max_step = 0.0, "solver.max_step = 0"),
-        (|p| p.aux.p_lv = -5.0, "aux.P_LV = -5"),
-        (|p| p.aux.t_on = -1.0, "aux.t_on = -1"),
         (
             |p| p.cell.v_min = 3.6,
             "cell.V_min = 3.6 is out of range: must be below cell.V_nom = 3.6 V",

@@ -168,50 +168,11 @@ impl Default for Params {
 }
 
 impl Params {
-    /// Checks every range and cross-parameter constraint; the message names the interface
-    /// variable, its value and the allowed range.
+    /// The rules that relate several parameters; the message names the interface variable,
+    /// its value and the rule. Each parameter's own range is declared once, in the variable
+    /// table (lib.rs), and the runtime checks it at every set, at initialization and on a
+    /// restored FMU state, before this runs.
     pub fn validate(&self) -> Result<(), String> {
-        let check = |name: &str, value: f64, ok: bool, rule: &str| -> Result<(), String> {
-            let ok_finite = value.is_finite();
-            let value = show(value);
-            if !ok_finite {
-                Err(format!("{name} = {value} is out of range: must be finite"))
-            } else if !ok {
-                Err(format!("{name} = {value} is out of range: must be {rule}"))
-            } else {
-                Ok(())
-            }
-        };
-        let positive = |name: &str, value: f64, unit: &str| {
-            check(name, value, value > 0.0, &format!("> 0 {unit}"))
-        };
-        let non_negative = |name: &str, value: f64, unit: &str| {
-            check(name, value, value >= 0.0, &format!(">= 0 {unit}"))
-        };
-        positive("css_speed", self.css_speed, "m/s")?;
-        non_negative("css_m_duration", self.css_m_duration, "s (0 = automatic)")?;
-        let f = self.css_energy_fraction;
-        check(
-            "css_energy_fraction",
-            f,
-            (0.0..1.0).contains(&f),
-            "in [0, 1)",
-        )?;
-        non_negative("Kp", self.kp, "N.m/(m/s)")?;
-        non_negative("Ki", self.ki, "N.m/m")?;
-        non_negative("Kd", self.kd, "N.m/(m/s2)")?;
-        positive("T_f", self.t_f, "s")?;
-        positive("T_max", self.t_max, "N.m")?;
-        positive("T_gen_max", self.t_gen_max, "N.m")?;
-        let s = self.soc_regen;
-        check("soc_regen", s, (0.0..=1.0).contains(&s), "in [0, 1]")?;
-        non_negative("brake_gain", self.brake_gain, "")?;
-        positive("break_off.tolerance", self.break_off_tolerance, "m/s")?;
-        non_negative("break_off.duration", self.break_off_duration, "s")?;
-        positive("ramp.accel", self.ramp_accel, "m/s2")?;
-        positive("ramp.decel", self.ramp_decel, "m/s2")?;
-        positive("solver.max_step", self.max_step, "s")?;
-        // Cross-parameter constraints.
         for (name, ramp) in [
             ("ramp.accel", self.ramp_accel),
             ("ramp.decel", self.ramp_decel),
@@ -1237,80 +1198,93 @@ mod tests {
         assert_eq!(state.v_sample, Some((3.5, 10.2)));
     }
 
+    /// What the variable table's declared range (the one single-variable declaration, which
+    /// the runtime checks at every set and at initialization) says about `name` = `value`.
+    fn table_check(name: &str, value: f64) -> Result<(), String> {
+        use fmi_export::{Access, Model};
+        let var = crate::DriverFmu::variables()
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("no variable {name}"));
+        let mut m = crate::DriverFmu::new();
+        match var.access {
+            Access::Real { set: Some(set), .. } => set(&mut m, value),
+            _ => panic!("{name} is not a settable Real"),
+        }
+        var.check_range(&m)
+    }
+
     #[test]
-    fn defaults_are_valid_and_every_range_is_checked() {
+    fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
         assert_eq!(Params::default().validate(), Ok(()));
+        // Single parameters: refused by their declared range, naming variable, value and range.
+        let declared: [(&str, f64, &str); 18] = [
+            (
+                "css_speed",
+                0.0,
+                "css_speed = 0 m/s is out of range: must be > 0 m/s",
+            ),
+            (
+                "css_speed",
+                f64::NAN,
+                "css_speed = NaN is not a finite number",
+            ),
+            (
+                "css_m_duration",
+                -1.0,
+                "css_m_duration = -1 s is out of range: must be >= 0 s",
+            ),
+            (
+                "css_energy_fraction",
+                1.0,
+                "css_energy_fraction = 1 is out of range: must be >= 0 and < 1",
+            ),
+            (
+                "css_energy_fraction",
+                -0.1,
+                "css_energy_fraction = -0.1 is out of range: must be >= 0 and < 1",
+            ),
+            ("Kp", -1.0, "Kp = -1 N.s is out of range"),
+            ("Ki", -1.0, "Ki = -1 N is out of range"),
+            ("Kd", f64::INFINITY, "Kd = inf is not a finite number"),
+            ("T_f", 0.0, "T_f = 0 s is out of range: must be > 0 s"),
+            ("T_max", 0.0, "T_max = 0 N.m is out of range"),
+            ("T_gen_max", -5.0, "T_gen_max = -5 N.m is out of range"),
+            (
+                "soc_regen",
+                1.5,
+                "soc_regen = 1.5 is out of range: must be >= 0 and <= 1",
+            ),
+            ("brake_gain", -2.0, "brake_gain = -2 is out of range"),
+            (
+                "break_off.tolerance",
+                0.0,
+                "break_off.tolerance = 0 m/s is out of range",
+            ),
+            (
+                "break_off.duration",
+                -1.0,
+                "break_off.duration = -1 s is out of range",
+            ),
+            (
+                "ramp.accel",
+                0.0,
+                "ramp.accel = 0 m/s2 is out of range: must be > 0 m/s2",
+            ),
+            ("ramp.decel", -1.0, "ramp.decel = -1 m/s2 is out of range"),
+            (
+                "solver.max_step",
+                0.0,
+                "solver.max_step = 0 s is out of range",
+            ),
+        ];
+        for (name, value, want) in declared {
+            let err = table_check(name, value).expect_err(name);
+            assert!(err.starts_with(want), "{name} = {value}: {err}");
+        }
+        // Rules relating parameters: validate's, and Driver::new refuses the same.
         type Edit = fn(&mut Params);
-        let cases: [(Edit, &str); 22] = [
-            (
-                |p| p.css_speed = 0.0,
-                "css_speed = 0 is out of range: must be > 0 m/s",
-            ),
-            (
-                |p| p.css_speed = f64::NAN,
-                "css_speed = NaN is out of range: must be finite",
-            ),
-            (
-                |p| p.css_m_duration = -1.0,
-                "css_m_duration = -1 is out of range: must be >= 0 s (0 = automatic)",
-            ),
-            (
-                |p| p.css_energy_fraction = 1.0,
-                "css_energy_fraction = 1 is out of range: must be in [0, 1)",
-            ),
-            (
-                |p| p.css_energy_fraction = -0.1,
-                "css_energy_fraction = -0.1 is out of range: must be in [0, 1)",
-            ),
-            (
-                |p| p.kp = -1.0,
-                "Kp = -1 is out of range: must be >= 0 N.m/(m/s)",
-            ),
-            (
-                |p| p.ki = -1.0,
-                "Ki = -1 is out of range: must be >= 0 N.m/m",
-            ),
-            (
-                |p| p.kd = f64::INFINITY,
-                "Kd = inf is out of range: must be finite",
-            ),
-            (|p| p.t_f = 0.0, "T_f = 0 is out of range: must be > 0 s"),
-            (
-                |p| p.t_max = 0.0,
-                "T_max = 0 is out of range: must be > 0 N.m",
-            ),
-            (
-                |p| p.t_gen_max = -5.0,
-                "T_gen_max = -5 is out of range: must be > 0 N.m",
-            ),
-            (
-                |p| p.soc_regen = 1.5,
-                "soc_regen = 1.5 is out of range: must be in [0, 1]",
-            ),
-            (
-                |p| p.brake_gain = -2.0,
-                "brake_gain = -2 is out of range: must be >= 0 ",
-            ),
-            (
-                |p| p.break_off_tolerance = 0.0,
-                "break_off.tolerance = 0 is out of range: must be > 0 m/s",
-            ),
-            (
-                |p| p.break_off_duration = -1.0,
-                "break_off.duration = -1 is out of range: must be >= 0 s",
-            ),
-            (
-                |p| p.ramp_accel = 0.0,
-                "ramp.accel = 0 is out of range: must be > 0 m/s2",
-            ),
-            (
-                |p| p.ramp_decel = -1.0,
-                "ramp.decel = -1 is out of range: must be > 0 m/s2",
-            ),
-            (
-                |p| p.max_step = 0.0,
-                "solver.max_step = 0 is out of range: must be > 0 s",
-            ),
+        let cases: [(Edit, &str); 4] = [
             (
                 |p| p.ramp_accel = 1e-310,
                 "ramp.accel = 1e-310 is out of range: css_speed / ramp.accel must be a finite \

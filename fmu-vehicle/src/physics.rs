@@ -432,100 +432,10 @@ fn out_of_range(name: &str, value: impl std::fmt::Display, rule: &str) -> String
 }
 
 impl Params {
-    /// Checks every parameter and the cross-parameter constraints.
+    /// The rules that relate several parameters. Each parameter's own range is declared
+    /// once, in the variable table (lib.rs), and the runtime checks it at every set, at
+    /// initialization and on a restored FMU state, before this runs.
     pub fn validate(&self) -> Result<(), String> {
-        let reals: [(&str, f64); 29] = [
-            ("m", self.m),
-            ("f", self.f),
-            ("r", self.r),
-            ("h", self.h),
-            ("tyre.pressure", self.tyre_pressure),
-            ("rr.a", self.rr_a),
-            ("rr.b", self.rr_b),
-            ("rr.c", self.rr_c),
-            ("rr.alpha", self.rr_alpha),
-            ("rr.beta", self.rr_beta),
-            ("rr.v_blend", self.rr_v_blend),
-            ("R_wheel", self.r_wheel),
-            ("rho_air", self.rho_air),
-            ("C_d", self.c_d),
-            ("A_front", self.a_front),
-            ("v_wind", self.v_wind),
-            ("v_0", self.v_0),
-            ("dt.G_gearbox", self.g_gearbox),
-            ("dt.G_diff", self.g_diff),
-            ("dt.eta_clutch", self.eta_clutch),
-            ("dt.eta_gearbox", self.eta_gearbox),
-            ("dt.eta_diff", self.eta_diff),
-            ("dt.eta_axle", self.eta_axle),
-            ("dt.J_gearbox", self.j_gearbox),
-            ("dt.J_diff", self.j_diff),
-            ("dt.J_axle", self.j_axle),
-            ("dt.J_wheel", self.j_wheel),
-            ("dt.J_rotor", self.j_rotor),
-            ("solver.max_step", self.max_step),
-        ];
-        for (name, value) in reals {
-            if !value.is_finite() {
-                return Err(format!("{name} = {value} is out of range: must be finite"));
-            }
-        }
-
-        let positive: [(&str, f64, &str); 10] = [
-            ("m", self.m, "kg"),
-            ("f", self.f, "m"),
-            ("r", self.r, "m"),
-            ("tyre.pressure", self.tyre_pressure, "Pa"),
-            ("rr.beta", self.rr_beta, ""),
-            ("rr.v_blend", self.rr_v_blend, "m/s"),
-            ("R_wheel", self.r_wheel, "m"),
-            ("dt.G_gearbox", self.g_gearbox, ""),
-            ("dt.G_diff", self.g_diff, ""),
-            ("solver.max_step", self.max_step, "s"),
-        ];
-        for (name, value, unit) in positive {
-            if value <= 0.0 {
-                return Err(out_of_range(name, value, format!("> 0 {unit}").trim_end()));
-            }
-        }
-
-        let non_negative: [(&str, f64, &str); 13] = [
-            ("h", self.h, "m"),
-            ("rr.a", self.rr_a, ""),
-            ("rr.b", self.rr_b, "per km/h"),
-            ("rr.c", self.rr_c, "per (km/h)^2"),
-            ("rho_air", self.rho_air, "kg/m^3"),
-            ("C_d", self.c_d, ""),
-            ("A_front", self.a_front, "m^2"),
-            ("v_0", self.v_0, "m/s"),
-            ("dt.J_gearbox", self.j_gearbox, "kg m^2"),
-            ("dt.J_diff", self.j_diff, "kg m^2"),
-            ("dt.J_axle", self.j_axle, "kg m^2"),
-            ("dt.J_wheel", self.j_wheel, "kg m^2"),
-            ("dt.J_rotor", self.j_rotor, "kg m^2"),
-        ];
-        for (name, value, unit) in non_negative {
-            if value < 0.0 {
-                return Err(out_of_range(name, value, format!(">= 0 {unit}").trim_end()));
-            }
-        }
-
-        let efficiencies = [
-            ("dt.eta_clutch", self.eta_clutch),
-            ("dt.eta_gearbox", self.eta_gearbox),
-            ("dt.eta_diff", self.eta_diff),
-            ("dt.eta_axle", self.eta_axle),
-        ];
-        for (name, value) in efficiencies {
-            if !(value > 0.0 && value <= 1.0) {
-                return Err(out_of_range(name, value, "in (0, 1]"));
-            }
-        }
-
-        if !(self.n_paths == 1 || self.n_paths == 2) {
-            return Err(out_of_range("n_paths", self.n_paths, "1 or 2"));
-        }
-
         let m_eq = self.m_eq();
         if !(m_eq.is_finite() && m_eq > 0.0) {
             return Err(format!(

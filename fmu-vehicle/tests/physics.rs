@@ -1,6 +1,8 @@
 //! Vehicle physics against closed forms, hand-computed values and conservation.
 
+use fmi_export::{Access, Model};
 use fmu_vehicle::physics::{AxleLoads, Inputs, LoadsCache, Params, State, StepOutcome, GRAVITY};
+use fmu_vehicle::Vehicle;
 
 /// Steps like the runtime: communication step `h` split into ceil(h / max_step) steps.
 fn advance(p: &Params, st: &mut State, inputs: &Inputs, h: f64, comm_steps: usize) {
@@ -561,52 +563,77 @@ fn extreme_inputs_never_panic_nor_reverse() {
     assert!(moving_steps > 30, "moving in {moving_steps} steps");
 }
 
+/// What the variable table's declared range (the one single-variable declaration, which the
+/// runtime checks at every set and at initialization) says about `name` = `value`.
+fn table_check(name: &str, value: f64) -> Result<(), String> {
+    let var = Vehicle::variables()
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"));
+    let mut m = Vehicle::new();
+    match var.access {
+        Access::Real { set: Some(set), .. } => set(&mut m, value),
+        Access::Integer { set: Some(set), .. } => set(&mut m, value as i32),
+        _ => panic!("{name} is not a settable number"),
+    }
+    var.check_range(&m)
+}
+
 #[test]
-fn validate_accepts_the_mamba_and_refuses_bad_values() {
+fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
     assert_eq!(Params::default().validate(), Ok(()));
-    type Mutation = fn(&mut Params);
-    let cases: &[(&str, Mutation)] = &[
-        ("m = 0 ", |p| p.m = 0.0),
-        ("m = -1 ", |p| p.m = -1.0),
-        ("f = 0 ", |p| p.f = 0.0),
-        ("r = -0.5 ", |p| p.r = -0.5),
-        ("h = -0.1 ", |p| p.h = -0.1),
-        ("tyre.pressure = 0 ", |p| p.tyre_pressure = 0.0),
-        ("rr.a = -0.1 ", |p| p.rr_a = -0.1),
-        ("rr.beta = 0 ", |p| p.rr_beta = 0.0),
-        ("rr.v_blend = 0 ", |p| p.rr_v_blend = 0.0),
-        ("R_wheel = 0 ", |p| p.r_wheel = 0.0),
-        ("rho_air = -1 ", |p| p.rho_air = -1.0),
-        ("v_0 = -1 ", |p| p.v_0 = -1.0),
-        ("n_paths = 0 ", |p| p.n_paths = 0),
-        ("n_paths = 3 ", |p| p.n_paths = 3),
-        ("dt.G_gearbox = 0 ", |p| p.g_gearbox = 0.0),
-        ("dt.G_diff = -2 ", |p| p.g_diff = -2.0),
-        ("dt.eta_clutch = 0 ", |p| p.eta_clutch = 0.0),
-        ("dt.eta_gearbox = 1.01 ", |p| p.eta_gearbox = 1.01),
-        ("dt.eta_diff = -0.5 ", |p| p.eta_diff = -0.5),
-        ("dt.eta_axle = 2 ", |p| p.eta_axle = 2.0),
-        ("dt.J_gearbox = -1 ", |p| p.j_gearbox = -1.0),
-        ("dt.J_diff = -1 ", |p| p.j_diff = -1.0),
-        ("dt.J_axle = -1 ", |p| p.j_axle = -1.0),
-        ("dt.J_wheel = -1 ", |p| p.j_wheel = -1.0),
-        ("dt.J_rotor = -1 ", |p| p.j_rotor = -1.0),
-        ("solver.max_step = 0 ", |p| p.max_step = 0.0),
-        ("C_d = NaN ", |p| p.c_d = f64::NAN),
-        ("v_wind = inf ", |p| p.v_wind = f64::INFINITY),
-        // Cross-parameter: a blend band this narrow is unstable for RK4 at 0.05 s.
-        ("rr.v_blend = 0.001 ", |p| p.rr_v_blend = 0.001),
+    // Single parameters: refused by their declared range, naming variable, value and range.
+    let declared: &[(&str, f64)] = &[
+        ("m", 0.0),
+        ("m", -1.0),
+        ("f", 0.0),
+        ("r", -0.5),
+        ("h", -0.1),
+        ("tyre.pressure", 0.0),
+        ("rr.a", -0.1),
+        ("rr.beta", 0.0),
+        ("rr.v_blend", 0.0),
+        ("R_wheel", 0.0),
+        ("rho_air", -1.0),
+        ("v_0", -1.0),
+        ("n_paths", 0.0),
+        ("n_paths", 3.0),
+        ("dt.G_gearbox", 0.0),
+        ("dt.G_diff", -2.0),
+        ("dt.eta_clutch", 0.0),
+        ("dt.eta_gearbox", 1.01),
+        ("dt.eta_diff", -0.5),
+        ("dt.eta_axle", 2.0),
+        ("dt.J_gearbox", -1.0),
+        ("dt.J_diff", -1.0),
+        ("dt.J_axle", -1.0),
+        ("dt.J_wheel", -1.0),
+        ("dt.J_rotor", -1.0),
+        ("solver.max_step", 0.0),
+        ("C_d", f64::NAN),
+        ("v_wind", f64::INFINITY),
     ];
-    for (prefix, mutate) in cases {
-        let mut p = Params::default();
-        mutate(&mut p);
-        let message = p.validate().expect_err(prefix);
+    for &(name, value) in declared {
+        let err = table_check(name, value).expect_err(name);
         assert!(
-            message.starts_with(prefix) && message.contains("out of range: must be"),
-            "{prefix}: {message}"
+            err.starts_with(&format!("{name} = "))
+                && (err.contains("out of range: must be") || err.contains("not a finite number")),
+            "{name} = {value}: {err}"
         );
     }
-    // Efficiency exactly 1 is allowed, and a narrow band is fine with a small enough step.
+    assert_eq!(table_check("dt.eta_axle", 1.0), Ok(()));
+
+    // Cross-parameter: a blend band this narrow is unstable for RK4 at 0.05 s.
+    let narrow = Params {
+        rr_v_blend: 0.001,
+        ..Params::default()
+    };
+    let message = narrow.validate().expect_err("narrow blend band");
+    assert!(
+        message.starts_with("rr.v_blend = 0.001 ") && message.contains("out of range: must be"),
+        "{message}"
+    );
+    // A narrow band is fine with a small enough step.
     let ok = Params {
         eta_axle: 1.0,
         rr_v_blend: 0.001,

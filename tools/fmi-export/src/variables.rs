@@ -287,9 +287,13 @@ impl<M> Variable<M> {
         self
     }
 
+    // A bound set twice (`.min(a).max(b).min(a)`) fails the table's compilation: each
+    // range is declared once.
+
     /// Lower bound, inclusive.
     pub const fn min(mut self, value: f64) -> Self {
         if let Access::Real { min, .. } = &mut self.access {
+            assert!(matches!(*min, Bound::None), "a lower bound declared twice");
             *min = Bound::Inclusive(value);
         }
         self
@@ -298,6 +302,7 @@ impl<M> Variable<M> {
     /// Lower bound, exclusive (value must be greater).
     pub const fn above(mut self, value: f64) -> Self {
         if let Access::Real { min, .. } = &mut self.access {
+            assert!(matches!(*min, Bound::None), "a lower bound declared twice");
             *min = Bound::Exclusive(value);
         }
         self
@@ -306,6 +311,7 @@ impl<M> Variable<M> {
     /// Upper bound, inclusive.
     pub const fn max(mut self, value: f64) -> Self {
         if let Access::Real { max, .. } = &mut self.access {
+            assert!(matches!(*max, Bound::None), "a upper bound declared twice");
             *max = Bound::Inclusive(value);
         }
         self
@@ -314,6 +320,7 @@ impl<M> Variable<M> {
     /// Upper bound, exclusive.
     pub const fn below(mut self, value: f64) -> Self {
         if let Access::Real { max, .. } = &mut self.access {
+            assert!(matches!(*max, Bound::None), "a upper bound declared twice");
             *max = Bound::Exclusive(value);
         }
         self
