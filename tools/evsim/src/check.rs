@@ -7,7 +7,7 @@
 
 use crate::contract::{self, Conversion, Entry, FmuUnits, Need, Role, UnitMatch};
 use crate::fmu::{self, Instance, Library};
-use crate::md::{self, Kind, ModelDescription};
+use crate::md::{self, Causality, Kind, ModelDescription};
 use crate::runner::TempDir;
 use crate::ssp;
 use std::collections::BTreeMap;
@@ -328,8 +328,10 @@ pub fn json_string(s: &str) -> String {
     format!("\"{}\"", crate::verdict::json_escape(s))
 }
 
-fn causality_fits(want: &str, have: &str) -> bool {
-    want == have || (want == "calculatedParameter" && have == "parameter")
+/// Whether a vendor variable of causality `have` can be the contract's `want` (a word of the
+/// contract table).
+fn causality_fits(want: &str, have: Causality) -> bool {
+    want == have.as_str() || (want == "calculatedParameter" && have == Causality::Parameter)
 }
 
 fn words(s: &str) -> Vec<String> {
@@ -356,7 +358,7 @@ fn words(s: &str) -> Vec<String> {
 /// How well vendor variable `v` fits contract entry `e` (None: it cannot be the one).
 /// Returns (score, shared words).
 fn score(e: &Entry, v: &md::ScalarVariable, units: &FmuUnits) -> Option<(u32, u32)> {
-    if v.kind != e.kind || !causality_fits(e.causality, &v.causality) {
+    if v.kind != e.kind || !causality_fits(e.causality, v.causality) {
         return None;
     }
     let mut s = 0;
@@ -367,7 +369,7 @@ fn score(e: &Entry, v: &md::ScalarVariable, units: &FmuUnits) -> Option<(u32, u3
             UnitMatch::Incompatible(_) => return None,
         }
     }
-    let theirs: Vec<String> = words(&format!("{} {}", v.name, v.description));
+    let theirs: Vec<String> = words(&format!("{} {}", v.name, v.description()));
     let ours: Vec<String> = words(&format!("{} {}", e.name, e.description));
     let shared = ours.iter().filter(|w| theirs.contains(w)).count() as u32;
     Some((s + shared, shared))
@@ -483,7 +485,7 @@ pub fn compare(
             continue;
         };
         let v = md.variable(&vn).expect("a found variable exists");
-        if !causality_fits(e.causality, &v.causality) {
+        if !causality_fits(e.causality, v.causality) {
             line.severity = Severity::Error;
             line.message = format!("{vn} has causality {}: {expected}", v.causality);
         } else if v.kind != e.kind {

@@ -1,51 +1,31 @@
-//! Reads the parts of modelDescription.xml an importer needs: identity and the variables.
+//! The importer's modelDescription.xml: the typed FMI 2.0 schema (fmi-schema, the one reader
+//! and writer of the project), read once per FMU, with what a co-simulation import resolves
+//! up front (the modelIdentifier) and looks up by name (value references).
 
-use quick_xml::events::Event;
-use quick_xml::Reader;
+use std::ops::Deref;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-    String,
-    Enumeration,
-}
+pub use fmi_schema::{
+    Causality, Initial, Item, Kind, ScalarVariable, SimpleTypeKind, Unit, Value, Variability,
+};
 
-#[derive(Clone, Debug)]
-pub struct ScalarVariable {
-    pub name: String,
-    pub value_reference: u32,
-    pub causality: String,
-    pub variability: String,
-    pub kind: Kind,
-    pub declared_type: Option<String>,
-    pub unit: Option<String>,
-    pub start: Option<String>,
-    /// The type element's `min` and `max` (inclusive, as FMI defines them).
-    pub min: Option<String>,
-    pub max: Option<String>,
-    pub description: String,
-}
-
+/// A co-simulation FMU's description: every element of the schema (through `Deref`), and
+/// the CoSimulation modelIdentifier, which [`parse`] requires.
 #[derive(Clone, Debug)]
 pub struct ModelDescription {
-    pub model_name: String,
-    pub guid: String,
+    pub schema: fmi_schema::ModelDescription,
     pub model_identifier: String,
+    /// DefaultExperiment stepSize.
     pub default_step: Option<f64>,
-    pub variables: Vec<ScalarVariable>,
-    /// Enumeration types: name -> item names in value order (values 1..).
-    pub enumerations: Vec<(String, Vec<String>)>,
-    /// UnitDefinitions: name -> the BaseUnit's attributes (exponents, factor, offset).
-    pub units: Vec<(String, Vec<(String, String)>)>,
+}
+
+impl Deref for ModelDescription {
+    type Target = fmi_schema::ModelDescription;
+    fn deref(&self) -> &Self::Target {
+        &self.schema
+    }
 }
 
 impl ModelDescription {
-    pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
-        self.variables.iter().find(|v| v.name == name)
-    }
-
     /// The value reference of `name`, or an error naming the FMU and the variable.
     pub fn vr(&self, name: &str) -> Result<u32, String> {
         self.variable(name)
@@ -53,131 +33,39 @@ impl ModelDescription {
             .ok_or_else(|| format!("{} has no variable '{name}'", self.model_identifier))
     }
 
-    pub fn enumeration_items(&self, type_name: &str) -> Option<&[String]> {
-        self.enumerations
-            .iter()
-            .find(|(n, _)| n == type_name)
-            .map(|(_, items)| items.as_slice())
+    /// The names of Enumeration type `type_name`'s items, in declaration order.
+    pub fn enumeration_names(&self, type_name: &str) -> Option<Vec<&str>> {
+        self.enumeration_items(type_name)
+            .map(|items| items.iter().map(|i| i.name.as_str()).collect())
+    }
+
+    /// The BaseUnit attributes of unit `name` as the XML writes them (the form an SSP's
+    /// `ssc:BaseUnit` copies); `None` when the FMU does not define the unit.
+    pub fn base_unit_attributes(&self, name: &str) -> Option<Vec<(String, String)>> {
+        let unit = self.unit(name)?;
+        Some(
+            unit.base_unit
+                .map(|b| {
+                    b.attributes()
+                        .into_iter()
+                        .map(|(k, v)| (k.to_string(), v))
+                        .collect()
+                })
+                .unwrap_or_default(),
+        )
     }
 }
 
-fn attrs(e: &quick_xml::events::BytesStart) -> Result<Vec<(String, String)>, String> {
-    e.attributes()
-        .map(|a| {
-            let a = a.map_err(|e| e.to_string())?;
-            let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
-            let value = a.unescape_value().map_err(|e| e.to_string())?.into_owned();
-            Ok((key, value))
-        })
-        .collect()
-}
-
-fn get(attrs: &[(String, String)], key: &str) -> Option<String> {
-    attrs.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone())
-}
-
+/// Reads a co-simulation FMU's modelDescription.xml.
 pub fn parse(xml: &str) -> Result<ModelDescription, String> {
-    let mut reader = Reader::from_str(xml);
-    let mut md = ModelDescription {
-        model_name: String::new(),
-        guid: String::new(),
-        model_identifier: String::new(),
-        default_step: None,
-        variables: Vec::new(),
-        enumerations: Vec::new(),
-        units: Vec::new(),
-    };
-    let mut current: Option<ScalarVariable> = None;
-    let mut current_enum: Option<(String, Vec<String>)> = None;
-    loop {
-        let event = reader
-            .read_event()
-            .map_err(|e| format!("modelDescription.xml: {e}"))?;
-        let (e, is_empty) = match &event {
-            Event::Start(e) => (e, false),
-            Event::Empty(e) => (e, true),
-            Event::End(end) => {
-                match end.name().as_ref() {
-                    b"ScalarVariable" => md.variables.extend(current.take()),
-                    b"SimpleType" => md.enumerations.extend(current_enum.take()),
-                    _ => {}
-                }
-                continue;
-            }
-            Event::Eof => break,
-            _ => continue,
-        };
-        let a = attrs(e)?;
-        match e.name().as_ref() {
-            b"fmiModelDescription" => {
-                md.model_name = get(&a, "modelName").unwrap_or_default();
-                md.guid = get(&a, "guid").unwrap_or_default();
-            }
-            b"CoSimulation" => md.model_identifier = get(&a, "modelIdentifier").unwrap_or_default(),
-            b"DefaultExperiment" => {
-                md.default_step = get(&a, "stepSize").and_then(|s| s.parse().ok())
-            }
-            // Unit directly under UnitDefinitions (DisplayUnit is another element).
-            b"Unit" if current.is_none() => md
-                .units
-                .push((get(&a, "name").unwrap_or_default(), Vec::new())),
-            b"BaseUnit" => {
-                if let Some((_, base)) = md.units.last_mut() {
-                    *base = a.clone();
-                }
-            }
-            b"SimpleType" => current_enum = Some((get(&a, "name").unwrap_or_default(), Vec::new())),
-            b"Item" => {
-                if let Some((_, items)) = current_enum.as_mut() {
-                    items.push(get(&a, "name").unwrap_or_default());
-                }
-            }
-            b"ScalarVariable" => {
-                let vr = get(&a, "valueReference")
-                    .and_then(|v| v.parse().ok())
-                    .ok_or_else(|| {
-                        format!("variable {:?} has no valid valueReference", get(&a, "name"))
-                    })?;
-                let sv = ScalarVariable {
-                    name: get(&a, "name").unwrap_or_default(),
-                    value_reference: vr,
-                    causality: get(&a, "causality").unwrap_or_else(|| "local".into()),
-                    variability: get(&a, "variability").unwrap_or_else(|| "continuous".into()),
-                    kind: Kind::Real,
-                    declared_type: None,
-                    unit: None,
-                    start: None,
-                    min: None,
-                    max: None,
-                    description: get(&a, "description").unwrap_or_default(),
-                };
-                if is_empty {
-                    md.variables.push(sv);
-                } else {
-                    current = Some(sv);
-                }
-            }
-            name @ (b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration") => {
-                if let Some(sv) = current.as_mut() {
-                    sv.kind = match name {
-                        b"Real" => Kind::Real,
-                        b"Integer" => Kind::Integer,
-                        b"Boolean" => Kind::Boolean,
-                        b"String" => Kind::String,
-                        _ => Kind::Enumeration,
-                    };
-                    sv.unit = get(&a, "unit");
-                    sv.start = get(&a, "start");
-                    sv.min = get(&a, "min");
-                    sv.max = get(&a, "max");
-                    sv.declared_type = get(&a, "declaredType");
-                }
-            }
-            _ => {}
-        }
-    }
-    if md.guid.is_empty() || md.model_identifier.is_empty() {
+    let schema = fmi_schema::parse(xml).map_err(|e| e.to_string())?;
+    let model_identifier = schema.model_identifier().to_string();
+    if schema.guid.is_empty() || model_identifier.is_empty() {
         return Err("modelDescription.xml lacks a guid or a CoSimulation modelIdentifier".into());
     }
-    Ok(md)
+    Ok(ModelDescription {
+        default_step: schema.default_step(),
+        model_identifier,
+        schema,
+    })
 }

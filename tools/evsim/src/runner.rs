@@ -18,7 +18,7 @@
 
 use crate::contract::Conversion;
 use crate::fmu::{self, Instance, Library};
-use crate::md::{Kind, ModelDescription};
+use crate::md::{Causality, Kind, ModelDescription};
 use crate::ssp::{self, Value};
 use crate::verdict;
 use std::collections::BTreeMap;
@@ -176,7 +176,7 @@ impl Component {
                 self.name, self.md.model_identifier
             )
         })?;
-        if !matches!(sv.causality.as_str(), "parameter" | "input") {
+        if !matches!(sv.causality, Causality::Parameter | Causality::Input) {
             return Err(format!(
                 "{}.{var} is a variable of causality '{}', not a parameter",
                 self.name, sv.causality
@@ -202,13 +202,14 @@ impl Component {
                     .as_deref()
                     .and_then(|t| self.md.enumeration_items(t))
                     .unwrap_or(&[]);
-                let index = match items.iter().position(|i| i == item) {
-                    Some(k) => k as i32 + 1,
+                let index = match items.iter().find(|i| i.name == *item) {
+                    Some(i) => i.value,
                     None => item.parse::<i32>().map_err(|_| {
+                        let names: Vec<&str> = items.iter().map(|i| i.name.as_str()).collect();
                         format!(
                             "{}.{var} = '{item}' is not one of {}",
                             self.name,
-                            items.join(", ")
+                            names.join(", ")
                         )
                     })?,
                 };
@@ -341,13 +342,13 @@ impl System {
                     components[ti].md.model_identifier
                 )
             })?;
-            if source.causality != "output" {
+            if source.causality != Causality::Output {
                 return Err(format!(
                     "{what}: {from}.{out} is not an output (causality {})",
                     source.causality
                 ));
             }
-            if target.causality != "input" {
+            if target.causality != Causality::Input {
                 return Err(format!(
                     "{what}: {to}.{inp} is not an input (causality {})",
                     target.causality
@@ -408,8 +409,8 @@ impl System {
                 )
             })?;
             if !matches!(
-                v.causality.as_str(),
-                "output" | "calculatedParameter" | "parameter"
+                v.causality,
+                Causality::Output | Causality::CalculatedParameter | Causality::Parameter
             ) {
                 return Err(format!(
                     "{what}: {from}.{out} is not an output (causality {})",
@@ -461,7 +462,7 @@ impl System {
                     md.model_identifier
                 )
             })?;
-            if sv.causality != "parameter" {
+            if sv.causality != Causality::Parameter {
                 return Err(format!(
                     "--set {qualified}={text}: '{var}' is not a parameter (causality {})",
                     sv.causality
@@ -629,7 +630,7 @@ impl System {
                 c.md.model_identifier
             )
         })?;
-        if sv.causality != "parameter" {
+        if sv.causality != Causality::Parameter {
             return Err(format!(
                 "{qualified} is not a parameter (causality {})",
                 sv.causality
@@ -646,7 +647,10 @@ impl System {
         let items = c.md.enumeration_items(sv.declared_type.as_deref()?)?;
         let mut k = [0];
         c.fmu.get_integer(&[sv.value_reference], &mut k).ok()?;
-        items.get(usize::try_from(k[0] - 1).ok()?).cloned()
+        items
+            .iter()
+            .find(|i| i.value == k[0])
+            .map(|i| i.name.clone())
     }
 
     pub fn boolean(&self, qualified: &str) -> Result<bool, String> {

@@ -3,7 +3,7 @@
 //! files. The SSD is the one description of the wiring: the runners read it back.
 
 use crate::contract::{Conversion, Dimension};
-use crate::md::{self, Kind, ModelDescription};
+use crate::md::{self, Causality, Kind, ModelDescription};
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -197,8 +197,11 @@ pub fn connector_variables(
     md: &ModelDescription,
 ) -> impl Iterator<Item = (&md::ScalarVariable, String)> {
     md.variables.iter().filter_map(|v| {
-        match v.causality.as_str() {
-            "input" | "output" | "parameter" | "calculatedParameter" => {}
+        match v.causality {
+            Causality::Input
+            | Causality::Output
+            | Causality::Parameter
+            | Causality::CalculatedParameter => {}
             _ => return None,
         }
         connector_type(v).map(|t| (v, t))
@@ -222,10 +225,10 @@ fn unit_definitions(
 ) -> Result<String, String> {
     let mut x = String::new();
     for name in names {
-        let mut found: Option<&Vec<(String, String)>> = None;
+        let mut found: Option<Vec<(String, String)>> = None;
         for md in models.values() {
-            if let Some((_, base)) = md.units.iter().find(|(n, _)| n == name) {
-                if found.is_some_and(|f| f != base) {
+            if let Some(base) = md.base_unit_attributes(name) {
+                if found.as_ref().is_some_and(|f| *f != base) {
                     return Err(format!("unit {name} is defined differently in two FMUs"));
                 }
                 found = Some(base);
@@ -236,13 +239,13 @@ fn unit_definitions(
         x.push_str(&format!(
             "{indent}<ssc:Unit name=\"{}\">{}</ssc:Unit>\n",
             esc(name),
-            base_unit_element(base)
+            base_unit_element(&base)
         ));
     }
     Ok(x)
 }
 
-/// The ssc:Enumeration definitions of `names` (items numbered from 1, as md.rs reads them).
+/// The ssc:Enumeration definitions of `names`, items with their declared values.
 fn enumeration_definitions(
     models: &BTreeMap<String, ModelDescription>,
     names: &[String],
@@ -255,11 +258,11 @@ fn enumeration_definitions(
             .find_map(|md| md.enumeration_items(name))
             .ok_or_else(|| format!("enumeration type {name} is not in any FMU"))?;
         x.push_str(&format!("{indent}<ssc:Enumeration name=\"{}\">", esc(name)));
-        for (i, item) in items.iter().enumerate() {
+        for item in items {
             x.push_str(&format!(
                 "<ssc:Item name=\"{}\" value=\"{}\"/>",
-                esc(item),
-                i + 1
+                esc(&item.name),
+                item.value
             ));
         }
         x.push_str("</ssc:Enumeration>\n");

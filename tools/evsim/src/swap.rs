@@ -17,7 +17,7 @@
 
 use crate::check::{self, NameMap, Severity, Vendor};
 use crate::contract::{self, Conversion};
-use crate::md::{Kind, ModelDescription};
+use crate::md::{Causality, Kind, ModelDescription};
 use quick_xml::events::Event;
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -328,15 +328,18 @@ fn connectors(vendor: &Vendor) -> Element {
     let mut list = Element::new("ssd:Connectors", &[]);
     for v in &vendor.md.variables {
         if !matches!(
-            v.causality.as_str(),
-            "input" | "output" | "parameter" | "calculatedParameter"
+            v.causality,
+            Causality::Input
+                | Causality::Output
+                | Causality::Parameter
+                | Causality::CalculatedParameter
         ) || matches!(v.kind, Kind::String | Kind::Enumeration)
         {
             continue;
         }
         let mut c = Element::new(
             "ssd:Connector",
-            &[("name", &v.name), ("kind", &v.causality)],
+            &[("name", &v.name), ("kind", v.causality.as_str())],
         );
         let unit = vendor.units.variable_units.get(&v.name).map(String::as_str);
         c.push(type_element(v.kind, unit, v.declared_type.as_deref()));
@@ -367,7 +370,7 @@ fn add_units(ssd: &mut Element, vendor: &Vendor, report: &mut SwapReport) {
         .unwrap_or_default();
     let mut added = Vec::new();
     for name in used.into_iter().filter(|u| !defined.iter().any(|d| d == u)) {
-        let Some((_, base)) = vendor.md.units.iter().find(|(n, _)| n == name) else {
+        let Some(base) = vendor.md.base_unit_attributes(name) else {
             report.say(format!(
                 "unit {name}: not in the vendor's UnitDefinitions, so not in ssd:Units"
             ));
@@ -453,7 +456,7 @@ fn rewrite_ssv(
         let kind = ssv_kind(value.local()).expect("checked");
         let target = tr.resolve(&ours).ok().and_then(|(name, c)| {
             let v = tr.md.variable(&name)?;
-            (v.causality == "parameter"
+            (v.causality == Causality::Parameter
                 && (v.kind == kind || (v.kind == Kind::Real && kind == Kind::Integer)))
                 .then(|| (name, c, v.clone()))
         });
@@ -472,10 +475,11 @@ fn rewrite_ssv(
                 .as_deref()
                 .and_then(|t| tr.md.enumeration_items(t))
                 .unwrap_or(&[]);
-            if !items.iter().any(|i| i == item) {
+            if !items.iter().any(|i| i.name == item) {
+                let names: Vec<&str> = items.iter().map(|i| i.name.as_str()).collect();
                 report.say(format!(
                     "{file}: dropped {full} = {item} (the vendor's {theirs} has items {})",
-                    items.join(", ")
+                    names.join(", ")
                 ));
                 continue;
             }

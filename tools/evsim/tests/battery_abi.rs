@@ -394,7 +394,7 @@ fn load_at(t: f64) -> f64 {
 
 fn output_vrs() -> Vec<u32> {
     let f = battery();
-    f.vrs(&f.names("output", Some(Kind::Real)))
+    f.vrs(&f.names(Causality::Output, Some(Kind::Real)))
 }
 
 /// Steps `inst` from communication point k0 h over n steps of h (t_k = k h, as FMPy computes

@@ -16,7 +16,7 @@ mod common;
 
 use common::{expect_error, fmu, Fmu, Value};
 use evsim::fmu::Instance;
-use evsim::md::{Kind, ScalarVariable};
+use evsim::md::{Causality, Kind, ScalarVariable, Value as Declared};
 
 const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
 
@@ -43,24 +43,16 @@ fn adjacent(x: f64, up: bool) -> f64 {
     f64::from_bits(if (x > 0.0) == up { bits + 1 } else { bits - 1 })
 }
 
-fn parse_real(v: &ScalarVariable, text: &str) -> f64 {
-    text.parse()
-        .unwrap_or_else(|e| panic!("{}: bound '{text}': {e}", v.name))
-}
-
-fn parse_int(v: &ScalarVariable, text: &str) -> i32 {
-    text.parse()
-        .unwrap_or_else(|e| panic!("{}: bound '{text}': {e}", v.name))
-}
-
 /// The declared ends of `v`'s range (none for Booleans and Strings).
 fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
     // Each end as (bound, the value beyond it, the bound as the XML and the messages write it).
     let (lo, hi, refusal) = match v.kind {
         Kind::Real => {
-            let end = |t: &String, up: bool| {
-                let x = parse_real(v, t);
-                (Value::Real(x), Value::Real(adjacent(x, up)), t.clone())
+            let end = |t: &Declared, up: bool| {
+                let x = t
+                    .as_f64()
+                    .unwrap_or_else(|| panic!("{}: bound {t:?}", v.name));
+                (Value::Real(x), Value::Real(adjacent(x, up)), t.to_string())
             };
             let lo = v.min.as_ref().map(|t| end(t, false));
             (lo, v.max.as_ref().map(|t| end(t, true)), "out of range")
@@ -72,7 +64,9 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
                     .declared_type
                     .as_deref()
                     .unwrap_or_else(|| panic!("{}: an Enumeration without a declaredType", v.name));
-                let n = f.md.enumeration_items(ty).map_or(0, <[String]>::len);
+                let n =
+                    f.md.enumeration_items(ty)
+                        .map_or(0, <[evsim::md::Item]>::len);
                 assert!(n > 0, "{}: enumeration type {ty} has no items", v.name);
                 n as i32
             });
@@ -80,7 +74,7 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
                 let beyond = if up { x + 1 } else { x - 1 };
                 (Value::Integer(x), Value::Integer(beyond), x.to_string())
             };
-            let parsed = |t: &Option<String>| t.as_deref().map(|t| parse_int(v, t));
+            let parsed = |t: &Option<Declared>| t.as_ref().and_then(Declared::as_i32);
             let lo = parsed(&v.min).or(items.map(|_| 1)).map(|x| end(x, false));
             let hi = parsed(&v.max).or(items).map(|x| end(x, true));
             let refusal = if items.is_some() {
@@ -163,7 +157,8 @@ fn check_variable(f: &Fmu, inst: &Instance, v: &ScalarVariable, phase: &str) -> 
 fn declared_ranges_are_the_enforced_ranges() {
     for id in FMUS {
         let f = fmu(id);
-        let settable = |v: &&ScalarVariable| v.causality == "parameter" || v.causality == "input";
+        let settable =
+            |v: &&ScalarVariable| matches!(v.causality, Causality::Parameter | Causality::Input);
         let inst = f.instantiate("ranges");
         inst.setup_experiment(0.0, None)
             .unwrap_or_else(|e| panic!("{e}"));
@@ -178,7 +173,11 @@ fn declared_ranges_are_the_enforced_ranges() {
         assert!(checked >= 4, "{id}: only {checked} declared bounds");
         inst.exit_initialization_mode()
             .unwrap_or_else(|e| panic!("{id}: the start values after the checks: {e}"));
-        for v in f.md.variables.iter().filter(|v| v.causality == "input") {
+        for v in
+            f.md.variables
+                .iter()
+                .filter(|v| v.causality == Causality::Input)
+        {
             check_variable(f, &inst, v, "step complete");
         }
         // The checks left a working instance.

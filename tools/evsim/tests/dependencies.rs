@@ -15,7 +15,7 @@ mod common;
 
 use common::*;
 use evsim::fmu::Instance;
-use evsim::md::{Kind, ScalarVariable};
+use evsim::md::{Causality, Kind, ScalarVariable};
 use quick_xml::events::Event;
 use quick_xml::Reader;
 use std::collections::BTreeSet;
@@ -185,14 +185,8 @@ fn model_structure(xml: &str) -> (Vec<Unknown>, Vec<Unknown>) {
 fn perturbations(f: &Fmu, var: &ScalarVariable, v: Value) -> Vec<Value> {
     match v {
         Value::Real(x) => {
-            let lo = var
-                .min
-                .as_deref()
-                .map_or(f64::NEG_INFINITY, |s| s.parse().unwrap());
-            let hi = var
-                .max
-                .as_deref()
-                .map_or(f64::INFINITY, |s| s.parse().unwrap());
+            let lo = var.min_f64().unwrap_or(f64::NEG_INFINITY);
+            let hi = var.max_f64().unwrap_or(f64::INFINITY);
             [
                 x * (1.0 + 1e-3) + 1e-3,
                 x * (1.0 - 1e-3) - 1e-3,
@@ -217,8 +211,16 @@ fn perturbations(f: &Fmu, var: &ScalarVariable, v: Value) -> Vec<Value> {
                 .collect()
         }
         Value::Integer(k) => {
-            let lo = var.min.as_deref().map_or(i32::MIN, |s| s.parse().unwrap());
-            let hi = var.max.as_deref().map_or(i32::MAX, |s| s.parse().unwrap());
+            let lo = var
+                .min
+                .as_ref()
+                .and_then(|b| b.as_i32())
+                .unwrap_or(i32::MIN);
+            let hi = var
+                .max
+                .as_ref()
+                .and_then(|b| b.as_i32())
+                .unwrap_or(i32::MAX);
             [k + 1, k - 1]
                 .into_iter()
                 .filter(|&j| j >= lo && j <= hi)
@@ -345,13 +347,13 @@ fn declared_dependencies_are_what_the_fmus_do() {
     for (id, points) in POINTS {
         let f = fmu(id);
         let (outputs, initial) = model_structure(&f.xml);
-        let inputs = indices(f, |v| v.causality == "input");
+        let inputs = indices(f, |v| v.causality == Causality::Input);
         let knowns_at_init = indices(f, |v| {
-            (v.causality == "input" || v.causality == "parameter") && v.kind != Kind::String
+            matches!(v.causality, Causality::Input | Causality::Parameter) && v.kind != Kind::String
         });
         assert_eq!(
             outputs.iter().map(|u| u.index).collect::<Vec<_>>(),
-            indices(f, |v| v.causality == "output"),
+            indices(f, |v| v.causality == Causality::Output),
             "{id}: Outputs lists every output"
         );
         let initial_index: Vec<usize> = initial.iter().map(|u| u.index).collect();

@@ -65,9 +65,9 @@ fn custom_instance(name: &str, cycle_file: &str) -> Instance {
 fn output_vrs() -> (Vec<u32>, Vec<u32>, Vec<u32>) {
     let f = driver();
     (
-        f.vrs(&f.names("output", Some(Kind::Real))),
-        f.vrs(&f.names("output", Some(Kind::Integer))),
-        f.vrs(&f.names("output", Some(Kind::Boolean))),
+        f.vrs(&f.names(Causality::Output, Some(Kind::Real))),
+        f.vrs(&f.names(Causality::Output, Some(Kind::Integer))),
+        f.vrs(&f.names(Causality::Output, Some(Kind::Boolean))),
     )
 }
 
@@ -122,16 +122,16 @@ fn exports_guid_and_enumerations() {
     assert_eq!(f.md.guid, "{2b1dae74-0e9b-4600-a96a-7bfaa66e6c9c}");
     let procedure = f.var("procedure").declared_type.clone().unwrap();
     assert_eq!(
-        f.md.enumeration_items(&procedure).unwrap(),
+        f.md.enumeration_names(&procedure).unwrap(),
         ["wltc", "city", "consecutive", "stp", "custom"]
     );
     let stop_on = f.var("stop_on").declared_type.clone().unwrap();
     assert_eq!(
-        f.md.enumeration_items(&stop_on).unwrap(),
+        f.md.enumeration_names(&stop_on).unwrap(),
         ["depletion", "break_off", "either"]
     );
     for name in ["v", "soc", "depleted"] {
-        assert_eq!(f.var(name).causality, "input", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Input, "{name}");
     }
     for name in [
         "v_ref",
@@ -142,7 +142,7 @@ fn exports_guid_and_enumerations() {
         "finished",
         "break_off",
     ] {
-        assert_eq!(f.var(name).causality, "output", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Output, "{name}");
     }
 }
 
@@ -559,7 +559,7 @@ fn nan_and_infinite_inputs_are_refused() {
     assert_eq!(f.real(&inst, "v"), 3.0, "the held input is kept");
     assert_eq!(f.real(&inst, "soc"), 0.7);
     inst.do_step(0.0, 1.0).unwrap();
-    for name in f.names("output", Some(Kind::Real)) {
+    for name in f.names(Causality::Output, Some(Kind::Real)) {
         assert!(f.real(&inst, name).is_finite(), "{name}");
     }
 }
@@ -615,7 +615,7 @@ fn reset_restores_every_start_value() {
         ("soc", Value::Real(0.5)),
         ("depleted", Value::Boolean(false)),
     ];
-    for p in f.names("parameter", None) {
+    for p in f.names(Causality::Parameter, None) {
         assert!(
             p == "cycle_file" || changed.iter().any(|(n, _)| *n == p),
             "the test does not change parameter {p}"

@@ -13,7 +13,7 @@ mod common;
 
 use common::{fmu, Fmu, Value};
 use evsim::fmu::{Instance, ERROR};
-use evsim::md::{Kind, ScalarVariable};
+use evsim::md::{Causality, Kind, ScalarVariable};
 
 const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
 
@@ -49,22 +49,15 @@ fn from_ordered(o: u64) -> f64 {
     f64::from_bits(if o >> 63 == 1 { o & !(1 << 63) } else { !o })
 }
 
-fn bound(v: &ScalarVariable, text: &Option<String>) -> Option<f64> {
-    text.as_deref().map(|t| {
-        t.parse()
-            .unwrap_or_else(|e| panic!("{}: bound '{t}': {e}", v.name))
-    })
-}
-
 /// A Real parameter or input's declared range (unbounded ends as the largest doubles).
 fn range(v: &ScalarVariable) -> (f64, f64) {
     (
-        bound(v, &v.min).unwrap_or(-f64::MAX),
-        bound(v, &v.max).unwrap_or(f64::MAX),
+        v.min_f64().unwrap_or(-f64::MAX),
+        v.max_f64().unwrap_or(f64::MAX),
     )
 }
 
-fn reals<'a>(f: &'a Fmu, causality: &str) -> Vec<&'a ScalarVariable> {
+fn reals(f: &Fmu, causality: Causality) -> Vec<&ScalarVariable> {
     f.md.variables
         .iter()
         .filter(|v| v.causality == causality && v.kind == Kind::Real)
@@ -92,11 +85,7 @@ fn awkward_values(v: &ScalarVariable, rng: &mut Rng, n: usize) -> Vec<f64> {
         .collect();
     // As many at the start value's magnitude (within a factor 4) with random mantissa bits,
     // where a model's arithmetic is exercised (15384.27767977267 was such a value).
-    let start: f64 = v
-        .start
-        .as_deref()
-        .and_then(|t| t.parse().ok())
-        .unwrap_or(1.0);
+    let start: f64 = v.start.as_ref().and_then(|t| t.as_f64()).unwrap_or(1.0);
     let start = if start == 0.0 { 1.0 } else { start };
     for _ in 0..n {
         let r = rng.next_u64();
@@ -152,7 +141,7 @@ fn every_parameter_reads_back_bit_for_bit() {
         let f = fmu(id);
         let inst = f.instantiate("readback");
         let (mut checked, mut skipped) = (0, 0);
-        for v in reals(f, "parameter") {
+        for v in reals(f, Causality::Parameter) {
             let checked_before = checked;
             for x in awkward_values(v, &mut rng, 24) {
                 inst.reset().unwrap_or_else(|e| panic!("{e}"));
@@ -208,10 +197,10 @@ fn every_parameter_reads_back_bit_for_bit() {
         for v in
             f.md.variables
                 .iter()
-                .filter(|v| v.causality == "parameter" && v.kind == Kind::Integer)
+                .filter(|v| v.causality == Causality::Parameter && v.kind == Kind::Integer)
         {
-            let lo: i32 = v.min.as_deref().map_or(i32::MIN, |t| t.parse().unwrap());
-            let hi: i32 = v.max.as_deref().map_or(i32::MAX, |t| t.parse().unwrap());
+            let lo: i32 = v.min.as_ref().and_then(|b| b.as_i32()).unwrap_or(i32::MIN);
+            let hi: i32 = v.max.as_ref().and_then(|b| b.as_i32()).unwrap_or(i32::MAX);
             for k in 0..16 {
                 let span = (i64::from(hi) - i64::from(lo) + 1) as u64;
                 let x = match k {
@@ -297,7 +286,7 @@ fn read_all(f: &Fmu, inst: &Instance, what: &str) -> usize {
 
 /// The inputs at the ends of their declared ranges, and at zero, in a few combinations.
 fn input_cases(f: &Fmu) -> Vec<Vec<(u32, f64)>> {
-    let inputs = reals(f, "input");
+    let inputs = reals(f, Causality::Input);
     let at = |pick: &dyn Fn(usize, f64, f64) -> f64| -> Vec<(u32, f64)> {
         inputs
             .iter()
@@ -331,7 +320,7 @@ fn no_non_finite_output_at_the_ends_of_the_declared_ranges() {
         let inst = f.instantiate("ends");
         let mut finite = 0;
         let mut cases = 0;
-        for v in reals(f, "parameter") {
+        for v in reals(f, Causality::Parameter) {
             let (lo, hi) = range(v);
             let inside =
                 |x: f64, up: bool| from_ordered(if up { ordered(x) + 1 } else { ordered(x) - 1 });

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{fmu, Value};
+use common::{fmu, Causality, Value};
 use std::time::Instant;
 
 /// Steps `id` for one simulated hour with `inputs(t)` and returns the wall time per hour.
@@ -18,7 +18,7 @@ fn hour(
     let f = fmu(id);
     let inst = f.start_instance("hour", None, start);
     let in_vrs = f.vrs(inputs);
-    let out_names = f.names("output", Some(evsim::md::Kind::Real));
+    let out_names = f.names(Causality::Output, Some(evsim::md::Kind::Real));
     let out_vrs = f.vrs(&out_names);
     let mut out = vec![0.0; out_vrs.len()];
     let (h, steps) = (0.1, 36_000usize);

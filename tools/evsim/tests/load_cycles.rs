@@ -73,7 +73,7 @@ fn load_instantiate_free_unload_cycles() {
     for id in ["Battery", "Vehicle", "Driver", "MotorDrive"] {
         let dir = private_copy(id);
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap();
-        let guid = evsim::md::parse(&xml).unwrap().guid;
+        let guid = evsim::md::parse(&xml).unwrap().guid.clone();
         let so = dir.join("binaries/linux64").join(format!("{id}.so"));
         let resources = fmu::file_uri(&dir.join("resources"));
         let started = Instant::now();

@@ -31,7 +31,7 @@ fn profile_at(t: f64) -> [f64; 3] {
 
 fn output_vrs() -> Vec<u32> {
     let f = drive();
-    f.vrs(&f.names("output", Some(Kind::Real)))
+    f.vrs(&f.names(Causality::Output, Some(Kind::Real)))
 }
 
 fn run_profile(inst: &Instance, k0: usize, h: f64, n: usize) -> Vec<Vec<u64>> {
@@ -64,7 +64,7 @@ fn exports_and_interface() {
     assert_eq!(platform.to_str().unwrap(), "default");
     assert_eq!(version.to_str().unwrap(), "2.0");
     for name in INPUTS {
-        assert_eq!(f.var(name).causality, "input", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Input, "{name}");
     }
     for name in [
         "T_shaft",
@@ -82,7 +82,7 @@ fn exports_and_interface() {
         "E_loss_switching",
         "E_loss_cable",
     ] {
-        assert_eq!(f.var(name).causality, "output", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Output, "{name}");
     }
     for name in [
         "pole_pairs",
@@ -103,10 +103,10 @@ fn exports_and_interface() {
         "voltage_limit",
         "anti_windup",
     ] {
-        assert_eq!(f.var(name).causality, "parameter", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Parameter, "{name}");
     }
     let vl = f.var("voltage_limit").declared_type.clone().unwrap();
-    assert_eq!(f.md.enumeration_items(&vl).unwrap(), ["seed", "svpwm"]);
+    assert_eq!(f.md.enumeration_names(&vl).unwrap(), ["seed", "svpwm"]);
 }
 
 /// Life cycle; a constant request settles to the MTPA point i_d = 0,
@@ -285,7 +285,7 @@ fn nan_and_infinite_inputs_are_refused() {
     assert_eq!(f.real(&inst, "w_rotor"), 0.0);
     assert_eq!(f.real(&inst, "v_dc"), 140.0);
     inst.do_step(0.0, 0.1).unwrap();
-    for name in f.names("output", Some(Kind::Real)) {
+    for name in f.names(Causality::Output, Some(Kind::Real)) {
         assert!(f.real(&inst, name).is_finite(), "{name}");
     }
     // A negative bus voltage is a reversed connection, not an outage: refused, unchanged.
@@ -471,7 +471,7 @@ fn reset_restores_every_start_value() {
         ("w_rotor", Value::Real(40.0)),
         ("v_dc", Value::Real(140.0)),
     ];
-    for p in f.names("parameter", None) {
+    for p in f.names(Causality::Parameter, None) {
         assert!(
             changed.iter().any(|(n, _)| *n == p),
             "the test does not change parameter {p}"

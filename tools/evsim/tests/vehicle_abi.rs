@@ -34,7 +34,7 @@ const INPUTS: [&str; 4] = ["T_motor_1", "T_motor_2", "T_brake", "grade"];
 
 fn output_vrs() -> Vec<u32> {
     let f = vehicle();
-    f.vrs(&f.names("output", Some(Kind::Real)))
+    f.vrs(&f.names(Causality::Output, Some(Kind::Real)))
 }
 
 /// Steps `inst` from communication point k0 h over n steps of h with the profile; returns the
@@ -70,7 +70,7 @@ fn exports_and_guid() {
     assert_eq!(version.to_str().unwrap(), "2.0");
     assert_eq!(f.md.guid, "{a0b6136d-49e4-4d8b-83ab-f8cd51b5ca0b}");
     for name in INPUTS {
-        assert_eq!(f.var(name).causality, "input", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Input, "{name}");
     }
     for name in [
         "v",
@@ -91,9 +91,9 @@ fn exports_and_guid() {
         "E_shaft",
         "E_kinetic",
     ] {
-        assert_eq!(f.var(name).causality, "output", "{name}");
+        assert_eq!(f.var(name).causality, Causality::Output, "{name}");
     }
-    assert_eq!(f.var("m_eq").causality, "calculatedParameter");
+    assert_eq!(f.var("m_eq").causality, Causality::CalculatedParameter);
 }
 
 #[test]
@@ -317,7 +317,7 @@ fn nan_and_infinite_inputs_are_refused() {
     assert_eq!(f.real(&inst, "T_brake"), 0.0);
     assert_eq!(f.real(&inst, "grade"), 0.0);
     inst.do_step(0.0, 1.0).unwrap();
-    for name in f.names("output", Some(Kind::Real)) {
+    for name in f.names(Causality::Output, Some(Kind::Real)) {
         assert!(f.real(&inst, name).is_finite(), "{name}");
     }
 }
@@ -380,7 +380,7 @@ fn reset_restores_every_start_value() {
         ("T_brake", Value::Real(5.0)),
         ("grade", Value::Real(0.01)),
     ];
-    let parameters: Vec<&str> = f.names("parameter", None);
+    let parameters: Vec<&str> = f.names(Causality::Parameter, None);
     for p in &parameters {
         assert!(
             changed.iter().any(|(n, _)| n == p),

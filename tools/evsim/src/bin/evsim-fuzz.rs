@@ -22,9 +22,9 @@
 //!                   [--replay SEQUENCE --fmu ID]   (prints every call of that sequence)
 
 use evsim::fmu::{Library, LogCapture, LogLine};
-use evsim::md::{self, Kind};
+use evsim::md::{self, Causality, Kind, Value};
 use fmi_sys::fmi2::*;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -132,7 +132,7 @@ pub struct Var {
     pub name: String,
     pub base: Base,
     pub vr: u32,
-    pub causality: String,
+    pub causality: Causality,
     pub start: Option<Val>,
     pub min: Option<f64>,
     pub max: Option<f64>,
@@ -142,10 +142,10 @@ pub struct Var {
 
 impl Var {
     fn is_input(&self) -> bool {
-        self.causality == "input"
+        self.causality == Causality::Input
     }
     fn is_parameter(&self) -> bool {
-        self.causality == "parameter"
+        self.causality == Causality::Parameter
     }
     /// Whether instance.rs lets fmi2Set* write this variable in `phase`.
     fn settable_in(&self, phase: Phase) -> bool {
@@ -174,60 +174,20 @@ pub struct Target {
     pub default_step: f64,
 }
 
-fn parse_start(kind: Kind, s: &str) -> Option<Val> {
-    Some(match kind {
-        Kind::Real => Val::R(s.parse().ok()?),
-        Kind::Integer | Kind::Enumeration => Val::I(s.parse().ok()?),
-        Kind::Boolean => Val::B(matches!(s, "true" | "1")),
-        Kind::String => Val::S(s.to_string()),
-    })
-}
-
-/// min/max of each variable's type element, by variable name.
-type Bounds = HashMap<String, (Option<f64>, Option<f64>)>;
-
-fn bounds(xml: &str) -> Result<Bounds, String> {
-    use quick_xml::events::Event;
-    let mut reader = quick_xml::Reader::from_str(xml);
-    let mut out = HashMap::new();
-    let mut current: Option<String> = None;
-    loop {
-        let event = reader.read_event().map_err(|e| e.to_string())?;
-        let e = match &event {
-            Event::Start(e) | Event::Empty(e) => e,
-            Event::End(e) if e.name().as_ref() == b"ScalarVariable" => {
-                current = None;
-                continue;
-            }
-            Event::Eof => break,
-            _ => continue,
-        };
-        let attr = |key: &[u8]| -> Option<String> {
-            e.attributes()
-                .flatten()
-                .find(|a| a.key.as_ref() == key)
-                .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
-        };
-        match e.name().as_ref() {
-            b"ScalarVariable" => current = attr(b"name"),
-            b"Real" | b"Integer" | b"Enumeration" => {
-                if let Some(name) = &current {
-                    let min = attr(b"min").and_then(|v| v.parse().ok());
-                    let max = attr(b"max").and_then(|v| v.parse().ok());
-                    out.insert(name.clone(), (min, max));
-                }
-            }
-            _ => {}
-        }
+/// A start value as the fuzzer's model of an instance keeps it.
+fn start_value(v: &Value) -> Val {
+    match v {
+        Value::Real(x) => Val::R(*x),
+        Value::Integer(i) | Value::Enumeration(i) => Val::I(*i),
+        Value::Boolean(b) => Val::B(*b),
+        Value::String(t) => Val::S(t.clone()),
     }
-    Ok(out)
 }
 
 impl Target {
     /// `xml` is the archive's modelDescription.xml; `resource_uri` the file: URI of resources/.
     pub fn new(lib: Arc<Library>, xml: &str, resource_uri: &str) -> Result<Target, String> {
         let md = md::parse(xml)?;
-        let bounds = bounds(xml)?;
         let mut vars = Vec::new();
         let mut table_len = [0u32; 4];
         for v in &md.variables {
@@ -237,7 +197,6 @@ impl Target {
                 Kind::Boolean => Base::Boolean,
                 Kind::String => Base::String,
             };
-            let (min, max) = bounds.get(&v.name).copied().unwrap_or((None, None));
             let enum_items = if v.kind == Kind::Enumeration {
                 let t = v.declared_type.as_deref().unwrap_or_default();
                 Some(md.enumeration_items(t).map_or(0, |i| i.len()))
@@ -250,10 +209,10 @@ impl Target {
                 name: v.name.clone(),
                 base,
                 vr: v.value_reference,
-                causality: v.causality.clone(),
-                start: v.start.as_deref().and_then(|s| parse_start(v.kind, s)),
-                min,
-                max,
+                causality: v.causality,
+                start: v.start.as_ref().map(start_value),
+                min: v.min_f64(),
+                max: v.max_f64(),
                 enum_items,
             });
         }

@@ -5,6 +5,7 @@
 #![allow(dead_code)]
 
 use evsim::fmu::{self, Instance, Library, LogCapture, LogLine};
+pub use evsim::md::Causality;
 use evsim::md::{self, Kind, ModelDescription, ScalarVariable};
 use fmi_sys::fmi2::*;
 use std::ffi::{c_char, c_void, CStr};
@@ -196,7 +197,7 @@ impl Fmu {
     }
 
     /// Names of the variables of a causality (and optionally a base type), in XML order.
-    pub fn names(&self, causality: &str, kind: Option<Kind>) -> Vec<&str> {
+    pub fn names(&self, causality: Causality, kind: Option<Kind>) -> Vec<&str> {
         self.md
             .variables
             .iter()
@@ -208,21 +209,15 @@ impl Fmu {
     /// The start value of a Real, Integer or Boolean variable from the modelDescription.
     pub fn start(&self, name: &str) -> Value {
         let v = self.var(name);
-        let s = v
+        match v
             .start
-            .as_deref()
-            .unwrap_or_else(|| panic!("{name} has no start value"));
-        match v.kind {
-            Kind::Real => Value::Real(
-                s.parse()
-                    .unwrap_or_else(|e| panic!("{name} start '{s}': {e}")),
-            ),
-            Kind::Integer | Kind::Enumeration => Value::Integer(
-                s.parse()
-                    .unwrap_or_else(|e| panic!("{name} start '{s}': {e}")),
-            ),
-            Kind::Boolean => Value::Boolean(matches!(s, "true" | "1")),
-            Kind::String => panic!("{name}: String start values are not a Value"),
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name} has no start value"))
+        {
+            md::Value::Real(x) => Value::Real(*x),
+            md::Value::Integer(i) | md::Value::Enumeration(i) => Value::Integer(*i),
+            md::Value::Boolean(b) => Value::Boolean(*b),
+            md::Value::String(_) => panic!("{name}: String start values are not a Value"),
         }
     }
 
@@ -525,9 +520,9 @@ pub fn check_instances_independent(
 /// after the refusals. The variables come from the model description, so every FMU gets the
 /// same sequence; `inputs` are set before the step that follows the refusals.
 pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
-    let output = f.names("output", Some(Kind::Real))[0];
-    let input = f.names("input", Some(Kind::Real))[0];
-    let strings = f.names("parameter", Some(Kind::String));
+    let output = f.names(Causality::Output, Some(Kind::Real))[0];
+    let input = f.names(Causality::Input, Some(Kind::Real))[0];
+    let strings = f.names(Causality::Parameter, Some(Kind::String));
     let inst = f.instantiate("sm");
     let output_vr = [f.vr(output)];
     let mut out = [0.0];
@@ -609,7 +604,7 @@ pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
         ],
     );
     let before = f.all_values(&inst);
-    for name in f.names("parameter", None) {
+    for name in f.names(Causality::Parameter, None) {
         let vr = f.vr(name);
         let (call, result) = match f.var(name).kind {
             Kind::Real => ("fmi2SetReal", inst.set_real(&[vr], &[f.start_real(name)])),
@@ -629,7 +624,7 @@ pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
             &[call, &vr_text, "fixed parameter", "'step complete'"],
         );
     }
-    for causality in ["output", "calculatedParameter"] {
+    for causality in [Causality::Output, Causality::CalculatedParameter] {
         for name in f.names(causality, None) {
             let vr = f.vr(name);
             let result = match f.var(name).kind {
