@@ -5,7 +5,7 @@
 // Tests read best as edits of the Mamba defaults.
 #![allow(clippy::field_reassign_with_default)]
 
-use fmi_export::{Access, Model};
+use fmi_export::check_set;
 use fmu_battery::physics::{
     outputs, solve_bus, step, Inputs, OcvFit, Outputs, Params, State, StepOutcome,
 };
@@ -557,22 +557,6 @@ fn load_beyond_the_deliverable_power_is_an_error_not_nan() {
     assert_eq!(s, before);
 }
 
-/// What the variable table's declared range (the one single-variable declaration, which the
-/// runtime checks at every set and at initialization) says about `name` = `value`.
-fn table_check(name: &str, value: f64) -> Result<(), String> {
-    let var = Battery::variables()
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name}"));
-    let mut m = Battery::new();
-    match var.access {
-        Access::Real { set: Some(set), .. } => set(&mut m, value),
-        Access::Integer { set: Some(set), .. } => set(&mut m, value as i32),
-        _ => panic!("{name} is not a settable number"),
-    }
-    var.check_range(&m)
-}
-
 #[test]
 fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
     assert_eq!(Params::default().validate(), Ok(()));
@@ -604,7 +588,7 @@ fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
         ("i_load_1", 2e5),
     ];
     for (name, value) in declared {
-        let err = table_check(name, value).expect_err(name);
+        let err = check_set::<Battery>(name, value).expect_err(name);
         let shown = if value.is_nan() {
             "NaN".to_string()
         } else if value.is_infinite() {
@@ -618,8 +602,8 @@ fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
             "{name} = {value}: {err}"
         );
     }
-    assert_eq!(table_check("soc_0", 1.0), Ok(()));
-    assert_eq!(table_check("cable.length", 0.0), Ok(()));
+    assert_eq!(check_set::<Battery>("soc_0", 1.0), Ok(()));
+    assert_eq!(check_set::<Battery>("cable.length", 0.0), Ok(()));
 
     // Rules relating parameters (and x_scale != 0, which no range can say): validate's.
     type Edit = fn(&mut Params);

@@ -1198,22 +1198,6 @@ mod tests {
         assert_eq!(state.v_sample, Some((3.5, 10.2)));
     }
 
-    /// What the variable table's declared range (the one single-variable declaration, which
-    /// the runtime checks at every set and at initialization) says about `name` = `value`.
-    fn table_check(name: &str, value: f64) -> Result<(), String> {
-        use fmi_export::{Access, Model};
-        let var = crate::DriverFmu::variables()
-            .iter()
-            .find(|v| v.name == name)
-            .unwrap_or_else(|| panic!("no variable {name}"));
-        let mut m = crate::DriverFmu::new();
-        match var.access {
-            Access::Real { set: Some(set), .. } => set(&mut m, value),
-            _ => panic!("{name} is not a settable Real"),
-        }
-        var.check_range(&m)
-    }
-
     #[test]
     fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
         assert_eq!(Params::default().validate(), Ok(()));
@@ -1279,7 +1263,7 @@ mod tests {
             ),
         ];
         for (name, value, want) in declared {
-            let err = table_check(name, value).expect_err(name);
+            let err = fmi_export::check_set::<crate::DriverFmu>(name, value).expect_err(name);
             assert!(err.starts_with(want), "{name} = {value}: {err}");
         }
         // Rules relating parameters: validate's, and Driver::new refuses the same.

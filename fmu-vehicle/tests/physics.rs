@@ -1,6 +1,6 @@
 //! Vehicle physics against closed forms, hand-computed values and conservation.
 
-use fmi_export::{Access, Model};
+use fmi_export::check_set;
 use fmu_vehicle::physics::{AxleLoads, Inputs, LoadsCache, Params, State, StepOutcome, GRAVITY};
 use fmu_vehicle::Vehicle;
 
@@ -563,22 +563,6 @@ fn extreme_inputs_never_panic_nor_reverse() {
     assert!(moving_steps > 30, "moving in {moving_steps} steps");
 }
 
-/// What the variable table's declared range (the one single-variable declaration, which the
-/// runtime checks at every set and at initialization) says about `name` = `value`.
-fn table_check(name: &str, value: f64) -> Result<(), String> {
-    let var = Vehicle::variables()
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name}"));
-    let mut m = Vehicle::new();
-    match var.access {
-        Access::Real { set: Some(set), .. } => set(&mut m, value),
-        Access::Integer { set: Some(set), .. } => set(&mut m, value as i32),
-        _ => panic!("{name} is not a settable number"),
-    }
-    var.check_range(&m)
-}
-
 #[test]
 fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
     assert_eq!(Params::default().validate(), Ok(()));
@@ -614,14 +598,14 @@ fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
         ("v_wind", f64::INFINITY),
     ];
     for &(name, value) in declared {
-        let err = table_check(name, value).expect_err(name);
+        let err = check_set::<Vehicle>(name, value).expect_err(name);
         assert!(
             err.starts_with(&format!("{name} = "))
                 && (err.contains("out of range: must be") || err.contains("not a finite number")),
             "{name} = {value}: {err}"
         );
     }
-    assert_eq!(table_check("dt.eta_axle", 1.0), Ok(()));
+    assert_eq!(check_set::<Vehicle>("dt.eta_axle", 1.0), Ok(()));
 
     // Cross-parameter: a blend band this narrow is unstable for RK4 at 0.05 s.
     let narrow = Params {

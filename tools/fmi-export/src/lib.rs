@@ -34,7 +34,7 @@ mod xml;
 
 pub use doc::{check_committed_docs, documentation, markdown_tables};
 pub use fmi_schema::{self as schema, format_real, Causality, Kind, Value, Variability};
-pub use model::{EventLog, InitContext, Model, ModelInfo, StepOutcome};
+pub use model::{check_set, EventLog, InitContext, Model, ModelInfo, StepOutcome};
 pub use variables::{Access, Bound, Variable};
 pub use xml::{check_committed_model_description, model_description, schema as description};
 

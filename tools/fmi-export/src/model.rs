@@ -97,3 +97,23 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
         Ok(())
     }
 }
+
+/// What setting `name` = `value` on a model with its start values meets: the variable's
+/// declared range, as every fmi2Set and initialization check it (an Integer or Enumeration
+/// takes `value as i32`). For tests of a table's ranges without an instance.
+pub fn check_set<M: Model>(name: &str, value: f64) -> Result<(), String> {
+    use crate::variables::Access;
+    let var = M::variables()
+        .iter()
+        .find(|v| v.name == name)
+        .ok_or_else(|| format!("no variable '{name}'"))?;
+    let mut model = M::new();
+    match var.access {
+        Access::Real { set: Some(set), .. } => set(&mut model, value),
+        Access::Integer { set: Some(set), .. } | Access::Enumeration { set: Some(set), .. } => {
+            set(&mut model, value as i32)
+        }
+        _ => return Err(format!("'{name}' is not a settable number")),
+    }
+    var.check_range(&model)
+}
