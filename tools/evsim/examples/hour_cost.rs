@@ -45,7 +45,7 @@ fn hour(
     let out_vrs: Vec<u32> = t
         .vars
         .iter()
-        .filter(|v| v.causality == "output" && v.base == fmi_fuzz::Base::Real)
+        .filter(|v| v.causality == evsim::md::Causality::Output && v.base == fmi_fuzz::Base::Real)
         .map(|v| v.vr)
         .collect();
     let mut out = vec![0.0; out_vrs.len()];

@@ -6,7 +6,7 @@
 //! The same catalog checks `--set`/`--grid` names before a sweep runs, with a
 //! "did you mean" for a misspelt instance or parameter.
 
-use crate::md::{Kind, ModelDescription, ScalarVariable};
+use crate::md::{Causality, Kind, ModelDescription, ScalarVariable};
 use crate::ssp::{self, Value};
 use crate::suggest;
 use serde::Serialize;
@@ -140,7 +140,7 @@ impl Catalog {
                 parameters: md
                     .variables
                     .iter()
-                    .filter(|v| v.causality == "parameter")
+                    .filter(|v| v.causality == Causality::Parameter)
                     .map(|v| {
                         let qualified = format!("{name}.{}", v.name);
                         parameter_info(md, v, &qualified, &sets)
@@ -159,10 +159,10 @@ impl Catalog {
             .unwrap_or(&[])
             .iter()
             .map(|item| Named {
-                name: item.clone(),
+                name: item.name.clone(),
                 description: described
                     .iter()
-                    .find(|p| p.name == *item)
+                    .find(|p| p.name == item.name)
                     .map(|p| p.description.clone())
                     .unwrap_or_default(),
             })
@@ -215,13 +215,13 @@ impl Catalog {
                     var,
                     md.variables
                         .iter()
-                        .filter(|v| v.causality == "parameter")
-                        .map(|v| (v.name.as_str(), v.description.as_str()))
+                        .filter(|v| v.causality == Causality::Parameter)
+                        .map(|v| (v.name.as_str(), v.description()))
                 ),
                 self.ssp
             )
         })?;
-        if sv.causality != "parameter" {
+        if sv.causality != Causality::Parameter {
             return Err(format!(
                 "'{var}' is not a parameter (causality {})",
                 sv.causality
@@ -318,10 +318,11 @@ impl Catalog {
 fn display_start(md: &ModelDescription, v: &ScalarVariable) -> Option<String> {
     let name = v.display_unit.as_deref()?;
     let d = md
+        .unit(v.unit.as_deref()?)?
         .display_units
         .iter()
-        .find(|d| Some(d.unit.as_str()) == v.unit.as_deref() && d.name == name)?;
-    let x = v.start.as_deref()?.parse::<f64>().ok()? * d.factor + d.offset;
+        .find(|d| d.name == name)?;
+    let x = v.start.as_ref()?.as_f64()? * d.factor + d.offset;
     // twelve significant digits: 27.77777777777778 m/s reads as 100 km/h
     let shown: f64 = format!("{x:.11e}").parse().ok()?;
     Some(format!("{shown} {name}"))
@@ -348,21 +349,20 @@ fn parameter_info(
                 .declared_type
                 .as_deref()
                 .and_then(|t| md.enumeration_items(t))
-                .zip(s.parse::<usize>().ok())
-                .and_then(|(items, k)| items.get(k.wrapping_sub(1)).cloned())
-                .unwrap_or_else(|| s.clone()),
-            _ => s.clone(),
+                .and_then(|items| items.iter().find(|i| Some(i.value) == s.as_i32()))
+                .map_or_else(|| s.to_string(), |i| i.name.clone()),
+            _ => s.to_string(),
         }),
         display_start: display_start(md, v),
-        min: v.min.clone(),
-        max: v.max.clone(),
+        min: v.min.as_ref().map(ToString::to_string),
+        max: v.max.as_ref().map(ToString::to_string),
         items: v
             .declared_type
             .as_deref()
             .and_then(|t| md.enumeration_items(t))
-            .map(<[String]>::to_vec)
+            .map(|items| items.iter().map(|i| i.name.clone()).collect())
             .unwrap_or_default(),
-        description: v.description.clone(),
+        description: v.description().to_string(),
         set_values: sets
             .iter()
             .filter_map(|s| {

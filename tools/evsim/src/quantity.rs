@@ -22,13 +22,9 @@ pub fn accepted_units<'a>(md: &'a ModelDescription, sv: &'a ScalarVariable) -> V
     let Some(unit) = sv.unit.as_deref() else {
         return Vec::new();
     };
+    let display = md.unit(unit).map_or(&[][..], |u| &u.display_units[..]);
     std::iter::once(unit)
-        .chain(
-            md.display_units
-                .iter()
-                .filter(|d| d.unit == unit)
-                .map(|d| d.name.as_str()),
-        )
+        .chain(display.iter().map(|d| d.name.as_str()))
         .collect()
 }
 
@@ -104,9 +100,8 @@ pub fn real_in_unit(
     }
     let declared = sv.unit.as_deref().unwrap_or_default();
     match md
-        .display_units
-        .iter()
-        .find(|d| d.unit == declared && d.name == unit)
+        .unit(declared)
+        .and_then(|u| u.display_units.iter().find(|d| d.name == unit))
     {
         Some(d) if !units.is_empty() => Ok(shortest_near((x - d.offset) / d.factor)),
         _ if units.is_empty() => Err(format!(
@@ -148,12 +143,12 @@ pub fn parse_value(
                 .as_deref()
                 .and_then(|t| md.enumeration_items(t))
                 .unwrap_or(&[]);
-            if !items.is_empty() && !items.iter().any(|i| i == text) && text.parse::<i32>().is_err()
-            {
+            let names: Vec<&str> = items.iter().map(|i| i.name.as_str()).collect();
+            if !names.is_empty() && !names.contains(&text) && text.parse::<i32>().is_err() {
                 return Err(format!(
                     "{}{}",
-                    bad(&format!("one of {}", items.join(", "))),
-                    crate::suggest::did_you_mean_name(text, items.iter().map(String::as_str))
+                    bad(&format!("one of {}", names.join(", "))),
+                    crate::suggest::did_you_mean_name(text, names.iter().copied())
                 ));
             }
             Value::Enumeration(text.to_string())

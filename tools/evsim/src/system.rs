@@ -19,7 +19,7 @@
 use crate::contract::Conversion;
 use crate::error::Error;
 use crate::fmu::{self, Instance, Library};
-use crate::md::{Kind, ModelDescription};
+use crate::md::{Causality, Kind, ModelDescription};
 use crate::ssp::{self, ParameterSet, SystemStructure, Value};
 use crate::study::RunOptions;
 use std::collections::BTreeMap;
@@ -146,17 +146,15 @@ impl Component {
                     .as_deref()
                     .and_then(|t| self.md.enumeration_items(t))
                     .unwrap_or(&[]);
-                let index = match items.iter().position(|i| i == item) {
-                    Some(k) => k as i32 + 1,
+                let index = match items.iter().find(|i| i.name == *item) {
+                    Some(i) => i.value,
                     None => item.parse::<i32>().map_err(|_| {
+                        let names: Vec<&str> = items.iter().map(|i| i.name.as_str()).collect();
                         format!(
                             "{}.{var} = '{item}' is not one of {}{}",
                             self.name,
-                            items.join(", "),
-                            crate::suggest::did_you_mean_name(
-                                item,
-                                items.iter().map(String::as_str)
-                            )
+                            names.join(", "),
+                            crate::suggest::did_you_mean_name(item, names.iter().copied())
                         )
                     })?,
                 };
@@ -305,13 +303,13 @@ fn check_connection(
     (to, target): (&str, &crate::md::ScalarVariable),
     transform: &Conversion,
 ) -> Result<bool, String> {
-    if source.causality != "output" {
+    if source.causality != Causality::Output {
         return Err(format!(
             "{what}: {from} is not an output (causality {})",
             source.causality
         ));
     }
-    if target.causality != "input" {
+    if target.causality != Causality::Input {
         return Err(format!(
             "{what}: {to} is not an input (causality {})",
             target.causality
@@ -466,12 +464,12 @@ fn resolve_assignments(
                     var,
                     md.variables
                         .iter()
-                        .filter(|v| v.causality == "parameter")
-                        .map(|v| (v.name.as_str(), v.description.as_str()))
+                        .filter(|v| v.causality == Causality::Parameter)
+                        .map(|v| (v.name.as_str(), v.description()))
                 )
             )
         })?;
-        if sv.causality != "parameter" {
+        if sv.causality != Causality::Parameter {
             return Err(format!(
                 "--set {qualified}={text}: '{var}' is not a parameter (causality {})",
                 sv.causality
@@ -660,7 +658,7 @@ impl System {
                 c.md.model_identifier
             )
         })?;
-        if sv.causality != "parameter" {
+        if sv.causality != Causality::Parameter {
             return Err(format!(
                 "{qualified} is not a parameter (causality {})",
                 sv.causality
@@ -677,7 +675,10 @@ impl System {
         let items = c.md.enumeration_items(sv.declared_type.as_deref()?)?;
         let mut k = [0];
         c.fmu.get_integer(&[sv.value_reference], &mut k).ok()?;
-        items.get(usize::try_from(k[0] - 1).ok()?).cloned()
+        items
+            .iter()
+            .find(|i| i.value == k[0])
+            .map(|i| i.name.clone())
     }
 
     pub fn boolean(&self, qualified: &str) -> Result<bool, String> {

@@ -18,7 +18,7 @@ mod common;
 
 use common::{assert_status, check_wrong_state_refusals, expect_error, fmu, Fmu, Value};
 use evsim::fmu::{Instance, OK};
-use evsim::md::Kind;
+use evsim::md::{Causality, Kind};
 
 /// What the generic checks need to know of one FMU.
 struct Case {
@@ -221,7 +221,7 @@ fn each(check: impl Fn(&Fmu, &Case)) {
 /// `n` steps from communication point `k0` with the case's inputs held: the bits of every
 /// output after each step.
 fn run(f: &Fmu, c: &Case, inst: &Instance, k0: usize, n: usize) -> Vec<Vec<u64>> {
-    let outputs: Vec<&str> = f.names("output", None);
+    let outputs: Vec<&str> = f.names(Causality::Output, None);
     (k0..k0 + n)
         .map(|k| {
             for (name, v) in c.inputs {
@@ -265,7 +265,7 @@ fn reset_restores_every_start_value() {
                 v.start
             );
         }
-        for p in f.names("parameter", None) {
+        for p in f.names(Causality::Parameter, None) {
             assert!(
                 !c.every_parameter
                     || c.unchanged.contains(&p)
@@ -306,10 +306,15 @@ fn reset_restores_every_start_value() {
                     f.id
                 );
             }
-            for s in f.names("parameter", Some(Kind::String)) {
+            for s in f.names(Causality::Parameter, Some(Kind::String)) {
                 assert_eq!(
                     inst.get_string(f.vr(s)).unwrap(),
-                    f.var(s).start.clone().unwrap_or_default(),
+                    f.var(s)
+                        .start
+                        .as_ref()
+                        .and_then(|v| v.as_str())
+                        .unwrap_or_default()
+                        .to_string(),
                     "{}, from {case}: {s} after fmi2Reset",
                     f.id
                 );
@@ -409,7 +414,7 @@ fn nan_infinite_and_unknown_references_are_refused_and_change_nothing() {
         let inst = f.start_instance("misuse", None, &[]);
         run(f, c, &inst, 0, 1);
         let before = f.all_values(&inst);
-        for input in f.names("input", Some(Kind::Real)) {
+        for input in f.names(Causality::Input, Some(Kind::Real)) {
             for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                 expect_error(
                     inst.set_real(&[f.vr(input)], &[bad]),
@@ -445,7 +450,7 @@ fn one_simulated_hour_steps_cleanly_with_finite_outputs() {
     each(|f, c| {
         let inst = f.start_instance("hour", None, &[]);
         let in_vrs: Vec<(u32, Value)> = c.inputs.iter().map(|(n, v)| (f.vr(n), *v)).collect();
-        let out_vrs = f.vrs(&f.names("output", Some(Kind::Real)));
+        let out_vrs = f.vrs(&f.names(Causality::Output, Some(Kind::Real)));
         let mut out = vec![0.0; out_vrs.len()];
         let h = 0.1;
         for k in 0..36_000 {

@@ -57,7 +57,7 @@ fn load_instantiate_free_unload_cycles() {
     for id in fmi_fuzz::FMU_IDS {
         let dir = private_copy(id);
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap();
-        let guid = evsim::md::parse(&xml).unwrap().guid;
+        let guid = evsim::md::parse(&xml).unwrap().guid.clone();
         let so = fmu::binary_path(&dir, id);
         let resources = fmu::file_uri(&dir.join("resources"));
         let started = Instant::now();

@@ -12,8 +12,8 @@ mod common;
 use evsim::md::Kind;
 use evsim::study::{RunOptions, DEFAULT_STEP};
 use evsim::system::System;
-use tempfile::TempDir;
 use std::path::PathBuf;
+use tempfile::TempDir;
 
 const T_STATE: f64 = 900.0;
 const T_END: f64 = 1800.0;
@@ -96,7 +96,10 @@ fn first_difference(a: &[Vec<u64>], b: &[Vec<u64>], outputs: &[(String, bool)]) 
 
 #[test]
 fn whole_system_state_restores_and_serializes_bitwise() {
-    let dir = tempfile::Builder::new().prefix("evsim-system-state-").tempdir().expect("temp dir");
+    let dir = tempfile::Builder::new()
+        .prefix("evsim-system-state-")
+        .tempdir()
+        .expect("temp dir");
     let ssp = ssp_copy(&dir);
     let outputs = connection_outputs(&ssp);
     let mut opts = RunOptions::new(&ssp, "mamba-seed");

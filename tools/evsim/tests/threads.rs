@@ -46,7 +46,10 @@ fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
 #[test]
 fn eight_concurrent_wltc_runs_match_the_serial_run_bitwise() {
     // A private copy of the SSP: a concurrent `evsim package` cannot change it between runs.
-    let dir = tempfile::Builder::new().prefix("evsim-threads-").tempdir().expect("temp dir");
+    let dir = tempfile::Builder::new()
+        .prefix("evsim-threads-")
+        .tempdir()
+        .expect("temp dir");
     let src = common::dist_dir().join("Mamba.ssp");
     assert!(src.is_file(), "{} does not exist", src.display());
     let ssp = dir.path().join("Mamba.ssp");

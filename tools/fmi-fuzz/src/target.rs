@@ -3,7 +3,7 @@
 
 use crate::oracle::Phase;
 use evsim::fmu::Library;
-use evsim::md::{self, Kind};
+use evsim::md::{self, Causality, Kind};
 use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -46,7 +46,7 @@ pub struct Var {
     pub name: String,
     pub base: Base,
     pub vr: u32,
-    pub causality: String,
+    pub causality: Causality,
     pub start: Option<Val>,
     pub min: Option<f64>,
     pub max: Option<f64>,
@@ -56,10 +56,10 @@ pub struct Var {
 
 impl Var {
     pub(crate) fn is_input(&self) -> bool {
-        self.causality == "input"
+        self.causality == Causality::Input
     }
     pub(crate) fn is_parameter(&self) -> bool {
-        self.causality == "parameter"
+        self.causality == Causality::Parameter
     }
     /// Whether instance.rs lets fmi2Set* write this variable in `phase`.
     pub(crate) fn settable_in(&self, phase: Phase) -> bool {
@@ -88,13 +88,14 @@ pub struct Target {
     pub default_step: f64,
 }
 
-fn parse_start(kind: Kind, s: &str) -> Option<Val> {
-    Some(match kind {
-        Kind::Real => Val::R(s.parse().ok()?),
-        Kind::Integer | Kind::Enumeration => Val::I(s.parse().ok()?),
-        Kind::Boolean => Val::B(matches!(s, "true" | "1")),
-        Kind::String => Val::S(s.to_string()),
-    })
+/// A start value as the fuzzer's value (enumerations are Integers through the C ABI).
+fn start_value(v: &md::Value) -> Val {
+    match v {
+        md::Value::Real(x) => Val::R(*x),
+        md::Value::Integer(i) | md::Value::Enumeration(i) => Val::I(*i),
+        md::Value::Boolean(b) => Val::B(*b),
+        md::Value::String(s) => Val::S(s.clone()),
+    }
 }
 
 impl Target {
@@ -122,10 +123,10 @@ impl Target {
                 name: v.name.clone(),
                 base,
                 vr: v.value_reference,
-                causality: v.causality.clone(),
-                start: v.start.as_deref().and_then(|s| parse_start(v.kind, s)),
-                min: v.min.as_deref().and_then(|s| s.parse().ok()),
-                max: v.max.as_deref().and_then(|s| s.parse().ok()),
+                causality: v.causality,
+                start: v.start.as_ref().map(start_value),
+                min: v.min_f64(),
+                max: v.max_f64(),
                 enum_items,
             });
         }
