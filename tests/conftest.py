@@ -4,17 +4,20 @@ The FMUs come from `cargo run --release -p evsim -- package --out dist`; set EVS
 test another directory. A missing FMU is a failure, never a skip.
 """
 
+import json
 import os
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
 import fmpy.fmi1
 import pytest
 
-# FMPy's freeInstance() dlcloses the FMU's library. The vendor FMUs of the swap tests are
-# PythonFMU FMUs running Python in this process: the objects they leave behind have their
-# code in that library, and the garbage collector then crashes the test process at some
-# later test. The test process keeps every library it loaded (evsim.harness does the same).
+# FMPy's freeInstance() dlcloses the FMU's library; the test process keeps every library it
+# loaded (evsim.harness does the same). This was taken for the cause of the garbage
+# collector's crashes at a later test; the cause was PythonFMU's reference counting (see
+# harness_in_child), and no PythonFMU runs in this process any more.
 fmpy.fmi1.freeLibrary = lambda handle: None
 
 REPO = Path(__file__).resolve().parent.parent
@@ -65,6 +68,30 @@ def ssp(dist: Path) -> Path:
         if STUDY_ENTRY not in z.namelist():
             pytest.fail(f"{path} carries no {STUDY_ENTRY}: {BUILD_HINT}", pytrace=False)
     return path
+
+
+def harness_in_child(ssp, parameter_set, procedure, step, sets=(), max_time=None, out=None) -> dict:
+    """evsim.harness.run in a child process (`python -m evsim.harness`): summary.json's keys;
+    with `out`, also out/summary.json and out/trace.csv.
+
+    For every system with a PythonFMU component. PythonFMU 0.7.0's fmi2Instantiate takes one
+    reference from the FMU's Python module's namespace that it never held (findClass in
+    PySlaveInstance.cpp decrefs the borrowed PyModule_GetDict result). A namespace that only
+    its module references (tests/vendor/SupplierBattery.py defines no function) is freed at
+    once while sys.modules still holds the module, and the next garbage collection or walk
+    of sys.modules crashes the process; the others lose one reference per instance. So no
+    PythonFMU runs in the test process."""
+    args = [sys.executable, "-m", "evsim.harness", str(ssp), parameter_set, "--procedure", procedure,
+            "--step", repr(step)]
+    if max_time is not None:
+        args += ["--max-time", repr(max_time)]
+    for k, v in sets:
+        args += ["--set", f"{k}={v}"]
+    if out is not None:
+        args += ["--out", str(out)]
+    p = subprocess.run(args, capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, f"{' '.join(args)} failed ({p.returncode}):\n{p.stderr[-3000:]}"
+    return json.loads(p.stdout)
 
 
 def packaged_study():

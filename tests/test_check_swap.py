@@ -28,8 +28,7 @@ from pathlib import Path
 
 import pytest
 
-from evsim import harness  # noqa: E402
-from conftest import REPO, fmu_file  # noqa: E402
+from conftest import REPO, fmu_file, harness_in_child  # noqa: E402
 
 SEED = "mamba-seed"
 H = 0.1
@@ -361,7 +360,7 @@ LOW_SOC = {"vendor": [("battery.soc_0", "0.02")], "supplier": [("battery.soc_0",
 def test_supplier_battery_runs_like_ours_natively_and_in_fmpy(evsim_command, swapped, tmp_path):
     paths, _ = swapped
     native = {k: run_native(evsim_command, paths[k], tmp_path / k, LOW_SOC[k]) for k in ("vendor", "supplier")}
-    fmpy = {k: harness.run(paths[k], SEED, "city", H, sets=LOW_SOC[k]) for k in ("vendor", "supplier")}
+    fmpy = {k: harness_in_child(paths[k], SEED, "city", H, sets=LOW_SOC[k]) for k in ("vendor", "supplier")}
     n = native["supplier"]
     print(f"\nsupplier battery from SOC 2 %, city: {n['stop_reason']} after {n['range_km']:.4f} km,"
           f" E_ocv {n['ocv_energy_kwh']:.6f} kWh, residual {n['energy_balance_residual']:.2e}")

@@ -32,7 +32,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from evsim import harness  # noqa: E402
-from conftest import REPO  # noqa: E402
+from conftest import REPO, harness_in_child  # noqa: E402
 
 SEED = "mamba-seed"
 H = 0.1
@@ -100,6 +100,11 @@ def run_native(command, ssp_path: Path, out: Path, procedure="city", max_time=No
 def finish(proc, out: Path):
     stdout, stderr = proc.communicate()
     assert proc.returncode == 0, f"{' '.join(proc.args)} failed ({proc.returncode}):\n{stderr[-3000:]}"
+    return read_run(out)
+
+
+def read_run(out: Path):
+    """OUT/summary.json and OUT/trace.csv's columns by name (as evsim range --out writes them)."""
     summary = json.loads((out / "summary.json").read_text())
     with (out / "trace.csv").open() as f:
         rows = list(csv.reader(f))
@@ -165,8 +170,9 @@ def test_native_and_fmpy_agree_on_one_city_cycle(evsim_command, ssp, vendor_ssp,
     started = time.perf_counter()
     native = run_native(evsim_command, vendor_ssp, tmp_path / "vendor", max_time=CITY_CYCLE_S)
     reference = run_native(evsim_command, ssp, tmp_path / "reference", max_time=CITY_CYCLE_S, preload=False)
-    f = harness.run(vendor_ssp, SEED, "city", H, max_time=CITY_CYCLE_S, trace=True)
+    harness_in_child(vendor_ssp, SEED, "city", H, max_time=CITY_CYCLE_S, out=tmp_path / "fmpy")
     fmpy_wall = time.perf_counter() - started
+    f, f_trace = read_run(tmp_path / "fmpy")
     n, n_trace = finish(native, tmp_path / "vendor")
     r, _ = finish(reference, tmp_path / "reference")
     print(f"\nvendor battery, one city cycle: native {n['wall_time_s']:.1f} s wall, FMPy harness {fmpy_wall:.1f} s wall;"
@@ -176,9 +182,9 @@ def test_native_and_fmpy_agree_on_one_city_cycle(evsim_command, ssp, vendor_ssp,
     assert n["stop_reason"] == "max_time" and n["simulated_time_s"] == pytest.approx(CITY_CYCLE_S)
     assert_same_summary(f, n)
     # the 1 Hz traces too (the battery columns come from the vendor FMU)
-    assert len(f["trace"]["time"]) == len(n_trace["time"])
+    assert len(f_trace["time"]) == len(n_trace["time"])
     for column in ["soc", "v_bus", "v_terminal", "i_batt", "v", "s"]:
-        for a, b in zip(f["trace"][column], n_trace[column]):
+        for a, b in zip(f_trace[column], n_trace[column]):
             assert abs(a - b) <= 1e-6 * max(abs(a), abs(b)) + 1e-9, column
 
     # a plausible battery: the same pack energy, close to our battery's consumption, balance closed
@@ -199,7 +205,7 @@ def test_native_and_fmpy_agree_on_depletion_from_low_soc(evsim_command, vendor_s
     battery.depleted one step later. Both masters agree either way."""
     sets = (("battery.soc_0", "0.02"), ("battery.stop_on_depletion", stop_on_depletion))
     native = run_native(evsim_command, vendor_ssp, tmp_path / "vendor", max_time=CITY_CYCLE_S, sets=sets)
-    f = harness.run(vendor_ssp, SEED, "city", H, sets=list(sets), max_time=CITY_CYCLE_S)
+    f = harness_in_child(vendor_ssp, SEED, "city", H, sets=sets, max_time=CITY_CYCLE_S)
     n, _ = finish(native, tmp_path / "vendor")
     print(f"\nvendor battery from SOC 0.02, stop_on_depletion={stop_on_depletion}: {n['stop_reason']} after"
           f" {n['range_km']:.3f} km at {n['driving_time_s']:.1f} s")
@@ -217,7 +223,7 @@ def test_native_and_fmpy_agree_on_depletion_from_low_soc(evsim_command, vendor_s
 @pytest.mark.skipif(not os.environ.get("EVSIM_LONG"), reason="long (both masters at once: about 4.5 min on 2 cores): set EVSIM_LONG=1")
 def test_native_and_fmpy_agree_city_to_depletion(evsim_command, vendor_ssp, tmp_path):
     native = run_native(evsim_command, vendor_ssp, tmp_path / "vendor")
-    f = harness.run(vendor_ssp, SEED, "city", H)
+    f = harness_in_child(vendor_ssp, SEED, "city", H)
     n, _ = finish(native, tmp_path / "vendor")
     print(f"\nvendor battery, city to depletion: {n['range_km']:.2f} km; native {n['wall_time_s']:.1f} s wall,"
           f" FMPy harness {f['wall_time_s']:.1f} s wall")
