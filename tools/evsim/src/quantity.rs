@@ -160,7 +160,7 @@ pub fn parse_value(
 mod tests {
     use super::*;
 
-    const XML: &str = r#"<fmiModelDescription guid="g">
+    const XML: &str = r#"<fmiModelDescription fmiVersion="2.0" modelName="V" guid="g">
   <CoSimulation modelIdentifier="V"/>
   <UnitDefinitions>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>

@@ -11,16 +11,8 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::SystemTime;
 
-/// FNV-1a, 64 bit: the hash the runtime checksums FMU states with (tools/fmi-export/src/
-/// blob.rs), and the key of the extraction cache.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    for &b in bytes {
-        hash ^= u64::from(b);
-        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    hash
-}
+/// The runtime's FNV-1a (it checksums FMU states), also the key of the extraction cache.
+pub use fmi_export::hash::fnv1a;
 
 /// `dir` as given, relative paths from the workspace root.
 fn from_root(dir: PathBuf) -> PathBuf {

@@ -406,6 +406,12 @@ class System:
                 with zipfile.ZipFile(os.path.join(self.dir, source)) as z:
                     z.extractall(target)
                 unpacked[source] = (target, read_model_description(target, validate=False))
+                if (unpacked[source][1].generationTool or "").startswith("PythonFMU"):
+                    FMU_LOG.warning(
+                        "%s is a PythonFMU FMU: it runs Python inside this process, and PythonFMU "
+                        "0.7.0 releases a reference to the script's module namespace it does not "
+                        "own, which can crash this process later; run such a system natively "
+                        "(evsim.run(..., master='native')) or in a child process", source)
             target, md = unpacked[source]
             self.instances.append(Instance(name, md, target, source))
         self.by_name = {i.name: i for i in self.instances}
