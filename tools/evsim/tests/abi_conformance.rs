@@ -10,6 +10,7 @@
 //!   fresh instance), gives a bitwise equal continuation;
 //! - misuse: NaN and infinite inputs, unknown value references and NULL-like arguments are
 //!   refused with fmi2Error and change nothing.
+//!
 //! What is specific to one FMU's physics (its closed forms, events, resources, refusals of
 //! inconsistent parameters) stays in that FMU's `*_abi.rs`; the declared ranges are checked
 //! for every FMU in declared_ranges.rs, and random call sequences by fmi-fuzz.
