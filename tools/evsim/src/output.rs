@@ -147,26 +147,34 @@ pub fn header_cell(name: &str, unit: &str) -> String {
 /// trace.csv: the definition's columns, one row per sample, numbers as Rust's `{}` writes
 /// them (the shortest text that reads back as the same f64).
 pub fn trace_csv(rows: &[Vec<f64>]) -> Result<Vec<u8>, String> {
-    let mut csv = csv::Writer::from_writer(Vec::with_capacity(rows.len() * 160));
     let err = |e: csv::Error| format!("trace.csv: {e}");
-    csv.write_record(
-        DEFINITION
-            .trace_columns
-            .iter()
-            .map(|c| header_cell(c.name, c.unit)),
-    )
-    .map_err(err)?;
-    let mut cell = String::new();
+    let mut header = csv::Writer::from_writer(Vec::with_capacity(rows.len() * 160));
+    header
+        .write_record(
+            DEFINITION
+                .trace_columns
+                .iter()
+                .map(|c| header_cell(c.name, c.unit)),
+        )
+        .map_err(err)?;
+    let mut buffer = header.into_inner().map_err(|e| format!("trace.csv: {e}"))?;
+    // The rows are numbers, which never need quoting: each goes straight into the buffer in
+    // Rust's `{}` form (through the csv writer's per-field machinery they cost 1.5 % of a
+    // city run's instructions; a city run has 56,000 rows of 13).
+    let mut line = String::with_capacity(256);
     for row in rows {
-        for v in row {
-            use std::fmt::Write as _;
-            cell.clear();
-            let _ = write!(cell, "{v}");
-            csv.write_field(&cell).map_err(err)?;
+        use std::fmt::Write as _;
+        line.clear();
+        for (k, v) in row.iter().enumerate() {
+            if k > 0 {
+                line.push(',');
+            }
+            let _ = write!(line, "{v}");
         }
-        csv.write_record(None::<&[u8]>).map_err(err)?;
+        line.push('\n');
+        buffer.extend_from_slice(line.as_bytes());
     }
-    csv.into_inner().map_err(|e| format!("trace.csv: {e}"))
+    Ok(buffer)
 }
 
 /// Creates OUT (a directory) and checks that files can be written in it, so that a bad
