@@ -1,5 +1,5 @@
-//! A run's files: OUT/summary.json (serde_json) and OUT/trace.csv (the csv crate, header
-//! cells `NAME [UNIT]` from the study definition).
+//! A run's files: OUT/summary.json (serde_json) and OUT/trace.csv (header cells
+//! `NAME [UNIT]` from the study definition, written by the csv crate; rows of numbers).
 
 use crate::error::Error;
 use crate::study::{kwh, Mark, Summary, DEFINITION};
