@@ -36,6 +36,30 @@ pub(crate) enum Mode {
 /// Number of linear modes (cache slots): Inside, 4 Seed Outside, 2 Seed Sliding.
 pub(crate) const N_LINEAR_MODES: usize = 7;
 
+/// Every linear mode, Inside first (the tests walk them all).
+#[cfg(test)]
+pub(crate) const LINEAR_MODES: [Mode; N_LINEAR_MODES] = [
+    Mode::Inside,
+    Mode::Outside {
+        upper: true,
+        frozen: false,
+    },
+    Mode::Outside {
+        upper: true,
+        frozen: true,
+    },
+    Mode::Outside {
+        upper: false,
+        frozen: false,
+    },
+    Mode::Outside {
+        upper: false,
+        frozen: true,
+    },
+    Mode::Sliding { upper: true },
+    Mode::Sliding { upper: false },
+];
+
 /// What ended a segment early.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Event {
@@ -473,29 +497,8 @@ mod tests {
             },
             &x0,
         );
-        let modes = [
-            Mode::Inside,
-            Mode::Outside {
-                upper: true,
-                frozen: false,
-            },
-            Mode::Outside {
-                upper: true,
-                frozen: true,
-            },
-            Mode::Outside {
-                upper: false,
-                frozen: false,
-            },
-            Mode::Outside {
-                upper: false,
-                frozen: true,
-            },
-            Mode::Sliding { upper: true },
-            Mode::Sliding { upper: false },
-        ];
         let mut seen = [false; N_LINEAR_MODES];
-        for mode in modes {
+        for mode in LINEAR_MODES {
             seen[Drive::linear_index(mode)] = true;
             let (m, q) = d.linear_system(mode);
             for x in [

@@ -1,6 +1,6 @@
 use super::traj::{Pt, Traj};
 use super::*;
-use crate::drive::{Drive, Mode};
+use crate::drive::{Drive, Mode, LINEAR_MODES};
 use crate::expm::{expm, Segment};
 use crate::params::{Inputs, Params};
 use crate::types::V4;
@@ -12,27 +12,6 @@ fn lcg(seed: &mut u64) -> f64 {
         .wrapping_add(1_442_695_040_888_963_407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64
 }
-
-const CLAMP_MODES: [Mode; 6] = [
-    Mode::Outside {
-        upper: true,
-        frozen: false,
-    },
-    Mode::Outside {
-        upper: true,
-        frozen: true,
-    },
-    Mode::Outside {
-        upper: false,
-        frozen: false,
-    },
-    Mode::Outside {
-        upper: false,
-        frozen: true,
-    },
-    Mode::Sliding { upper: true },
-    Mode::Sliding { upper: false },
-];
 
 fn traj_of(d: &Drive, mode: Mode, x: &V4) -> Traj {
     match mode {
@@ -76,7 +55,7 @@ fn closed_forms_match_the_matrix_exponential() {
                 0.2 * (lcg(&mut seed) - 0.5),
             );
             let d = Drive::new(&p, &inputs, &x);
-            for mode in std::iter::once(Mode::Inside).chain(CLAMP_MODES) {
+            for mode in LINEAR_MODES {
                 let traj = traj_of(&d, mode, &x);
                 let (m, q_vi) = d.linear_system(mode);
                 let y0 = V5::new(x[0], x[1], x[2], x[3], 1.0);
@@ -134,7 +113,7 @@ fn guards_are_the_mode_margins() {
                 0.4 * (lcg(&mut seed) - 0.5),
             );
             let d = Drive::new(&p, &inputs, &x);
-            for mode in std::iter::once(Mode::Inside).chain(CLAMP_MODES) {
+            for mode in LINEAR_MODES {
                 let traj = traj_of(&d, mode, &x);
                 let (lin, n) = mode_guards(&d, mode);
                 let margin = lin[..n]
@@ -224,7 +203,7 @@ fn search_finds_the_first_switch_that_dense_sampling_sees() {
         };
         let d = Drive::new(&p, &inputs, &x);
         // Every mode whose guards hold at x (the search does not care how x was reached).
-        for mode in std::iter::once(Mode::Inside).chain(CLAMP_MODES) {
+        for mode in LINEAR_MODES {
             let traj = traj_of(&d, mode, &x);
             let (lin, n) = mode_guards(&d, mode);
             scratch.guards.clear();
