@@ -150,24 +150,27 @@ pub fn main_with(args: Args) -> Result<usize, String> {
     Ok(failures.values().map(|v| v.0).sum())
 }
 
-/// Replays one sequence, printing every call; 1 if it fails.
-fn replay(fleet: &Fleet, cfg: &Config, id: &str, seed: u64, seq: u64) -> usize {
+/// Sequence `seq` of FMU `id`, a panic (a failed expectation) caught as its payload.
+fn run_one(
+    fleet: &Fleet,
+    cfg: &Config,
+    id: &str,
+    seed: u64,
+    seq: u64,
+    stats: &mut Stats,
+) -> Result<(), Box<dyn std::any::Any + Send>> {
     let fi = fmu_index(id);
     let foreign = fleet.foreign_for(id);
+    catch_unwind(AssertUnwindSafe(|| {
+        run_sequence(&fleet.all[fi].target, fi, &foreign, cfg, seed, seq, stats)
+    }))
+}
+
+/// Replays one sequence, printing every call; 1 if it fails.
+fn replay(fleet: &Fleet, cfg: &Config, id: &str, seed: u64, seq: u64) -> usize {
     println!("replaying sequence {seq} of {id} (seed {seed}):");
     let mut stats = Stats::default();
-    let r = catch_unwind(AssertUnwindSafe(|| {
-        run_sequence(
-            &fleet.all[fi].target,
-            fi,
-            &foreign,
-            cfg,
-            seed,
-            seq,
-            &mut stats,
-        )
-    }));
-    match r {
+    match run_one(fleet, cfg, id, seed, seq, &mut stats) {
         Ok(()) => {
             println!("no failure; {}", stats.summary());
             0
@@ -197,21 +200,8 @@ fn fuzz(
             if seq >= per_fmu_limit || deadline.is_some_and(|d| Instant::now() >= d) {
                 break 'outer;
             }
-            let fi = fmu_index(id);
-            let foreign = fleet.foreign_for(id);
             let mut stats = Stats::default();
-            let r = catch_unwind(AssertUnwindSafe(|| {
-                run_sequence(
-                    &fleet.all[fi].target,
-                    fi,
-                    &foreign,
-                    cfg,
-                    args.seed,
-                    seq,
-                    &mut stats,
-                )
-            }));
-            if let Err(p) = r {
+            if let Err(p) = run_one(fleet, cfg, id, args.seed, seq, &mut stats) {
                 record_failure(&mut failures, panic_text(&*p), id, seq);
                 stats.sequences += 1;
             }
