@@ -3,8 +3,8 @@ each modelDescription.xml with its own schema code, loads the binary and steps i
 inputs from a CSV file. Each FMU must run there, and the battery must match the closed form
 of tests/test_battery.py there too.
 
-tools/test.sh installs fmi-sim into .tools/ (`cargo install fmi-sim --version 0.7.0`, about
-5 minutes on two cores the first time) and sets EVSIM_REQUIRE_FMISIM=1, so in CI a missing
+tools/test.sh installs fmi-sim into .tools/ (`cargo install --debug fmi-sim --version 0.7.0`,
+about 3 minutes on two cores the first time) and sets EVSIM_REQUIRE_FMISIM=1, so in CI a missing
 fmi-sim is a failure; run alone without it, these tests are skipped.
 """
 
