@@ -25,9 +25,31 @@ fn line_at(text: &str, pos: usize) -> usize {
         + 1
 }
 
-fn node(text: &str, e: &BytesStart, pos: usize) -> Result<Node, Error> {
+/// Counts lines as the reader moves forward, so that finding an element's line costs only
+/// the text since the previous element (counting from the start each time was quadratic:
+/// nine tenths of a modelDescription's parse).
+struct LineCounter {
+    pos: usize,
+    line: usize,
+}
+
+impl LineCounter {
+    fn at(&mut self, text: &str, pos: usize) -> usize {
+        let pos = pos.min(text.len());
+        if pos < self.pos {
+            return line_at(text, pos);
+        }
+        self.line += text.as_bytes()[self.pos..pos]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        self.pos = pos;
+        self.line
+    }
+}
+
+fn node(e: &BytesStart, line: usize) -> Result<Node, Error> {
     let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-    let line = line_at(text, pos);
     let syntax = |m: String| Error {
         line,
         element: name.clone(),
@@ -52,6 +74,7 @@ fn node(text: &str, e: &BytesStart, pos: usize) -> Result<Node, Error> {
 fn tree(text: &str) -> Result<Node, Error> {
     let mut reader = Reader::from_str(text);
     let mut stack: Vec<Node> = Vec::new();
+    let mut lines = LineCounter { pos: 0, line: 1 };
     let syntax = |reader: &Reader<&[u8]>, m: String| Error {
         line: line_at(text, reader.error_position() as usize),
         element: String::new(),
@@ -63,9 +86,9 @@ fn tree(text: &str) -> Result<Node, Error> {
             .read_event()
             .map_err(|e| syntax(&reader, e.to_string()))?;
         match event {
-            Event::Start(e) => stack.push(node(text, &e, pos)?),
+            Event::Start(e) => stack.push(node(&e, lines.at(text, pos))?),
             Event::Empty(e) => {
-                let n = node(text, &e, pos)?;
+                let n = node(&e, lines.at(text, pos))?;
                 match stack.last_mut() {
                     Some(parent) => parent.children.push(n),
                     None => return Ok(n),
