@@ -202,7 +202,9 @@ fn collect_files(dir: &Path, prefix: &str, out: &mut Vec<(String, Vec<u8>)>) -> 
     Ok(())
 }
 
-/// Writes a zip with sorted entries, deflated, with a fixed timestamp and permissions.
+/// Writes a zip with sorted entries, deflated, with a fixed timestamp and permissions. An
+/// entry that is an archive itself (an SSP's `.fmu`) is stored: deflating a zip gains
+/// nothing, and every run of the SSP would inflate it again byte by byte.
 pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), String> {
     let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut zip = zip::ZipWriter::new(file);
@@ -210,7 +212,13 @@ pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), Strin
         .compression_method(zip::CompressionMethod::Deflated)
         .last_modified_time(zip::DateTime::default())
         .unix_permissions(0o644);
+    let stored = options.compression_method(zip::CompressionMethod::Stored);
     for (name, bytes) in entries {
+        let options = if name.ends_with(".fmu") {
+            stored
+        } else {
+            options
+        };
         zip.start_file(name.as_str(), options)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         zip.write_all(bytes)
