@@ -619,7 +619,9 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
     study::validate(&opts).map_err(|e| format!("sweep: {e}"))?;
     // Names checked (with suggestions) and values with units written in the declared unit,
     // so that a column `vehicle.m [kg]` holds kilograms.
-    let catalog = Catalog::open(&opts.ssp)?;
+    // The SSP read once, for everything below: the names, the check and the variants.
+    let image = crate::image::Image::open(&opts.ssp)?;
+    let catalog = Catalog::of(&image);
     for (k, row) in variants.rows.iter_mut().enumerate() {
         for (name, value) in variants.names.iter().zip(row.iter_mut()) {
             *value = catalog
@@ -633,7 +635,7 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
         }
     }
     // The system once, before any variant: the parameter names exist (and their units).
-    let system = System::load(&opts)?;
+    let system = System::from_image(&image, &opts)?;
     let units = variants
         .names
         .iter()
@@ -691,15 +693,7 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
         .and_then(|()| std::fs::rename(&sorted, &out))
         .and_then(|()| std::fs::OpenOptions::new().append(true).open(&out))
         .map_err(|e| format!("{}: {e}", out.display()))?;
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
-        .min(variants.rows.len() - kept)
-        .max(1);
+    let jobs = sweep::threads(a.jobs, variants.rows.len() - kept, &image);
     let n = variants.rows.len();
     eprintln!(
         "sweep: {} variant(s) of {} on {jobs} thread(s){}",
@@ -723,6 +717,7 @@ fn sweep(a: SweepArgs) -> Result<ExitCode, String> {
         }
     };
     sweep::sweep(
+        &image,
         &opts,
         &variants,
         &mut outcomes,

@@ -11,6 +11,7 @@ use crate::ssp::{self, Value};
 use crate::suggest;
 use serde::Serialize;
 use std::path::Path;
+use std::sync::Arc;
 
 #[derive(Debug, Serialize)]
 pub struct Catalog {
@@ -19,7 +20,7 @@ pub struct Catalog {
     pub procedures: Vec<Named>,
     pub instances: Vec<InstanceInfo>,
     #[serde(skip)]
-    mds: Vec<ModelDescription>,
+    mds: Vec<Arc<ModelDescription>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -127,8 +128,29 @@ impl Catalog {
                 .map_err(|e| format!("{what}: {source}: {e}"))?;
             let md = crate::md::parse(&String::from_utf8_lossy(&xml))
                 .map_err(|e| format!("{what}: {source}: {e}"))?;
-            mds.push(md);
+            mds.push(Arc::new(md));
         }
+        Ok(Catalog::build(path, &ssd, &sets, mds))
+    }
+
+    /// The catalog of an SSP already loaded (its parsed model descriptions).
+    pub fn of(image: &crate::image::Image) -> Catalog {
+        let mds = image
+            .ssd
+            .components
+            .iter()
+            .map(|(_, source)| image.fmu(source).md.clone())
+            .collect();
+        Catalog::build(&image.path, &image.ssd, image.parameter_sets(), mds)
+    }
+
+    /// `mds[k]` is the description of component `k`.
+    fn build(
+        path: &Path,
+        ssd: &ssp::SystemStructure,
+        sets: &[ssp::ParameterSet],
+        mds: Vec<Arc<ModelDescription>>,
+    ) -> Catalog {
         let instances = ssd
             .components
             .iter()
@@ -143,7 +165,7 @@ impl Catalog {
                     .filter(|v| v.causality == Causality::Parameter)
                     .map(|v| {
                         let qualified = format!("{name}.{}", v.name);
-                        parameter_info(md, v, &qualified, &sets)
+                        parameter_info(md, v, &qualified, sets)
                     })
                     .collect(),
             })
@@ -167,7 +189,7 @@ impl Catalog {
                     .unwrap_or_default(),
             })
             .collect();
-        Ok(Catalog {
+        Catalog {
             ssp: path.display().to_string(),
             parameter_sets: sets
                 .iter()
@@ -179,7 +201,7 @@ impl Catalog {
             procedures,
             instances,
             mds,
-        })
+        }
     }
 
     fn instance_index(&self, name: &str) -> Result<usize, String> {

@@ -1,6 +1,8 @@
-//! Parameter sweeps: many variants of one system, each run as its own set of instances
-//! (its own extracted SSP, its own copies of the FMU binaries, its own `study::run`), spread
-//! over worker threads that take the next variant from a shared atomic index.
+//! Parameter sweeps: many variants of one system, spread over worker threads that take the
+//! next variant from a shared atomic index. The SSP is read once ([`Image`]: the FMU
+//! binaries loaded, the model descriptions parsed); each thread instantiates the system
+//! once and runs its variants one after another on those instances, reset between them
+//! ([`Runner`]), with the results a separate `evsim range` of each variant gives.
 //!
 //! A variant is a list of `instance.parameter=value` overrides, applied after the parameter
 //! set and after the sweep's fixed `--set`s. Variants come either from grids (their
@@ -28,10 +30,13 @@
 
 pub mod configuration;
 
+use crate::image::Image;
+use crate::runner::Runner;
 use crate::study::{self, kwh, RunOptions, Summary};
+use std::panic::AssertUnwindSafe;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// The columns before the parameter columns.
@@ -347,8 +352,12 @@ pub fn resume_outcomes(
 
 /// Runs the variants of `base` whose outcome is still None (its `sets` first, then the
 /// variant's) on `jobs` threads; `finished(k, outcome)` is called, under a lock, as each
-/// one finishes. `progress` reports each finished variant on stderr.
+/// one finishes. `progress` reports each finished variant on stderr. `image` is `base.ssp`
+/// read once: each thread instantiates the system once and resets it between its variants
+/// ([`Runner`]).
+#[allow(clippy::too_many_arguments)]
 pub fn sweep(
+    image: &Arc<Image>,
     base: &RunOptions,
     variants: &Variants,
     outcomes: &mut [Option<Outcome>],
@@ -368,43 +377,69 @@ pub fn sweep(
     let started = Instant::now();
     std::thread::scope(|scope| {
         for _ in 0..jobs {
-            scope.spawn(|| loop {
-                let j = next.fetch_add(1, Ordering::Relaxed);
-                if j >= n {
-                    break;
+            scope.spawn(|| {
+                let mut runner = Runner::new(image.clone());
+                loop {
+                    let j = next.fetch_add(1, Ordering::Relaxed);
+                    if j >= n {
+                        break;
+                    }
+                    let k = todo[j];
+                    let mut opts = base.clone();
+                    opts.progress = false;
+                    opts.variant = variants.sets(k);
+                    let result = std::panic::catch_unwind(AssertUnwindSafe(|| runner.run(&opts)))
+                        .unwrap_or_else(|_| {
+                            runner.discard();
+                            Err(crate::Error::Run("the run panicked".into()))
+                        })
+                        .map_err(String::from)
+                        .map(|(summary, _rows)| summary);
+                    let outcome = Outcome::of(&result, procedure);
+                    if progress {
+                        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                        let what = match &result {
+                            Ok(s) => format!(
+                                "{} after {:.2} km, {}",
+                                s.stop_reason,
+                                s.range_km,
+                                s.verdict()
+                            ),
+                            Err(e) => format!("error: {}", e.lines().next().unwrap_or("")),
+                        };
+                        eprintln!(
+                            "  [{d}/{n}, {:.1} s] variant {}: {what}",
+                            started.elapsed().as_secs_f64(),
+                            k + 1
+                        );
+                    }
+                    let mut guard = shared.lock().unwrap_or_else(|e| e.into_inner());
+                    (guard.1)(k, &outcome);
+                    guard.0[k] = Some(outcome);
                 }
-                let k = todo[j];
-                let mut opts = base.clone();
-                opts.progress = false;
-                opts.variant = variants.sets(k);
-                let result = std::panic::catch_unwind(|| study::run(&opts))
-                    .unwrap_or_else(|_| Err(crate::Error::Run("the run panicked".into())))
-                    .map_err(String::from)
-                    .map(|(summary, _rows)| summary);
-                let outcome = Outcome::of(&result, procedure);
-                if progress {
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    let what = match &result {
-                        Ok(s) => format!(
-                            "{} after {:.2} km, {}",
-                            s.stop_reason,
-                            s.range_km,
-                            s.verdict()
-                        ),
-                        Err(e) => format!("error: {}", e.lines().next().unwrap_or("")),
-                    };
-                    eprintln!(
-                        "  [{d}/{n}, {:.1} s] variant {}: {what}",
-                        started.elapsed().as_secs_f64(),
-                        k + 1
-                    );
-                }
-                let mut guard = shared.lock().unwrap_or_else(|e| e.into_inner());
-                (guard.1)(k, &outcome);
-                guard.0[k] = Some(outcome);
             });
         }
     });
+}
+
+/// The worker threads for `todo` variants: `requested`, or the available cores, at most one
+/// per variant; one if an FMU may be instantiated only once per process (the threads share
+/// the image's libraries).
+pub fn threads(requested: Option<usize>, todo: usize, image: &Image) -> usize {
+    let jobs = requested
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .clamp(1, todo.max(1));
+    match image.once_per_process() {
+        Some(id) if jobs > 1 => {
+            eprintln!("sweep: {id}.fmu can be instantiated only once per process: one thread");
+            1
+        }
+        _ => jobs,
+    }
 }
 
 /// A number as the CSV writes it: the shortest text that reads back bitwise

@@ -18,12 +18,11 @@
 
 use crate::contract::Conversion;
 use crate::error::Error;
-use crate::fmu::{self, Instance, Library};
+use crate::fmu::{self, Instance};
+use crate::image::Image;
 use crate::md::{Causality, Kind, ModelDescription};
-use crate::ssp::{self, ParameterSet, SystemStructure, Value};
+use crate::ssp::{ParameterSet, SystemStructure, Value};
 use crate::study::RunOptions;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub(crate) struct Component {
@@ -94,7 +93,8 @@ pub struct System {
     /// Values the SSP gives for variables its FMUs lack (ssp::STUDY_ANNOTATION).
     given: Vec<crate::ssp::Given>,
     pub time: f64,
-    _dir: tempfile::TempDir,
+    // After the components: their libraries and resources live in it.
+    image: Arc<Image>,
 }
 
 impl Component {
@@ -197,93 +197,24 @@ fn split_name(qualified: &str) -> Result<(&str, &str), String> {
         .ok_or_else(|| format!("'{qualified}' is not of the form instance.variable"))
 }
 
-/// The SSP unpacked into a temporary directory (removed with it), and its SSD.
-struct SspArchive {
-    path: PathBuf,
-    dir: tempfile::TempDir,
-    ssd: SystemStructure,
-}
-
-impl SspArchive {
-    fn open(path: &Path) -> Result<SspArchive, String> {
-        let dir = crate::scratch::temp_dir("evsim-")
-            .map_err(|e| format!("a temporary directory: {e}"))?;
-        ssp::extract(path, dir.path())?;
-        let ssd_text = std::fs::read_to_string(dir.path().join("SystemStructure.ssd"))
-            .map_err(|e| format!("{}: no SystemStructure.ssd: {e}", path.display()))?;
-        let ssd = ssp::parse_ssd(&ssd_text)?;
-        Ok(SspArchive {
-            path: path.to_path_buf(),
-            dir,
-            ssd,
-        })
+/// Instantiates every component of the SSD from the image's libraries (one library per FMU
+/// file, shared by its instances).
+fn instantiate_components(image: &Image) -> Result<Vec<Component>, String> {
+    let mut components = Vec::new();
+    for (name, source) in &image.ssd.components {
+        let fmu = image.fmu(source);
+        let instance = Instance::instantiate(
+            &fmu.lib,
+            name,
+            &fmu.md.guid,
+            Some(&fmu.resources),
+            false,
+            false,
+        )
+        .map_err(|e| format!("component {name}: {e}"))?;
+        components.push(Component::new(name, fmu.md.clone(), instance));
     }
-
-    /// The parameter set by name, among the SSD's bindings (see ssp::named_parameter_sets).
-    fn parameter_set(&self, name: &str) -> Result<ParameterSet, String> {
-        let mut sets = ssp::named_parameter_sets(&self.ssd, |source| {
-            std::fs::read_to_string(self.dir.path().join(source)).map_err(|e| e.to_string())
-        })?;
-        match sets.iter().position(|s| s.name == name) {
-            Some(k) => Ok(sets.swap_remove(k)),
-            None => {
-                let names: Vec<&str> = sets.iter().map(|s| s.name.as_str()).collect();
-                Err(format!(
-                    "no parameter set '{name}' in {}; it has: {}{}",
-                    self.path.display(),
-                    names.join(", "),
-                    crate::suggest::did_you_mean_name(name, names.iter().copied())
-                ))
-            }
-        }
-    }
-
-    /// Loads each FMU once (one library per FMU file, shared by its instances) and
-    /// instantiates every component of the SSD.
-    fn load_components(&self) -> Result<Vec<Component>, String> {
-        let mut libraries: BTreeMap<&str, (Arc<Library>, Arc<ModelDescription>, String)> =
-            BTreeMap::new();
-        let mut components = Vec::new();
-        for (index, (name, source)) in self.ssd.components.iter().enumerate() {
-            if !libraries.contains_key(source.as_str()) {
-                let loaded = self
-                    .load_library(index, source)
-                    .map_err(|e| format!("component {name}: {e}"))?;
-                libraries.insert(source, loaded);
-            }
-            let (lib, md, resources) = &libraries[source.as_str()];
-            let instance =
-                Instance::instantiate(lib, name, &md.guid, Some(resources), false, false)
-                    .map_err(|e| format!("component {name}: {e}"))?;
-            components.push(Component::new(name, md.clone(), instance));
-        }
-        Ok(components)
-    }
-
-    /// Unpacks the FMU `source` and loads its binary: (library, model description,
-    /// resources URI).
-    fn load_library(
-        &self,
-        index: usize,
-        source: &str,
-    ) -> Result<(Arc<Library>, Arc<ModelDescription>, String), String> {
-        let fmu_path = self.dir.path().join(source);
-        if !fmu_path.is_file() {
-            return Err(format!(
-                "FMU {source} is missing from {}",
-                self.path.display()
-            ));
-        }
-        let unpacked = self.dir.path().join(format!("fmu-{index}"));
-        ssp::extract(&fmu_path, &unpacked)?;
-        let xml = std::fs::read_to_string(unpacked.join("modelDescription.xml"))
-            .map_err(|e| format!("{source} has no modelDescription.xml: {e}"))?;
-        let md = crate::md::parse(&xml)?;
-        let binary = fmu::binary_path(&unpacked, &md.model_identifier);
-        let lib = Library::load(&binary)?;
-        let resources = fmu::file_uri(&unpacked.join("resources"));
-        Ok((lib, Arc::new(md), resources))
-    }
+    Ok(components)
 }
 
 /// The slot of `vr` in an exchange list (added at the end if new).
@@ -492,12 +423,22 @@ impl System {
     }
 
     fn load_steps(opts: &RunOptions) -> Result<System, String> {
-        let archive = SspArchive::open(&opts.ssp)?;
-        let set = archive.parameter_set(&opts.parameter_set)?;
-        let mut components = archive.load_components()?;
-        let links = resolve_links(&mut components, &archive.ssd)?;
-        let observables = resolve_observables(&components, &archive.ssd)?;
-        let assignments = resolve_assignments(&components, &set, opts)?;
+        let image = Image::open(&opts.ssp)?;
+        System::instantiate_steps(&image, opts)
+    }
+
+    /// As [`Self::load`], from an SSP already read (`opts.ssp` is not read again): the
+    /// systems of one image share its libraries and parsed model descriptions.
+    pub fn from_image(image: &Arc<Image>, opts: &RunOptions) -> Result<System, Error> {
+        System::instantiate_steps(image, opts).map_err(Error::Load)
+    }
+
+    fn instantiate_steps(image: &Arc<Image>, opts: &RunOptions) -> Result<System, String> {
+        let set = image.parameter_set(&opts.parameter_set)?;
+        let mut components = instantiate_components(image)?;
+        let links = resolve_links(&mut components, &image.ssd)?;
+        let observables = resolve_observables(&components, &image.ssd)?;
+        let assignments = resolve_assignments(&components, set, opts)?;
         let n_components = components.len();
         let mut system = System {
             components,
@@ -505,12 +446,40 @@ impl System {
                 .map(|i| links.iter().copied().filter(|l| l.to == i).collect())
                 .collect(),
             observables,
-            given: archive.ssd.given.clone(),
+            given: image.ssd.given.clone(),
             time: 0.0,
-            _dir: archive.dir,
+            image: image.clone(),
         };
         system.initialize(&assignments, &set.name)?;
         Ok(system)
+    }
+
+    /// The image this system was instantiated from.
+    pub fn image(&self) -> &Arc<Image> {
+        &self.image
+    }
+
+    /// Runs `opts` (the same SSP; another parameter set, procedure or values) on these
+    /// instances: each is reset (fmi2Reset) and the system initialized again as
+    /// [`Self::from_image`] initializes a new one, so the run that follows is the one a new
+    /// system would make. An error before the reset (an FMU that refuses it) comes back as
+    /// `Err(None)`: the instances cannot be trusted and a new system is needed. An error
+    /// after it is the run's own (`Err(Some(_))`, as `from_image` would report it).
+    pub fn restart(&mut self, opts: &RunOptions) -> Result<(), Option<Error>> {
+        for c in &mut self.components {
+            c.fmu.reset().map_err(|_| None)?;
+            // What was logged before the reset belongs to the earlier run.
+            c.fmu.take_log();
+            c.bool_in_sent = None;
+        }
+        self.time = 0.0;
+        let image = self.image.clone();
+        let restart = |system: &mut System| -> Result<(), String> {
+            let set = image.parameter_set(&opts.parameter_set)?;
+            let assignments = resolve_assignments(&system.components, set, opts)?;
+            system.initialize(&assignments, &set.name)
+        };
+        restart(self).map_err(|e| Some(Error::Load(e)))
     }
 
     /// The FMI initialization sequence: experiment set up, parameters assigned, every
