@@ -8,7 +8,8 @@
     --udds-repeats times, as a peer vehicle simulator (quasi-static, 1 s steps),
 
 each the median of several runs, every run in its own child process (its peak RSS is the
-child's ru_maxrss from wait4). Wall time is that of one complete run as the tool itself
+child's ru_maxrss from wait4); with valgrind, also the instructions of one WLTC through
+`evsim range` and of a WLTC sweep against their System::step (what loading costs). Wall time is that of one complete run as the tool itself
 reports it: loading, initialization, simulation and results, not the interpreter's or the
 process's start (for evsim: summary.json's wall_time_s; for the harness: its wall_time_s;
 for FASTSim: SimDrive(...) plus walk()). CPU time is the same span's process CPU time (for
@@ -30,6 +31,7 @@ the rest of the benchmark still runs.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import io
 import json
@@ -358,26 +360,100 @@ def build_revision(rev):
     return str(evsim), str(tree / "dist" / "Mamba.ssp")
 
 
+def callgrind(cmd, functions):
+    """Runs `cmd` under callgrind: (the program's instructions, {name: the inclusive
+    instructions of each function matching `functions[name]`, a regex of its symbol, summed
+    over the matches})."""
+    with tempfile.TemporaryDirectory(prefix="bench-cg-") as work:
+        data = os.path.join(work, "cg.out")
+        full = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={data}"] + cmd
+        run = subprocess.run(full, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise RuntimeError(f"{' '.join(full)} failed: {run.stderr.strip()[-500:]}")
+        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", data],
+                              capture_output=True, text=True).stdout
+    total = re.search(r"([\d,]+) \(100\.0%\)\s+PROGRAM TOTALS", text)
+    if total is None:
+        raise RuntimeError(f"callgrind_annotate gave no total for {' '.join(cmd)}")
+    parts = {}
+    for name, pattern in functions.items():
+        found = re.findall(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*:" + pattern + r" \[", text, re.MULTILINE)
+        parts[name] = sum(int(n.replace(",", "")) for n in found) if found else None
+    return int(total.group(1).replace(",", "")), parts
+
+
+def have_callgrind():
+    return shutil.which("valgrind") is not None and shutil.which("callgrind_annotate") is not None
+
+
+STEP = r"evsim::(?:system|runner)::System::step"
+
+
 def instructions(evsim, ssp):
     """callgrind's instruction count of one WLTC: (total, per communication step of
     System::step), or None without valgrind."""
-    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+    if not have_callgrind():
         return None
-    with tempfile.TemporaryDirectory(prefix="bench-cg-") as work:
-        data = os.path.join(work, "cg.out")
-        cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={data}", evsim, "range", "--ssp", ssp,
-               "--parameter-set", "mamba-seed", "--procedure", "wltc", "--out", os.path.join(work, "out")]
-        run = subprocess.run(cmd, capture_output=True, text=True)
-        if run.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed: {run.stderr.strip()[-500:]}")
+    with tempfile.TemporaryDirectory(prefix="bench-cg-run-") as work:
+        total, parts = callgrind([evsim, "range", "--ssp", ssp, "--parameter-set", "mamba-seed", "--procedure", "wltc",
+                                  "--out", os.path.join(work, "out")], {"step": STEP})
         summary = json.loads(Path(work, "out", "summary.json").read_text())
-        steps = round(summary["simulated_time_s"] / summary["macro_step_s"])
-        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", data], capture_output=True, text=True).stdout
-    total = re.search(r"([\d,]+) \(100\.0%\)\s+PROGRAM TOTALS", text)
-    step = re.search(r"([\d,]+) \([\d.]+%\)\s+\S*evsim::runner::System::step \[", text)
-    number = lambda m: int(m.group(1).replace(",", "")) if m else None  # noqa: E731
-    per_step = number(step) / steps if step else None
-    return number(total), per_step
+    steps = round(summary["simulated_time_s"] / summary["macro_step_s"])
+    return total, (parts["step"] / steps if parts["step"] else None)
+
+
+def load_ratios(evsim, ssp, variants):
+    """The cost of everything but the simulation, in callgrind instructions (load-independent):
+    one WLTC through `evsim range` against its own System::step total, and an `evsim sweep
+    --jobs 1` of `variants` WLTC variants per variant against the System::step total per
+    variant of the same sweep. Returns the figures, or None without valgrind."""
+    if not have_callgrind():
+        return None
+    masses = [str(600 + 10 * k) for k in range((variants + 1) // 2)]
+    grids = ["vehicle.m=" + ",".join(masses), "vehicle.C_d=0.3,0.337"]
+    with tempfile.TemporaryDirectory(prefix="bench-cg-run-") as work:
+        range_cmd = [evsim, "range", "--ssp", ssp, "--parameter-set", "mamba-seed", "--procedure", "wltc",
+                     "--out", os.path.join(work, "out")]
+        sweep_cmd = [evsim, "sweep", "--ssp", ssp, "--parameter-set", "mamba-seed", "--procedure", "wltc",
+                     "--jobs", "1", "--out", os.path.join(work, "sweep.csv")]
+        for g in grids:
+            sweep_cmd += ["--grid", g]
+        # The two side by side (callgrind runs one thread at a time); the counts do not
+        # depend on what else runs. The worker thread runs the variants and nothing else: its
+        # cost is theirs.
+        with concurrent.futures.ThreadPoolExecutor(2) as pool:
+            range_run = pool.submit(callgrind, range_cmd, {
+                "step": STEP, "load": r"evsim::system::System::load", "output": r"evsim::output::write_outputs"})
+            sweep_run = pool.submit(callgrind, sweep_cmd, {
+                "step": STEP, "runs": r"<std::sys::\S*Thread>::new::thread_start"})
+            (total, parts), (sweep_total, sweep_parts) = range_run.result(), sweep_run.result()
+    n = 2 * len(masses)
+    result = {"range": {"total": total, **parts}, "sweep": {"variants": n, "total": sweep_total, **sweep_parts}}
+    result["range"]["ratio"] = total / parts["step"]
+    sw = result["sweep"]
+    sw["ratio"] = sweep_total / sw["step"]
+    # What a sweep of 200 such variants costs per variant: this sweep's part outside the
+    # variants (the SSP read, the check, the CSV) once, each variant's run 200 times.
+    sw["fixed"] = sweep_total - sw["runs"] if sw["runs"] else None
+    if sw["fixed"] is not None:
+        sw["ratio_200"] = (sw["fixed"] / 200 + sw["runs"] / n) / (sw["step"] / n)
+    return result
+
+
+def print_load_ratios(r):
+    m = lambda x: f"{x / 1e6:,.1f} M" if x is not None else "?"  # noqa: E731
+    g = r["range"]
+    print(f"instructions (callgrind), one WLTC through evsim range: {m(g['total'])}, of which System::step "
+          f"{m(g['step'])}, System::load {m(g['load'])}, writing summary.json and trace.csv {m(g['output'])}: "
+          f"ratio to the step {g['ratio']:.3f} (goal 1.2)")
+    s = r["sweep"]
+    n = s["variants"]
+    line = (f"instructions (callgrind), evsim sweep --jobs 1 of {n} WLTC variants: {m(s['total'] / n)} per variant, "
+            f"its System::step {m(s['step'] / n)}: ratio {s['ratio']:.3f}")
+    if s.get("ratio_200") is not None:
+        line += (f"; the part outside the variants {m(s['fixed'])} once, each variant's run {m(s['runs'] / n)}: "
+                 f"at 200 variants {s['ratio_200']:.3f} (goal 1.15)")
+    print(line)
 
 
 def against(rev, procedure, runs, evsim, ssp):
@@ -456,7 +532,9 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, help="runs per row (default: 5 quick, 3 full; FASTSim and the sweep pairs 5)")
     ap.add_argument("--fmpy-max-time", type=float, help="stop the FMPy harness after this much simulated time (a shortened run)")
     ap.add_argument("--udds-repeats", type=int, default=20, help="FASTSim: UDDS repeated this many times (default 20)")
-    ap.add_argument("--skip", action="append", default=[], choices=["native", "fmpy", "fastsim", "sweep"])
+    ap.add_argument("--skip", action="append", default=[], choices=["native", "fmpy", "fastsim", "sweep", "instructions"])
+    ap.add_argument("--sweep-variants", type=int,
+                    help="variants of the callgrind sweep (default: 2 quick, 20 full; 200 is the issue's sweep, ~20 min)")
     ap.add_argument("--no-install", action="store_true", help="do not pip-install fastsim if it is missing")
     ap.add_argument("--json", help="also write the figures to this file")
     ap.add_argument("--profile", action="store_true", help="only profile one WLTC of evsim range with perf")
@@ -522,6 +600,12 @@ def main(argv=None):
         except Exception as e:  # noqa: BLE001
             results["sweep"] = {"error": str(e)}
 
+    if "instructions" not in args.skip:
+        try:
+            results["instructions"] = load_ratios(args.evsim, args.ssp, args.sweep_variants or (2 if args.quick else 20))
+        except Exception as e:  # noqa: BLE001
+            results["instructions"] = {"error": str(e)}
+
     # the table
     print()
     print(f"{'run':<46} {'runs':>4} {'simulated s':>11} {'wall s':>8} {'sim s/wall s':>12} "
@@ -548,6 +632,13 @@ def main(argv=None):
         print(f"evsim sweep, {sw['variants']} WLTC variants: --jobs 1 {sw['wall_s'][1]:.2f} s, "
               f"--jobs {j} {sw['wall_s'][j]:.2f} s wall: speed-up {sw['speedup']:.2f} "
               f"(cores busy: {sw['cpu_s'][1] / sw['wall_s'][1]:.2f} and {sw['cpu_s'][j] / sw['wall_s'][j]:.2f})")
+    ins = results.get("instructions", "skipped")
+    if ins is None:
+        print("instructions: valgrind not found (Debian: valgrind)")
+    elif isinstance(ins, dict) and "error" in ins:
+        print(f"instructions: failed: {ins['error']}")
+    elif isinstance(ins, dict):
+        print_load_ratios(ins)
     info["load_average_at_end"] = os.getloadavg()
     print(f"(medians; {info['date']}, commit {info['commit']}, {info['nproc']} x {info['cpu']}; "
           f"load average {info['load_average_at_start'][0]:.2f} at the start, "

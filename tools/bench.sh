@@ -5,7 +5,8 @@
 #   tools/bench.sh --against REV [--quick]   this tree against commit REV (built into .bench/), alternating
 # Builds the release binaries and packages dist/, then runs tools/bench.py in .venv (further
 # options go to it: --runs N, --fmpy-max-time S, --udds-repeats N, --skip fastsim,
-# --no-install, --json FILE). FASTSim is installed into .venv on first use.
+# --sweep-variants N, --no-install, --json FILE). FASTSim is installed into .venv on first
+# use. With valgrind it also counts what loading costs (one WLTC and a WLTC sweep, callgrind).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
