@@ -11,7 +11,7 @@ use std::time::Instant;
 /// first run instantiates the system from the image, each later one resets it
 /// ([`System::restart`]: fmi2Reset, then the parameter set and the run's values again), so
 /// that a run costs its simulation and not a load. Each run gives what [`crate::study::run`] would give
-/// for the same options (tests/sweep_reuse.rs compares them bit for bit); `opts.ssp` must be
+/// for the same options (tests/study/sweep_reuse.rs compares them bit for bit); `opts.ssp` must be
 /// the image's SSP.
 pub struct Runner {
     image: Arc<Image>,

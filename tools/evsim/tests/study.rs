@@ -6,6 +6,9 @@
 //! Run: cargo test --release -p evsim --test study (after `evsim package`)
 
 mod common;
+/// A sweep worker's reset runs against new systems'.
+#[path = "study/sweep_reuse.rs"]
+mod sweep_reuse;
 
 use evsim::study::{self, RunOptions, DEFINITION};
 

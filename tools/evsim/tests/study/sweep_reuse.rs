@@ -5,9 +5,10 @@
 //! through the command line: `evsim sweep` on two threads writes, for each variant, the
 //! fields a separate run of it gives.
 //!
-//! Run: cargo test --release -p evsim --test sweep_reuse
+//! A module of tests/study.rs (one test binary fewer to build).
+//! Run: cargo test --release -p evsim --test study
 
-mod common;
+use crate::common;
 
 use evsim::image::Image;
 use evsim::runner::Runner;
