@@ -45,6 +45,9 @@ const fn unit(
     }
 }
 
+/// One pound-force, N.
+const LBF: f64 = 4.448_221_615_260_5;
+
 pub const UNITS: &[UnitDefinition] = &[
     unit("1", base(0, 0, 0, 0, 0), &[du("%", 100.0)]),
     unit(
@@ -54,7 +57,13 @@ pub const UNITS: &[UnitDefinition] = &[
     ),
     unit("m", base(0, 1, 0, 0, 0), &[du("km", 1e-3), du("mm", 1e3)]),
     unit("m2", base(0, 2, 0, 0, 0), &[du("mm2", 1e6)]),
-    unit("m/s", base(0, 1, -1, 0, 0), &[du("km/h", 3.6)]),
+    // US units as EPA publishes its road-load targets and test weights (exact conversions:
+    // 1 mph = 0.44704 m/s, 1 lbf = 4.4482216152605 N, 1 lb = 0.45359237 kg).
+    unit(
+        "m/s",
+        base(0, 1, -1, 0, 0),
+        &[du("km/h", 3.6), du("mph", 1.0 / 0.44704)],
+    ),
     unit("m/s2", base(0, 1, -2, 0, 0), &[]),
     unit(
         "rad",
@@ -66,10 +75,21 @@ pub const UNITS: &[UnitDefinition] = &[
         base(0, 0, -1, 0, 1),
         &[du("rpm", 9.549_296_585_513_72)],
     ),
-    unit("kg", base(1, 0, 0, 0, 0), &[]),
+    unit("kg", base(1, 0, 0, 0, 0), &[du("lb", 1.0 / 0.453_592_37)]),
     unit("kg.m2", base(1, 2, 0, 0, 0), &[]),
     unit("kg/m3", base(1, -3, 0, 0, 0), &[]),
-    unit("N", base(1, 1, -2, 0, 0), &[]),
+    unit("N", base(1, 1, -2, 0, 0), &[du("lbf", 1.0 / LBF)]),
+    // Coast-down coefficients B (N per m/s) and C (N per (m/s)^2).
+    unit(
+        "N.s/m",
+        base(1, 0, -1, 0, 0),
+        &[du("lbf/mph", 0.44704 / LBF)],
+    ),
+    unit(
+        "N.s2/m2",
+        base(1, -1, 0, 0, 0),
+        &[du("lbf/mph2", 0.44704 * 0.44704 / LBF)],
+    ),
     unit("N.m", base(1, 2, -2, 0, 0), &[]),
     unit("N.m.s/rad", base(1, 2, -1, 0, -1), &[]),
     unit("N.s", base(1, 1, -1, 0, 0), &[]),

@@ -255,6 +255,14 @@ impl<M> Variable<M> {
         self
     }
 
+    /// A discrete output (an Enumeration is a parameter when built; this makes it an
+    /// output that changes only at events, e.g. the driver's segment kind).
+    pub const fn output_discrete(mut self) -> Self {
+        self.causality = Causality::Output;
+        self.variability = Variability::Discrete;
+        self
+    }
+
     /// An output that is piecewise constant between communication points.
     pub const fn discrete(mut self) -> Self {
         self.variability = Variability::Discrete;
