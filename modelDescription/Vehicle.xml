@@ -12,6 +12,7 @@
     <Unit name="m/s">
       <BaseUnit m="1" s="-1"/>
       <DisplayUnit name="km/h" factor="3.6"/>
+      <DisplayUnit name="mph" factor="2.2369362920544025"/>
     </Unit>
     <Unit name="m">
       <BaseUnit m="1"/>
@@ -27,6 +28,7 @@
     </Unit>
     <Unit name="N">
       <BaseUnit kg="1" m="1" s="-2"/>
+      <DisplayUnit name="lbf" factor="0.2248089430997105"/>
     </Unit>
     <Unit name="W">
       <BaseUnit kg="1" m="2" s="-3"/>
@@ -39,6 +41,7 @@
     </Unit>
     <Unit name="kg">
       <BaseUnit kg="1"/>
+      <DisplayUnit name="lb" factor="2.2046226218487757"/>
     </Unit>
     <Unit name="Pa">
       <BaseUnit kg="1" m="-1" s="-2"/>
@@ -65,7 +68,23 @@
       <DisplayUnit name="ms" factor="1000"/>
       <DisplayUnit name="us" factor="1000000"/>
     </Unit>
+    <Unit name="N.s/m">
+      <BaseUnit kg="1" s="-1"/>
+      <DisplayUnit name="lbf/mph" factor="0.10049858992329458"/>
+    </Unit>
+    <Unit name="N.s2/m2">
+      <BaseUnit kg="1" m="-1"/>
+      <DisplayUnit name="lbf/mph2" factor="0.04492688963930961"/>
+    </Unit>
   </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="RoadLoad">
+      <Enumeration>
+        <Item name="physical" value="1" description="SAE J2452 rolling resistance over the axle loads, drag from C_d and A_front"/>
+        <Item name="coastdown" value="2" description="The measured coast-down coefficients F = A + B v + C v^2 (a dynamometer target)"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Model events: depletion, segment changes, stops"/>
     <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
@@ -240,6 +259,21 @@
     </ScalarVariable>
     <ScalarVariable name="solver.max_step" valueReference="54" description="Longest internal RK4 step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="road_load" valueReference="55" description="Road-load model: physical (rolling resistance and drag) or coastdown (measured A, B, C)" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="RoadLoad" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="coastdown.A" valueReference="56" description="Measured road load: constant term A (road_load = coastdown)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N" min="0" max="100000" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="coastdown.B" valueReference="57" description="Measured road load: linear term B, N per m/s (may be negative)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s/m" min="-10000" max="10000" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="coastdown.C" valueReference="58" description="Measured road load: quadratic term C, N per (m/s)^2, at coastdown.rho_ref" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s2/m2" min="0" max="100" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="coastdown.rho_ref" valueReference="59" description="Air density the coefficient C refers to (C is scaled by rho_air / coastdown.rho_ref)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg/m3" min="0" max="10" start="1.1671"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

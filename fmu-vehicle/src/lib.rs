@@ -5,7 +5,7 @@
 pub mod physics;
 
 use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
-use physics::{Inputs, LoadsCache, Outputs, Params, State};
+use physics::{Inputs, LoadsCache, Outputs, Params, RoadLoad, State};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -49,6 +49,18 @@ const INITIAL_LOADS: &[&str] = &[
     "dt.J_wheel",
     "dt.J_rotor",
 ];
+
+const ROAD_LOADS: &[(&str, &str)] = &[
+    (
+        "physical",
+        "SAE J2452 rolling resistance over the axle loads, drag from C_d and A_front",
+    ),
+    (
+        "coastdown",
+        "The measured coast-down coefficients F = A + B v + C v^2 (a dynamometer target)",
+    ),
+];
+const ROAD_LOAD_VALUES: [RoadLoad; 2] = [RoadLoad::Physical, RoadLoad::Coastdown];
 
 type V = Variable<Vehicle>;
 
@@ -423,6 +435,56 @@ const VARIABLES: &[V] = &[
         max_step
     )
     .above(0.0),
+    // The measured road load, after the others so that their value references stay.
+    V::enumeration(
+        "road_load",
+        "RoadLoad",
+        ROAD_LOADS,
+        "Road-load model: physical (rolling resistance and drag) or coastdown (measured A, B, C)",
+        |m| {
+            ROAD_LOAD_VALUES
+                .iter()
+                .position(|x| *x == m.p.road_load)
+                .map_or(1, |i| i as i32 + 1)
+        },
+    )
+    // Enumeration values are 1-based and range-checked by the runtime before this runs.
+    .parameter_integer(|m, k| {
+        m.p.road_load = ROAD_LOAD_VALUES[(k.clamp(1, ROAD_LOAD_VALUES.len() as i32) - 1) as usize]
+    }),
+    // Plausibility bounds, as for the physical parameters: a heavy truck's A is ~1e4 N.
+    param!(
+        "coastdown.A",
+        "N",
+        "Measured road load: constant term A (road_load = coastdown)",
+        coastdown_a
+    )
+    .min(0.0)
+    .max(1e5),
+    param!(
+        "coastdown.B",
+        "N.s/m",
+        "Measured road load: linear term B, N per m/s (may be negative)",
+        coastdown_b
+    )
+    .min(-1e4)
+    .max(1e4),
+    param!(
+        "coastdown.C",
+        "N.s2/m2",
+        "Measured road load: quadratic term C, N per (m/s)^2, at coastdown.rho_ref",
+        coastdown_c
+    )
+    .min(0.0)
+    .max(100.0),
+    param!(
+        "coastdown.rho_ref",
+        "kg/m3",
+        "Air density the coefficient C refers to (C is scaled by rho_air / coastdown.rho_ref)",
+        coastdown_rho_ref
+    )
+    .above(0.0)
+    .max(10.0),
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
@@ -436,6 +498,12 @@ m_eq dv/dt = sum T_wheel / R_wheel - F_brake - F_rr - F_aero - F_grade
 F_zf = m g (r cos e - h sin e)/l - m a h/l,   F_zr = m g (f cos e + h sin e)/l + m a h/l
 F_rr = sum_axles P^alpha F_z^beta (a + b v + c v^2)   (P in kPa, F_z in N, v in km/h), blended in over rr.v_blend
 F_aero = 0.5 rho C_d A |v + v_wind| (v + v_wind),   F_grade = m g sin(e)
+</pre>
+<p>With <code>road_load = coastdown</code> the measured road load (a dynamometer target, at the
+test mass <code>m</code>) replaces rolling resistance and drag:</p>
+<pre>
+F_rr   = (A + B v) blend(v)                                  (tyres, bearings, brakes, spin losses)
+F_aero = C (rho_air / coastdown.rho_ref) |v + v_wind| (v + v_wind)
 </pre>
 <p>The acceleration is an implicit equation (rolling resistance depends on it through the axle loads)
 and is solved by Newton's method at each evaluation. Integration: classic RK4 with the energies as

@@ -30,135 +30,11 @@ use serde::{Deserialize, Serialize};
 /// Gravitational acceleration, m/s^2 (model.md convention).
 pub const GRAVITY: f64 = 9.81;
 
-/// Where the weight transfer is within this fraction of each axle's static load, the load
-/// term comes from its binomial series instead of `powf` (the vehicle's hot spot: the
-/// implicit acceleration needs F_z^beta at every Newton iteration of every RK4 stage).
-/// For the Mamba that covers |a| <= 1.4 m/s^2 on the flat.
-const BINOMIAL_RANGE: f64 = 0.05;
-/// Terms of the series: the first one left out is below |C(beta, 12)| 0.05^12 ~ 1e-18 of
-/// the value, under rounding.
-const BINOMIAL_TERMS: usize = 12;
+mod loads;
+mod road_load;
 
-/// c[0] + c[1] a + ... + c[11] a^11 by Estrin's scheme: pairs c[2i] + c[2i+1] a, then pairs
-/// of those with a^2, then with a^4 and a^8. Four dependent multiply-adds where Horner's rule
-/// chains twelve; the load term is evaluated at every Newton iteration of every RK4 stage,
-/// and that chain's latency was the vehicle's largest single cost.
-fn estrin(c: &[f64; BINOMIAL_TERMS], a: f64) -> f64 {
-    let a2 = a * a;
-    let a4 = a2 * a2;
-    let pair = |i: usize| c[i] + c[i + 1] * a;
-    let quad = |i: usize| pair(i) + pair(i + 2) * a2;
-    (quad(0) + quad(4) * a4) + quad(8) * (a4 * a4)
-}
-
-/// The rolling resistance's load term F_zf^beta + F_zr^beta as a function of the
-/// acceleration at one grade: the axle loads are linear in a (weight transfer), so around
-/// the static loads F0 (a = 0) each term is F0^beta (1 + x)^beta with x = -/+ c a / F0, and
-/// the sum is one polynomial in a. Built once per grade (see [`LoadsCache`]).
-#[derive(Clone, Debug)]
-pub struct AxleLoads {
-    grade: f64,
-    /// Coefficients of the load term in powers of a, of its derivative, and the |a| up to
-    /// which they hold.
-    poly: [f64; BINOMIAL_TERMS],
-    /// (the derivative's, padded with a zero)
-    slope_poly: [f64; BINOMIAL_TERMS],
-    a_max: f64,
-    /// Weight transfer per unit acceleration, dF_zr/da = -dF_zf/da = m h / (f + r), kg.
-    transfer: f64,
-    /// P^alpha of the tyre pressure.
-    pressure_factor: f64,
-    /// (F_zf, F_zr) at a = 0, N.
-    static_loads: (f64, f64),
-    /// m g sin(grade), N.
-    f_grade: f64,
-    /// [`Params::m_eq`], kg (a division and the reflected inertias, per Newton solve else).
-    m_eq: f64,
-}
-
-impl AxleLoads {
-    pub fn new(p: &Params, grade: f64) -> AxleLoads {
-        let (f0, r0) = p.static_loads(grade);
-        let transfer = p.m * p.h / (p.f + p.r);
-        let mut poly = [0.0; BINOMIAL_TERMS];
-        let a_max = if f0 > 0.0 && r0 > 0.0 && transfer > 0.0 {
-            let (mut term_f, mut term_r) = (p.load_term(f0), p.load_term(r0));
-            let (ratio_f, ratio_r) = (-transfer / f0, transfer / r0);
-            let mut binomial = 1.0;
-            for (n, q) in poly.iter_mut().enumerate() {
-                *q = binomial * (term_f + term_r);
-                binomial *= (p.rr_beta - n as f64) / (n + 1) as f64;
-                term_f *= ratio_f;
-                term_r *= ratio_r;
-            }
-            BINOMIAL_RANGE * f0.min(r0) / transfer
-        } else {
-            0.0 // wheel lift or no transfer: powf throughout
-        };
-        let mut slope_poly = [0.0; BINOMIAL_TERMS];
-        for n in 0..BINOMIAL_TERMS - 1 {
-            slope_poly[n] = (n + 1) as f64 * poly[n + 1];
-        }
-        AxleLoads {
-            grade,
-            poly,
-            slope_poly,
-            a_max,
-            transfer,
-            pressure_factor: p.pressure_factor(),
-            static_loads: (f0, r0),
-            f_grade: p.grade_force(grade),
-            m_eq: p.m_eq(),
-        }
-    }
-
-    /// [`Params::normal_loads`] at this grade, bitwise, without its sine and cosine.
-    pub fn normal_loads(&self, p: &Params, a: f64) -> (f64, f64) {
-        let transfer = p.weight_transfer(a);
-        (
-            self.static_loads.0 - transfer,
-            self.static_loads.1 + transfer,
-        )
-    }
-
-    /// The load term at a = 0.
-    fn static_load_term(&self, p: &Params) -> f64 {
-        if self.a_max > 0.0 {
-            self.poly[0]
-        } else {
-            self.load_terms(p, 0.0).0
-        }
-    }
-
-    /// F_zf^beta + F_zr^beta at acceleration a, and its derivative with respect to a.
-    pub fn load_terms(&self, p: &Params, a: f64) -> (f64, f64) {
-        if a.abs() < self.a_max {
-            return (estrin(&self.poly, a), estrin(&self.slope_poly, a));
-        }
-        let (f_zf, f_zr) = self.normal_loads(p, a);
-        let (load_f, slope_f) = p.load_term_and_slope(f_zf);
-        let (load_r, slope_r) = p.load_term_and_slope(f_zr);
-        (load_f + load_r, self.transfer * (slope_r - slope_f))
-    }
-}
-
-/// The [`AxleLoads`] of the last (parameters, grade) asked for: rebuilt only when either
-/// changes (on a flat road, once per run), instead of at every step and every output
-/// update. Holds no result of its own: a step or an output is the same with a fresh cache.
-#[derive(Clone, Debug, Default)]
-pub struct LoadsCache(Option<(Params, u64, AxleLoads)>);
-
-impl LoadsCache {
-    pub fn get(&mut self, p: &Params, grade: f64) -> &AxleLoads {
-        if !matches!(&self.0, Some((q, g, _)) if *g == grade.to_bits() && q == p) {
-            self.0 = None;
-        }
-        let (_, _, loads) = self
-            .0
-            .get_or_insert_with(|| (p.clone(), grade.to_bits(), AxleLoads::new(p, grade)));
-        loads
-    }
-}
+pub use loads::{AxleLoads, LoadsCache};
+pub use road_load::RoadLoad;
 
 /// All parameters, SI units. Field docs give the interface name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -223,6 +99,17 @@ pub struct Params {
     pub j_rotor: f64,
     /// `solver.max_step`, longest internal step, s.
     pub max_step: f64,
+    /// `road_load`: the physical model (rolling resistance and drag) or the measured
+    /// coast-down coefficients ([`road_load`]).
+    pub road_load: RoadLoad,
+    /// `coastdown.A`, constant term of the measured road load, N.
+    pub coastdown_a: f64,
+    /// `coastdown.B`, linear term, N/(m/s).
+    pub coastdown_b: f64,
+    /// `coastdown.C`, quadratic term at `coastdown.rho_ref`, N/(m/s)^2.
+    pub coastdown_c: f64,
+    /// `coastdown.rho_ref`, the air density the coefficients refer to, kg/m^3.
+    pub coastdown_rho_ref: f64,
 }
 
 impl Default for Params {
@@ -262,6 +149,13 @@ impl Default for Params {
             // relative (see the convergence test); the fastest mode is the rolling-resistance
             // blend, about 1.5 1/s with the defaults.
             max_step: 0.1,
+            road_load: RoadLoad::Physical,
+            coastdown_a: 0.0,
+            coastdown_b: 0.0,
+            coastdown_c: 0.0,
+            // SAE J2263's standard conditions (20 degC, 98.21 kPa), to which EPA road-load
+            // targets are corrected: 98210 / (287.058 * 293.15).
+            coastdown_rho_ref: 1.1671,
         }
     }
 }
@@ -457,14 +351,20 @@ impl Params {
                 self.rr_v_blend, self.max_step
             ));
         }
+        if self.measured_road_load() {
+            self.validate_coastdown()?;
+        }
         Ok(())
     }
 
     /// Linearised rate (1/s) of the rolling-resistance blend near standstill on flat ground.
     fn blend_rate(&self) -> f64 {
-        let (f_zf, f_zr) = self.normal_loads(0.0, 0.0);
-        let f_rr0 =
-            self.pressure_factor() * self.rr_a * (self.load_term(f_zf) + self.load_term(f_zr));
+        let f_rr0 = if self.measured_road_load() {
+            self.coastdown_a.max(0.0)
+        } else {
+            let (f_zf, f_zr) = self.normal_loads(0.0, 0.0);
+            self.pressure_factor() * self.rr_a * (self.load_term(f_zf) + self.load_term(f_zr))
+        };
         2.0 * f_rr0 / (self.m_eq() * self.rr_v_blend)
     }
 
@@ -598,13 +498,21 @@ impl Params {
         }
     }
 
-    /// SAE J2452 rolling resistance summed over both axles, blended to 0 at standstill, N.
+    /// SAE J2452 rolling resistance summed over both axles, blended to 0 at standstill, N;
+    /// with the measured road load its constant and linear terms (the loads do not matter).
     pub fn rolling_resistance(&self, v: f64, f_zf: f64, f_zr: f64) -> f64 {
+        if self.measured_road_load() {
+            return self.coastdown_rolling(v);
+        }
         self.rr_speed_factor(v) * (self.load_term(f_zf) + self.load_term(f_zr))
     }
 
-    /// Aerodynamic drag 0.5 rho C_d A |v + v_wind| (v + v_wind), N.
+    /// Aerodynamic drag 0.5 rho C_d A |v + v_wind| (v + v_wind), N; with the measured road
+    /// load its quadratic term.
     pub fn aero_drag(&self, v: f64) -> f64 {
+        if self.measured_road_load() {
+            return self.coastdown_aero(v);
+        }
         let u = v + self.v_wind;
         0.5 * self.rho_air * self.c_d * self.a_front * u.abs() * u
     }
@@ -630,6 +538,11 @@ impl Params {
         f_ext: f64,
     ) -> Result<(f64, f64), String> {
         let m_eq = loads.m_eq;
+        if self.measured_road_load() {
+            // The measured road load does not depend on the axle loads: a is explicit.
+            let f_rr = self.coastdown_rolling(v);
+            return Ok(((f_ext - f_rr) / m_eq, f_rr));
+        }
         let k = self.rr_speed_factor_at(v, loads.pressure_factor);
         if k == 0.0 {
             return Ok((f_ext / m_eq, 0.0));
