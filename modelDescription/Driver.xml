@@ -5,6 +5,7 @@
     <Unit name="m/s">
       <BaseUnit m="1" s="-1"/>
       <DisplayUnit name="km/h" factor="3.6"/>
+      <DisplayUnit name="mph" factor="2.2369362920544025"/>
     </Unit>
     <Unit name="1">
       <BaseUnit/>
@@ -33,6 +34,7 @@
     </Unit>
     <Unit name="N">
       <BaseUnit kg="1" m="1" s="-2"/>
+      <DisplayUnit name="lbf" factor="0.2248089430997105"/>
     </Unit>
     <Unit name="N.s2">
       <BaseUnit kg="1" m="1"/>
@@ -49,6 +51,11 @@
         <Item name="consecutive" value="3" description="WLTC followed by a city cycle, repeated until the end condition"/>
         <Item name="stp" value="4" description="Shortened test procedure: DS1, CSS_M, DS2, CSS_E (each DS = WLTC + city)"/>
         <Item name="custom" value="5" description="The speed trace of cycle_file, once or repeated"/>
+        <Item name="udds" value="6" description="One UDDS (EPA urban schedule, 1369 s), then finished"/>
+        <Item name="hwfet" value="7" description="One HWFET (EPA highway schedule, 765 s), then finished"/>
+        <Item name="us06" value="8" description="One US06 (EPA supplemental FTP schedule, 600 s), then finished"/>
+        <Item name="ftp75" value="9" description="FTP-75: bag 1 (UDDS 0-505 s), bag 2 (505-1369 s), 10 min soak, bag 3 (0-505 s)"/>
+        <Item name="mct" value="10" description="SAE J1634 multi-cycle test: UDDS, HWFET, UDDS, CSC_M, UDDS, HWFET, UDDS, CSC_E"/>
       </Enumeration>
     </SimpleType>
     <SimpleType name="StopOn">
@@ -56,6 +63,23 @@
         <Item name="depletion" value="1" description="The battery&apos;s end-of-discharge flag"/>
         <Item name="break_off" value="2" description="The WLTP break-off criterion"/>
         <Item name="either" value="3" description="Whichever comes first"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="SegmentKind">
+      <Enumeration>
+        <Item name="wltc" value="1" description="WLTC (three or four phases)"/>
+        <Item name="city" value="2" description="WLTC low and medium phases"/>
+        <Item name="custom" value="3" description="The custom trace"/>
+        <Item name="css_m" value="4" description="Mid-test constant speed: ramp up, hold, ramp down (STP CSS_M, MCT CSC_M)"/>
+        <Item name="css_e" value="5" description="End-of-test constant speed to the end condition (STP CSS_E, MCT CSC_E)"/>
+        <Item name="udds" value="6" description="UDDS"/>
+        <Item name="hwfet" value="7" description="HWFET"/>
+        <Item name="us06" value="8" description="US06"/>
+        <Item name="ftp_bag1" value="9" description="FTP-75 bag 1: UDDS 0-505 s, cold-start transient"/>
+        <Item name="ftp_bag2" value="10" description="FTP-75 bag 2: UDDS 505-1369 s, stabilized"/>
+        <Item name="ftp_bag3" value="11" description="FTP-75 bag 3: UDDS 0-505 s, hot-start transient"/>
+        <Item name="soak" value="12" description="Standing 10 min (key-off soak)"/>
+        <Item name="pause" value="13" description="Standing 15 s (key-on pause)"/>
       </Enumeration>
     </SimpleType>
   </TypeDefinitions>
@@ -138,7 +162,7 @@
     <ScalarVariable name="css_energy_fraction" valueReference="22" description="Automatic CSS_M: energy fraction left at the start of CSS_E" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="cycle_file" valueReference="23" description="Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cycle_file" valueReference="23" description="Custom trace: CSV file (time_s and speed_kmh, speed_mps or speed_mph columns)" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="repeat" valueReference="24" description="Custom trace: repeat until the end condition (true) or run once" causality="parameter" variability="fixed" initial="exact">
@@ -192,6 +216,12 @@
     <ScalarVariable name="a_trace_max" valueReference="40" description="Largest acceleration between the points of the trace the procedure plays (0 before initialization)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="m/s2"/>
     </ScalarVariable>
+    <ScalarVariable name="segment_kind" valueReference="41" description="Kind of the running segment (what segment plays: a cycle, a bag, a soak, ...)" causality="output" variability="discrete" initial="calculated">
+      <Enumeration declaredType="SegmentKind"/>
+    </ScalarVariable>
+    <ScalarVariable name="mct.csc_speed" valueReference="42" description="Speed of the MCT&apos;s constant-speed cycles CSC_M and CSC_E (SAE J1634: 65 mph)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" displayUnit="mph" min="0" start="29.0576"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -210,6 +240,7 @@
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
+      <Unknown index="42" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="4" dependencies=""/>
@@ -228,6 +259,7 @@
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
       <Unknown index="41" dependencies=""/>
+      <Unknown index="42" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

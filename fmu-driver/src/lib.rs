@@ -6,7 +6,9 @@ pub mod physics;
 pub mod trace;
 
 use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
-use physics::{Driver, Inputs, Outputs, Params, Procedure, State, StopOn};
+use physics::{
+    Cycle, Cycles, Driver, Inputs, Outputs, Params, Procedure, SegmentKind, State, StopOn,
+};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -42,13 +44,82 @@ const PROCEDURES: &[(&str, &str)] = &[
         "Shortened test procedure: DS1, CSS_M, DS2, CSS_E (each DS = WLTC + city)",
     ),
     ("custom", "The speed trace of cycle_file, once or repeated"),
+    (
+        "udds",
+        "One UDDS (EPA urban schedule, 1369 s), then finished",
+    ),
+    (
+        "hwfet",
+        "One HWFET (EPA highway schedule, 765 s), then finished",
+    ),
+    (
+        "us06",
+        "One US06 (EPA supplemental FTP schedule, 600 s), then finished",
+    ),
+    (
+        "ftp75",
+        "FTP-75: bag 1 (UDDS 0-505 s), bag 2 (505-1369 s), 10 min soak, bag 3 (0-505 s)",
+    ),
+    (
+        "mct",
+        "SAE J1634 multi-cycle test: UDDS, HWFET, UDDS, CSC_M, UDDS, HWFET, UDDS, CSC_E",
+    ),
 ];
-const PROCEDURE_VALUES: [Procedure; 5] = [
+// Appended in the order of PROCEDURES: the items' values (1-based positions) stay.
+const PROCEDURE_VALUES: [Procedure; 10] = [
     Procedure::Wltc,
     Procedure::City,
     Procedure::Consecutive,
     Procedure::Stp,
     Procedure::Custom,
+    Procedure::Udds,
+    Procedure::Hwfet,
+    Procedure::Us06,
+    Procedure::Ftp75,
+    Procedure::Mct,
+];
+
+const SEGMENT_KINDS: &[(&str, &str)] = &[
+    ("wltc", "WLTC (three or four phases)"),
+    ("city", "WLTC low and medium phases"),
+    ("custom", "The custom trace"),
+    (
+        "css_m",
+        "Mid-test constant speed: ramp up, hold, ramp down (STP CSS_M, MCT CSC_M)",
+    ),
+    (
+        "css_e",
+        "End-of-test constant speed to the end condition (STP CSS_E, MCT CSC_E)",
+    ),
+    ("udds", "UDDS"),
+    ("hwfet", "HWFET"),
+    ("us06", "US06"),
+    (
+        "ftp_bag1",
+        "FTP-75 bag 1: UDDS 0-505 s, cold-start transient",
+    ),
+    ("ftp_bag2", "FTP-75 bag 2: UDDS 505-1369 s, stabilized"),
+    (
+        "ftp_bag3",
+        "FTP-75 bag 3: UDDS 0-505 s, hot-start transient",
+    ),
+    ("soak", "Standing 10 min (key-off soak)"),
+    ("pause", "Standing 15 s (key-on pause)"),
+];
+const SEGMENT_KIND_VALUES: [SegmentKind; 13] = [
+    SegmentKind::Wltc,
+    SegmentKind::City,
+    SegmentKind::Custom,
+    SegmentKind::CssM,
+    SegmentKind::CssE,
+    SegmentKind::Udds,
+    SegmentKind::Hwfet,
+    SegmentKind::Us06,
+    SegmentKind::FtpBag1,
+    SegmentKind::FtpBag2,
+    SegmentKind::FtpBag3,
+    SegmentKind::Soak,
+    SegmentKind::Pause,
 ];
 
 const STOP_ON: &[(&str, &str)] = &[
@@ -242,7 +313,7 @@ const VARIABLES: &[V] = &[
     .below(1.0),
     V::string(
         "cycle_file",
-        "Custom trace: CSV file (time_s and speed_kmh or speed_mps columns)",
+        "Custom trace: CSV file (time_s and speed_kmh, speed_mps or speed_mph columns)",
         |m| &m.p.cycle_file,
     )
     .parameter_string(|m, v| m.p.cycle_file = v.to_string()),
@@ -349,6 +420,25 @@ const VARIABLES: &[V] = &[
         |m| m.driver.as_ref().map_or(0.0, |d| d.trace_acceleration_max()),
     )
     .calculated_parameter(),
+    V::enumeration(
+        "segment_kind",
+        "SegmentKind",
+        SEGMENT_KINDS,
+        "Kind of the running segment (what segment plays: a cycle, a bag, a soak, ...)",
+        |m| {
+            m.p.segment_kind(m.s.segment)
+                .map_or(1, |k| index_of(&SEGMENT_KIND_VALUES, &k))
+        },
+    )
+    .output_discrete(),
+    param!(
+        "mct.csc_speed",
+        "m/s",
+        "Speed of the MCT's constant-speed cycles CSC_M and CSC_E (SAE J1634: 65 mph)",
+        csc_speed
+    )
+    .above(0.0)
+    .display("mph"),
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Drive cycle</h2>
@@ -357,13 +447,21 @@ Procedure), 1 Hz, 1801 points from 0 to 1800 s, ships in <code>resources/wltc_cl
 and is read through the resource location at initialization. Checksum (sum of the speeds)
 83758.6 km/h; phases low 0-589 s, medium 589-1022 s, high 1022-1477 s, extra high 1477-1800 s
 (3.095, 4.756, 7.162 and 8.254 km). The city cycle is low + medium.</p>
+<p>The EPA dynamometer driving schedules ship in <code>resources/udds.csv</code> (UDDS, 1369 s,
+7.45 mi), <code>resources/hwfet.csv</code> (HWFET, 765 s, 10.26 mi) and
+<code>resources/us06.csv</code> (US06, 600 s, 8.01 mi), in mph as 40 CFR 86 and 600 tabulate
+them; a procedure reads only those it plays.</p>
 <h2>Procedures</h2>
 <p>wltc, city (repeated), consecutive (WLTC + city, repeated), stp (DS1, CSS_M, DS2, CSS_E with
 ramps; CSS_M fixed or ended automatically when the estimate says css_energy_fraction of the
 energy will remain at the start of CSS_E) and custom CSV traces (header <code>time_s,speed_kmh</code>
-or <code>time_s,speed_mps</code>, optional third column <code>grade_percent</code> or
+or <code>time_s,speed_mps</code> or <code>time_s,speed_mph</code>, optional third column <code>grade_percent</code> or
 <code>grade_rad</code>). A custom trace that cannot be read is refused at initialization with a
-message naming the file, the line and the problem.</p>
+message naming the file, the line and the problem. EPA procedures: udds, hwfet and us06 (one
+cycle each), ftp75 (bag 1: UDDS 0-505 s, bag 2: 505-1369 s, a 10-minute soak, bag 3: 0-505 s
+again; 40 CFR 86.137) and mct (SAE J1634's multi-cycle test: UDDS, 15 s pause, HWFET, 10-minute
+soak, UDDS, CSC_M at mct.csc_speed, UDDS, pause, HWFET, soak, UDDS, CSC_E to the end
+condition). The output segment_kind names what the running segment plays.</p>
 <h2>Controller</h2>
 <pre>
 e = v_ref - v
@@ -382,26 +480,34 @@ impl DriverFmu {
     fn read_traces(&self, ctx: &InitContext) -> Result<Driver, String> {
         // Parameter messages first: they say what is wrong better than a failed file read.
         self.p.validate()?;
-        let dir = ctx.resource_dir.ok_or_else(|| {
-            format!(
-                "no resource location was given: the WLTC trace resources/{} cannot be read",
-                trace::WLTC_CLASS3B_FILE
-            )
-        })?;
-        let wltc_path = dir.join(trace::WLTC_CLASS3B_FILE);
-        let wltc_text = std::fs::read_to_string(&wltc_path)
-            .map_err(|e| format!("cannot read {}: {e}", wltc_path.display()))?;
-        let wltc = trace::parse_trace(&wltc_text, &wltc_path.display().to_string())
-            .map_err(|e| e.to_string())?;
-        let custom = if self.p.procedure == Procedure::Custom {
-            let file = &self.p.cycle_file;
-            let text = std::fs::read_to_string(file)
-                .map_err(|e| format!("cycle_file {file}: cannot read it: {e}"))?;
-            Some(trace::parse_trace(&text, file).map_err(|e| e.to_string())?)
-        } else {
-            None
-        };
-        Driver::new(self.p.clone(), wltc, custom)
+        let mut cycles = Cycles::default();
+        for &cycle in self.p.procedure.cycles() {
+            let (file, slot) = match cycle {
+                Cycle::Wltc => (trace::WLTC_CLASS3B_FILE, &mut cycles.wltc),
+                Cycle::Udds => (trace::UDDS_FILE, &mut cycles.udds),
+                Cycle::Hwfet => (trace::HWFET_FILE, &mut cycles.hwfet),
+                Cycle::Us06 => (trace::US06_FILE, &mut cycles.us06),
+                Cycle::Custom => {
+                    let file = &self.p.cycle_file;
+                    let text = std::fs::read_to_string(file)
+                        .map_err(|e| format!("cycle_file {file}: cannot read it: {e}"))?;
+                    cycles.custom =
+                        Some(trace::parse_trace(&text, file).map_err(|e| e.to_string())?);
+                    continue;
+                }
+            };
+            let dir = ctx.resource_dir.ok_or_else(|| {
+                format!("no resource location was given: the trace resources/{file} cannot be read")
+            })?;
+            let path = dir.join(file);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            *slot = Some(
+                trace::parse_trace(&text, &path.display().to_string())
+                    .map_err(|e| e.to_string())?,
+            );
+        }
+        Driver::new(self.p.clone(), cycles)
     }
 }
 

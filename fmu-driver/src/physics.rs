@@ -19,11 +19,15 @@
 
 use serde::{Deserialize, Serialize};
 
+mod schedule;
+
 use crate::trace::show;
 pub use crate::trace::{
-    parse_trace, Trace, TraceError, TraceErrorKind, WLTC_CLASS3B_FILE, WLTC_EXTRA_HIGH_END_S,
+    parse_trace, Trace, TraceError, TraceErrorKind, FTP_BAG1_END_S, HWFET_END_S, HWFET_FILE,
+    UDDS_END_S, UDDS_FILE, US06_END_S, US06_FILE, WLTC_CLASS3B_FILE, WLTC_EXTRA_HIGH_END_S,
     WLTC_HIGH_END_S, WLTC_LOW_END_S, WLTC_MEDIUM_END_S,
 };
+pub use schedule::{Cycle, Cycles, Procedure, SegmentKind, KEY_ON_PAUSE_S, SOAK_S};
 
 /// Breakpoints and segment ends closer than this are treated as reached, s. Far above the
 /// rounding of times up to ~1e6 s (ulp 1e-10) and far below any physical time scale.
@@ -32,21 +36,6 @@ const SNAP: f64 = 1e-9;
 /// Upper bound of pieces (breakpoints, crossings, segment changes) within one step; only a
 /// pathological trace (points 1e-9 s apart) or a huge max_step can reach it.
 const MAX_EVENTS_PER_STEP: usize = 1_000_000;
-
-/// Interface `procedure`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Procedure {
-    /// One WLTC (four phases, or three without `extra_high`), then finished.
-    Wltc,
-    /// The city cycle (low + medium, 0..1022 s) repeated until the end condition.
-    City,
-    /// WLTC followed by a city cycle, repeated.
-    Consecutive,
-    /// Shortened test procedure: DS1, CSS_M, DS2, CSS_E; each DS = one WLTC + one city.
-    Stp,
-    /// The custom trace of `cycle_file`, once (then finished) or repeated (`repeat`).
-    Custom,
-}
 
 /// Interface `stop_on`: the end condition that finishes a procedure that has no end of
 /// its own. Both events are always detected and reported.
@@ -64,21 +53,6 @@ impl StopOn {
     fn on_break_off(self) -> bool {
         matches!(self, Self::BreakOff | Self::Either)
     }
-}
-
-/// The kind of one segment of a procedure's schedule.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum SegmentKind {
-    /// The WLTC trace from 0 to 1800 s (`extra_high`) or to 1477 s.
-    Wltc,
-    /// The WLTC trace from 0 to 1022 s.
-    City,
-    /// The custom trace, first to last point.
-    Custom,
-    /// Ramp up at `ramp.accel` to `css_speed`, hold, ramp down at `ramp.decel` to 0.
-    CssM,
-    /// Ramp up at `ramp.accel` to `css_speed`, hold until the end condition.
-    CssE,
 }
 
 /// All parameters; the comment gives each interface name and unit.
@@ -132,6 +106,8 @@ pub struct Params {
     pub stop_on_finish: bool,
     /// `solver.max_step`, s: longest internal step.
     pub max_step: f64,
+    /// `mct.csc_speed`, m/s: speed of the MCT's constant-speed cycles (J1634: 65 mph).
+    pub csc_speed: f64,
 }
 
 impl Default for Params {
@@ -163,6 +139,7 @@ impl Default for Params {
             ramp_decel: 0.5,
             stop_on_finish: false,
             max_step: 0.1,
+            csc_speed: 65.0 * 0.44704,
         }
     }
 }
@@ -177,12 +154,17 @@ impl Params {
             ("ramp.accel", self.ramp_accel),
             ("ramp.decel", self.ramp_decel),
         ] {
-            if !(self.css_speed / ramp).is_finite() {
-                return Err(format!(
-                    "{name} = {} is out of range: css_speed / {name} must be a finite ramp \
-                     time",
-                    show(ramp)
-                ));
+            for (speed_name, speed) in [
+                ("css_speed", self.css_speed),
+                ("mct.csc_speed", self.csc_speed),
+            ] {
+                if !(speed / ramp).is_finite() {
+                    return Err(format!(
+                        "{name} = {} is out of range: {speed_name} / {name} must be a finite \
+                         ramp time",
+                        show(ramp)
+                    ));
+                }
             }
         }
         if !(self.kd / self.t_f).is_finite() {
@@ -198,41 +180,6 @@ impl Params {
             );
         }
         Ok(())
-    }
-
-    /// The kind of segment `index` of the schedule; `None` past the end of a procedure
-    /// that ends by itself. STP: 0 DS1 WLTC, 1 DS1 city, 2 CSS_M, 3 DS2 WLTC, 4 DS2 city,
-    /// 5 CSS_E. Repeated procedures count on (consecutive: even WLTC, odd city).
-    pub fn segment_kind(&self, index: i32) -> Option<SegmentKind> {
-        use SegmentKind as K;
-        if index < 0 {
-            return None;
-        }
-        match self.procedure {
-            Procedure::Wltc => (index == 0).then_some(K::Wltc),
-            Procedure::City => Some(K::City),
-            Procedure::Consecutive => Some(if index % 2 == 0 { K::Wltc } else { K::City }),
-            Procedure::Stp => [K::Wltc, K::City, K::CssM, K::Wltc, K::City, K::CssE]
-                .get(usize::try_from(index).ok()?)
-                .copied(),
-            Procedure::Custom => (self.repeat || index == 0).then_some(K::Custom),
-        }
-    }
-
-    fn wltc_end(&self) -> f64 {
-        if self.extra_high {
-            WLTC_EXTRA_HIGH_END_S
-        } else {
-            WLTC_HIGH_END_S
-        }
-    }
-
-    fn ramp_up_time(&self) -> f64 {
-        self.css_speed / self.ramp_accel
-    }
-
-    fn ramp_down_time(&self) -> f64 {
-        self.css_speed / self.ramp_decel
     }
 }
 
@@ -412,47 +359,18 @@ const STANDSTILL: Reference = Reference {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Driver {
     params: Params,
-    wltc: Trace,
-    custom: Option<Trace>,
+    cycles: Cycles,
 }
 
 impl Driver {
-    /// Validates the parameters and checks that the traces cover the procedure: `wltc` is
-    /// the shipped `wltc_class3b.csv`, `custom` the trace of `cycle_file` (needed only for
-    /// the custom procedure).
-    /// The largest acceleration of the trace the procedure plays, m/s^2 (for the master's
-    /// check that the step can resolve it).
-    pub fn trace_acceleration_max(&self) -> f64 {
-        match (&self.params.procedure, &self.custom) {
-            (Procedure::Custom, Some(custom)) => custom.max_acceleration(),
-            _ => self.wltc.max_acceleration(),
-        }
-    }
-
-    pub fn new(params: Params, wltc: Trace, custom: Option<Trace>) -> Result<Self, String> {
+    /// Validates the parameters and checks that the traces cover the procedure: the
+    /// shipped ones it plays (`wltc_class3b.csv`, `udds.csv`, ...) and, for the custom
+    /// procedure, the trace of `cycle_file`. Traces the procedure does not play may be
+    /// missing.
+    pub fn new(params: Params, cycles: Cycles) -> Result<Self, String> {
         params.validate()?;
-        let needed = match params.procedure {
-            Procedure::City => WLTC_MEDIUM_END_S,
-            Procedure::Wltc | Procedure::Consecutive | Procedure::Stp => params.wltc_end(),
-            Procedure::Custom => 0.0,
-        };
-        if wltc.duration() < needed {
-            return Err(format!(
-                "{WLTC_CLASS3B_FILE}: the trace lasts {} s, the procedure needs {needed} s",
-                wltc.duration()
-            ));
-        }
-        if params.procedure == Procedure::Custom && custom.is_none() {
-            return Err(format!(
-                "cycle_file = \"{}\": procedure = custom needs its trace",
-                params.cycle_file
-            ));
-        }
-        Ok(Self {
-            params,
-            wltc,
-            custom,
-        })
+        Self::check_cycles(&params, &cycles)?;
+        Ok(Self { params, cycles })
     }
 
     pub fn params(&self) -> &Params {
@@ -585,7 +503,7 @@ impl Driver {
                 self.finish(state, inputs.v);
             }
         }
-        if p.procedure == Procedure::Stp && state.ds1_soc_start.is_none() {
+        if p.procedure.has_css_m() && state.ds1_soc_start.is_none() {
             state.ds1_soc_start = Some(inputs.soc);
         }
         self.decide_css_m_end(state, inputs.soc);
@@ -691,149 +609,6 @@ impl Driver {
             state.integral += increment;
         }
         state.filter = e1 - lag;
-    }
-
-    /// Starts every segment whose predecessor has ended by `state.time` (several when
-    /// segments are very short). Returns false when the event budget is exhausted.
-    fn advance_segments(&self, state: &mut State, inputs: &Inputs, budget: &mut usize) -> bool {
-        while state.finished.is_none() {
-            let Some(length) = self.segment_length(state) else {
-                return true;
-            };
-            if state.time - state.segment_start < length - SNAP {
-                return true;
-            }
-            *budget = match budget.checked_sub(1) {
-                Some(b) => b,
-                None => return false,
-            };
-            let end = state.segment_start + length;
-            let next = state.segment.saturating_add(1);
-            match self.params.segment_kind(next) {
-                None => {
-                    state.finished = Some(Mark {
-                        time: end,
-                        distance: state.distance,
-                    });
-                    self.finish_controller(state, inputs.v);
-                }
-                Some(kind) => {
-                    state.segment = next;
-                    state.segment_start = end;
-                    state.css_hold_ref = None;
-                    state.css_hold_end = None;
-                    if kind == SegmentKind::CssM {
-                        state.ds1_soc_end = Some(inputs.soc);
-                        if self.params.css_m_duration > 0.0 {
-                            state.css_hold_end =
-                                Some(self.params.ramp_up_time() + self.params.css_m_duration);
-                        }
-                    }
-                }
-            }
-        }
-        true
-    }
-
-    /// Length of the running segment, s; `None` while unknown or unbounded.
-    fn segment_length(&self, state: &State) -> Option<f64> {
-        let p = &self.params;
-        match p.segment_kind(state.segment)? {
-            SegmentKind::Wltc => Some(p.wltc_end()),
-            SegmentKind::City => Some(WLTC_MEDIUM_END_S),
-            SegmentKind::Custom => self.custom.as_ref().map(Trace::duration),
-            SegmentKind::CssM => state.css_hold_end.map(|h| h + p.ramp_down_time()),
-            SegmentKind::CssE => None,
-        }
-    }
-
-    /// The reference speed at `state.time` and how long it stays linear.
-    fn reference(&self, state: &State) -> Reference {
-        let p = &self.params;
-        if state.finished.is_some() {
-            return STANDSTILL;
-        }
-        let Some(kind) = p.segment_kind(state.segment) else {
-            return STANDSTILL;
-        };
-        // A new segment may start up to SNAP after the located end: never look before it.
-        let elapsed = (state.time - state.segment_start).max(0.0);
-        let on_trace = |trace: Option<&Trace>, length: f64| {
-            let Some(trace) = trace else {
-                return STANDSTILL;
-            };
-            let s = trace.sample(elapsed, SNAP);
-            Reference {
-                speed: s.speed,
-                slope: s.slope,
-                grade: s.grade,
-                to_breakpoint: s.to_breakpoint.min(length - elapsed),
-            }
-        };
-        let ramp_up = p.ramp_up_time();
-        match kind {
-            SegmentKind::Wltc => on_trace(Some(&self.wltc), p.wltc_end()),
-            SegmentKind::City => on_trace(Some(&self.wltc), WLTC_MEDIUM_END_S),
-            SegmentKind::Custom => {
-                let trace = self.custom.as_ref();
-                on_trace(trace, trace.map_or(0.0, Trace::duration))
-            }
-            SegmentKind::CssM | SegmentKind::CssE if elapsed < ramp_up - SNAP => Reference {
-                speed: bounded(p.ramp_accel * elapsed, 0.0, p.css_speed),
-                slope: p.ramp_accel,
-                grade: 0.0,
-                to_breakpoint: ramp_up - elapsed,
-            },
-            SegmentKind::CssM | SegmentKind::CssE => match state.css_hold_end {
-                Some(hold_end) if elapsed >= hold_end - SNAP => {
-                    let down = elapsed - hold_end;
-                    Reference {
-                        speed: bounded(p.css_speed - p.ramp_decel * down, 0.0, p.css_speed),
-                        slope: -p.ramp_decel,
-                        grade: 0.0,
-                        to_breakpoint: p.ramp_down_time() - down,
-                    }
-                }
-                hold_end => Reference {
-                    speed: p.css_speed,
-                    slope: 0.0,
-                    grade: 0.0,
-                    to_breakpoint: hold_end.map_or(f64::INFINITY, |h| h - elapsed),
-                },
-            },
-        }
-    }
-
-    /// The automatic end of the CSS_M hold (see [`Driver::step`]).
-    fn decide_css_m_end(&self, state: &mut State, soc: f64) {
-        let p = &self.params;
-        let in_auto_hold = state.finished.is_none()
-            && p.segment_kind(state.segment) == Some(SegmentKind::CssM)
-            && state.css_hold_end.is_none()
-            && state.time - state.segment_start >= p.ramp_up_time() - SNAP;
-        if !in_auto_hold {
-            return;
-        }
-        let start = *state.css_hold_ref.get_or_insert(SocMark {
-            soc,
-            distance: state.distance,
-        });
-        let ds1_drop = match (state.ds1_soc_start, state.ds1_soc_end) {
-            (Some(a), Some(b)) => a - b,
-            _ => 0.0,
-        };
-        let held = state.distance - start.distance;
-        let soc_per_metre = if held > 0.0 {
-            ((start.soc - soc) / held).max(0.0)
-        } else {
-            0.0
-        };
-        let ramp_down_distance = 0.5 * p.css_speed * p.ramp_down_time();
-        let left_at_css_e = soc - (ds1_drop + soc_per_metre * ramp_down_distance);
-        if left_at_css_e <= p.css_energy_fraction {
-            let elapsed = state.time - state.segment_start;
-            state.css_hold_end = Some(elapsed.max(p.ramp_up_time()));
-        }
     }
 
     fn mark(&self, state: &State) -> Mark {

@@ -1,4 +1,4 @@
-//! Speed traces: the shipped WLTC and custom CSV traces.
+//! Speed traces: the shipped WLTC and EPA schedules and custom CSV traces.
 //!
 //! # CSV format
 //! UTF-8 text, one record per line, fields separated by commas (spaces around a field are
@@ -10,7 +10,7 @@
 //! | column | accepted names | unit |
 //! |---|---|---|
 //! | time | `time_s` or `time` | s |
-//! | speed | `speed_kmh` or `speed_mps` | km/h or m/s |
+//! | speed | `speed_kmh`, `speed_mps` or `speed_mph` | km/h, m/s or mph (0.44704 m/s) |
 //! | grade (optional) | `grade_percent` or `grade_rad` | % (100 * rise/run) or rad |
 //!
 //! Any other column is ignored (a logger's export can be used as it is; its other fields
@@ -25,6 +25,21 @@ use std::fmt;
 
 /// File name of the shipped WLTC class 3b trace inside the FMU's `resources/`.
 pub const WLTC_CLASS3B_FILE: &str = "wltc_class3b.csv";
+
+/// The EPA dynamometer driving schedules shipped in `resources/` (40 CFR 86 Appendix I and
+/// 40 CFR 600 Appendix I; resources/README.md has their provenance and checksums).
+pub const UDDS_FILE: &str = "udds.csv";
+pub const HWFET_FILE: &str = "hwfet.csv";
+pub const US06_FILE: &str = "us06.csv";
+
+/// Ends of the EPA schedules, seconds from their start: UDDS 1369 s (7.45 mi), HWFET 765 s
+/// (10.26 mi), US06 600 s (8.01 mi). The FTP-75's first bag (the cold-start transient
+/// phase) is the UDDS to the stop at 505 s, its second (stabilized) the rest (40 CFR
+/// 86.137). Properties of the regulation's schedules, not model parameters.
+pub const UDDS_END_S: f64 = 1369.0;
+pub const HWFET_END_S: f64 = 765.0;
+pub const US06_END_S: f64 = 600.0;
+pub const FTP_BAG1_END_S: f64 = 505.0;
 
 /// Ends of the WLTC class 3b phases, seconds from the start of the trace (UN GTR No. 15):
 /// low 0-589, medium 589-1022, high 1022-1477, extra high 1477-1800. They are properties
@@ -218,9 +233,9 @@ impl fmt::Display for TraceErrorKind {
             ),
             Self::BadHeader { header } => write!(
                 f,
-                "bad header \"{header}\": expected a time_s or time column, a speed_kmh or \
-                 speed_mps column, optionally a grade_percent or grade_rad column (each \
-                 once; other columns are ignored)"
+                "bad header \"{header}\": expected a time_s or time column, a speed_kmh, \
+                 speed_mps or speed_mph column, optionally a grade_percent or grade_rad column \
+                 (each once; other columns are ignored)"
             ),
             Self::ColumnCount { found, expected } => {
                 write!(f, "{found} columns where the header has {expected}")
@@ -255,6 +270,7 @@ impl std::error::Error for TraceError {}
 enum SpeedUnit {
     Kmh,
     Mps,
+    Mph,
 }
 
 #[derive(Clone, Copy)]
@@ -283,6 +299,7 @@ fn parse_header(fields: &[&str]) -> Option<Columns> {
             "time_s" | "time" => once(&mut time, i)?,
             "speed_kmh" => once(&mut speed, (i, SpeedUnit::Kmh))?,
             "speed_mps" => once(&mut speed, (i, SpeedUnit::Mps))?,
+            "speed_mph" => once(&mut speed, (i, SpeedUnit::Mph))?,
             "grade_percent" => once(&mut grade, (i, GradeUnit::Percent))?,
             "grade_rad" => once(&mut grade, (i, GradeUnit::Rad))?,
             _ => {}
@@ -385,6 +402,7 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
             let unit = match speed_unit {
                 SpeedUnit::Kmh => "km/h",
                 SpeedUnit::Mps => "m/s",
+                SpeedUnit::Mph => "mph",
             };
             return Err(error(
                 line_no,
@@ -398,6 +416,8 @@ pub fn parse_trace(text: &str, file_name: &str) -> Result<Trace, TraceError> {
         trace.speed.push(match speed_unit {
             SpeedUnit::Kmh => speed / 3.6,
             SpeedUnit::Mps => speed,
+            // The international mile per hour, exactly.
+            SpeedUnit::Mph => speed * 0.44704,
         });
         trace.grade.push(match grade_unit {
             None => 0.0,
@@ -580,20 +600,20 @@ mod tests {
             (
                 "t,v\n0,0\n",
                 "cycle.csv:1: bad header \"t,v\": expected a time_s or time column, a \
-                 speed_kmh or speed_mps column, optionally a grade_percent or grade_rad \
-                 column (each once; other columns are ignored)",
+                 speed_kmh, speed_mps or speed_mph column, optionally a grade_percent or \
+                 grade_rad column (each once; other columns are ignored)",
             ),
             (
                 "time,speed\n0,0\n",
                 "cycle.csv:1: bad header \"time,speed\": expected a time_s or time column, a \
-                 speed_kmh or speed_mps column, optionally a grade_percent or grade_rad \
-                 column (each once; other columns are ignored)",
+                 speed_kmh, speed_mps or speed_mph column, optionally a grade_percent or \
+                 grade_rad column (each once; other columns are ignored)",
             ),
             (
                 "time_s,speed_kmh,speed_mps\n",
                 "cycle.csv:1: bad header \"time_s,speed_kmh,speed_mps\": expected a time_s or \
-                 time column, a speed_kmh or speed_mps column, optionally a grade_percent or \
-                 grade_rad column (each once; other columns are ignored)",
+                 time column, a speed_kmh, speed_mps or speed_mph column, optionally a \
+                 grade_percent or grade_rad column (each once; other columns are ignored)",
             ),
             (
                 "time_s,speed_kmh\n0,0\n1,2,3\n",

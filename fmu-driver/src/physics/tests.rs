@@ -15,7 +15,7 @@ fn custom_driver(params: Params, text: &str) -> Driver {
         ..params
     };
     let trace = parse_trace(text, "c.csv").unwrap();
-    Driver::new(params, wltc(), Some(trace)).unwrap()
+    Driver::new(params, Cycles::wltp(wltc(), Some(trace))).unwrap()
 }
 
 fn inputs(v: f64, soc: f64) -> Inputs {
@@ -193,7 +193,7 @@ fn pid_is_exact_across_breakpoints_inside_a_step() {
 
 #[test]
 fn torque_outputs_feed_through_from_v_and_soc() {
-    let d = Driver::new(Params::default(), wltc(), None).unwrap();
+    let d = Driver::new(Params::default(), Cycles::wltp(wltc(), None)).unwrap();
     let state = d.initial_state(0.0);
     let low = d.outputs(&state, &inputs(0.001, 0.5));
     let high = d.outputs(&state, &inputs(0.002, 0.5));
@@ -283,8 +283,7 @@ fn sampled_derivative_keeps_the_held_speed_loop_stable() {
             procedure: Procedure::Wltc,
             ..Params::default()
         },
-        wltc(),
-        None,
+        Cycles::wltp(wltc(), None),
     )
     .unwrap();
     let (mass, radius) = (686.0, 0.3172);
@@ -322,7 +321,7 @@ fn sampled_derivative_keeps_the_held_speed_loop_stable() {
 /// The ramp correction is the exact response of the filter to a ramp over h.
 #[test]
 fn sampled_filter_is_the_ramp_response() {
-    let d = Driver::new(Params::default(), wltc(), None).unwrap();
+    let d = Driver::new(Params::default(), Cycles::wltp(wltc(), None)).unwrap();
     let mut state = d.initial_state(0.0);
     state.filter = 0.3;
     state.v_sample = Some((2.0, 10.0));
@@ -433,7 +432,10 @@ fn each_parameter_range_is_the_tables_and_validate_relates_parameters() {
         let mut p = Params::default();
         edit(&mut p);
         assert_eq!(p.validate(), Err(want.to_string()));
-        assert_eq!(Driver::new(p, wltc(), None), Err(want.to_string()));
+        assert_eq!(
+            Driver::new(p, Cycles::wltp(wltc(), None)),
+            Err(want.to_string())
+        );
     }
 }
 
@@ -445,7 +447,7 @@ fn driver_needs_the_traces_its_procedure_uses() {
         ..Params::default()
     };
     assert_eq!(
-        Driver::new(custom, wltc(), None),
+        Driver::new(custom, Cycles::wltp(wltc(), None)),
         Err("cycle_file = \"mine.csv\": procedure = custom needs its trace".to_string())
     );
     let short = parse_trace("time_s,speed_kmh\n0,0\n1500,0\n", "short.csv").unwrap();
@@ -454,7 +456,7 @@ fn driver_needs_the_traces_its_procedure_uses() {
         ..Params::default()
     };
     assert_eq!(
-        Driver::new(wltc_proc.clone(), short.clone(), None),
+        Driver::new(wltc_proc.clone(), Cycles::wltp(short.clone(), None)),
         Err("wltc_class3b.csv: the trace lasts 1500 s, the procedure needs 1800 s".into())
     );
     // Three phases fit in 1500 s.
@@ -462,12 +464,12 @@ fn driver_needs_the_traces_its_procedure_uses() {
         extra_high: false,
         ..wltc_proc
     };
-    assert!(Driver::new(three, short, None).is_ok());
+    assert!(Driver::new(three, Cycles::wltp(short, None)).is_ok());
 }
 
 #[test]
 fn bad_steps_are_errors_not_panics() {
-    let d = Driver::new(Params::default(), wltc(), None).unwrap();
+    let d = Driver::new(Params::default(), Cycles::wltp(wltc(), None)).unwrap();
     let mut state = d.initial_state(0.0);
     for (v, soc, dt) in [
         (f64::NAN, 0.5, 0.1),

@@ -177,6 +177,26 @@ pub static DEFINITION: Definition = Definition {
             name: "custom",
             description: "The speed trace of driver.cycle_file, once or repeated",
         },
+        Named {
+            name: "udds",
+            description: "One UDDS (EPA urban schedule, 1369 s), then finished",
+        },
+        Named {
+            name: "hwfet",
+            description: "One HWFET (EPA highway schedule, 765 s), then finished",
+        },
+        Named {
+            name: "us06",
+            description: "One US06 (EPA supplemental FTP schedule, 600 s), then finished",
+        },
+        Named {
+            name: "ftp75",
+            description: "FTP-75: bag 1 (UDDS 0-505 s), bag 2 (505-1369 s), 10 min soak, bag 3",
+        },
+        Named {
+            name: "mct",
+            description: "SAE J1634 multi-cycle test: UDDS, HWFET, UDDS, CSC_M, UDDS, HWFET, UDDS, CSC_E to the end condition",
+        },
     ],
     stop_reasons: &[
         Named {

@@ -6,7 +6,18 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-const PROCEDURES: [&str; 5] = ["wltc", "city", "consecutive", "stp", "custom"];
+const PROCEDURES: [&str; 10] = [
+    "wltc",
+    "city",
+    "consecutive",
+    "stp",
+    "custom",
+    "udds",
+    "hwfet",
+    "us06",
+    "ftp75",
+    "mct",
+];
 
 fn evsim(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_evsim"))

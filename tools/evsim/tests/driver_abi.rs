@@ -122,7 +122,18 @@ fn exports_guid_and_enumerations() {
     let procedure = f.var("procedure").declared_type.clone().unwrap();
     assert_eq!(
         f.md.enumeration_names(&procedure).unwrap(),
-        ["wltc", "city", "consecutive", "stp", "custom"]
+        [
+            "wltc",
+            "city",
+            "consecutive",
+            "stp",
+            "custom",
+            "udds",
+            "hwfet",
+            "us06",
+            "ftp75",
+            "mct"
+        ]
     );
     let stop_on = f.var("stop_on").declared_type.clone().unwrap();
     assert_eq!(
