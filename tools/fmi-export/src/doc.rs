@@ -163,14 +163,17 @@ fn markdown_start<M>(var: &Variable<M>, model: &M) -> String {
             ..
         } => {
             let value = get(model);
-            let factor = UNITS
+            let shown = UNITS
                 .iter()
                 .find(|u| u.name == *unit)
-                .and_then(|u| u.display.iter().find(|d| d.name == *display))
-                .map(|d| d.factor);
-            match factor {
-                Some(f) if value != 0.0 => {
-                    format!("{} ({} {display})", short(value), short(value * f))
+                .and_then(|u| u.display.iter().find(|d| d.name == *display));
+            match shown {
+                Some(d) if value != 0.0 => {
+                    format!(
+                        "{} ({} {display})",
+                        short(value),
+                        short(d.to_display(value))
+                    )
                 }
                 _ => short(value),
             }

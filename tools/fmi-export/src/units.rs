@@ -1,29 +1,64 @@
 //! The unit definitions every FMU of the project may use: SI base-unit exponents and the
 //! display units offered for each. An FMU's XML declares exactly the units its variables use.
 
-/// Exponents of kg, m, s, A, K, mol, cd, rad (FMI's BaseUnit attributes).
+/// Exponents of kg, m, s, A, K, mol, rad (FMI's BaseUnit attributes; cd is never used).
 #[derive(Clone, Copy, Debug)]
 pub struct BaseUnit {
     pub kg: i32,
     pub m: i32,
     pub s: i32,
     pub a: i32,
+    pub k: i32,
+    pub mol: i32,
     pub rad: i32,
 }
 
 const fn base(kg: i32, m: i32, s: i32, a: i32, rad: i32) -> BaseUnit {
-    BaseUnit { kg, m, s, a, rad }
+    BaseUnit {
+        kg,
+        m,
+        s,
+        a,
+        k: 0,
+        mol: 0,
+        rad,
+    }
 }
 
-/// A display unit: display value = factor * value.
+/// A unit with temperature (and amount of substance) exponents.
+const fn thermal(kg: i32, m: i32, s: i32, k: i32, mol: i32) -> BaseUnit {
+    BaseUnit {
+        kg,
+        m,
+        s,
+        a: 0,
+        k,
+        mol,
+        rad: 0,
+    }
+}
+
+/// A display unit: display value = factor * value + offset (FMI's DisplayUnit).
 #[derive(Clone, Copy, Debug)]
 pub struct DisplayUnit {
     pub name: &'static str,
     pub factor: f64,
+    pub offset: f64,
 }
 
 const fn du(name: &'static str, factor: f64) -> DisplayUnit {
-    DisplayUnit { name, factor }
+    DisplayUnit {
+        name,
+        factor,
+        offset: 0.0,
+    }
+}
+
+impl DisplayUnit {
+    /// The display value of `value` (in the unit).
+    pub fn to_display(&self, value: f64) -> f64 {
+        self.factor * value + self.offset
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -114,6 +149,23 @@ pub const UNITS: &[UnitDefinition] = &[
     unit("F", base(-1, -2, 4, 2, 0), &[]),
     unit("H", base(1, 2, -2, -2, 0), &[du("uH", 1e6)]),
     unit("Wb", base(1, 2, -2, -1, 0), &[]),
+    // The thermal units of the battery's node and the cabin.
+    unit(
+        "K",
+        thermal(0, 0, 0, 1, 0),
+        &[DisplayUnit {
+            name: "degC",
+            factor: 1.0,
+            offset: -273.15,
+        }],
+    ),
+    unit("1/K", thermal(0, 0, 0, -1, 0), &[]),
+    unit("J/K", thermal(1, 2, -2, -1, 0), &[du("kJ/K", 1e-3)]),
+    unit("W/K", thermal(1, 2, -3, -1, 0), &[]),
+    unit("W/(m2.K)", thermal(1, 0, -3, -1, 0), &[]),
+    unit("J/mol", thermal(1, 2, -2, 0, -1), &[du("kJ/mol", 1e-3)]),
+    unit("W/m2", thermal(1, 0, -3, 0, 0), &[]),
+    unit("W/(K.s)", thermal(1, 2, -4, -1, 0), &[]),
 ];
 
 pub fn find(name: &str) -> Option<&'static UnitDefinition> {

@@ -49,6 +49,8 @@ pub fn schema<M: Model>() -> Result<schema::ModelDescription, String> {
                 m: u.base.m,
                 s: u.base.s,
                 a: u.base.a,
+                k: u.base.k,
+                mol: u.base.mol,
                 rad: u.base.rad,
                 ..schema::BaseUnit::default()
             }),
@@ -58,7 +60,7 @@ pub fn schema<M: Model>() -> Result<schema::ModelDescription, String> {
                 .map(|d| schema::DisplayUnit {
                     name: d.name.into(),
                     factor: d.factor,
-                    offset: 0.0,
+                    offset: d.offset,
                 })
                 .collect(),
         })
