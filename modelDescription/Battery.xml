@@ -50,7 +50,33 @@
     <Unit name="Ohm.m">
       <BaseUnit kg="1" m="3" s="-3" A="-2"/>
     </Unit>
+    <Unit name="K">
+      <BaseUnit K="1"/>
+      <DisplayUnit name="degC" factor="1" offset="-273.15"/>
+    </Unit>
+    <Unit name="J/mol">
+      <BaseUnit kg="1" m="2" s="-2" mol="-1"/>
+      <DisplayUnit name="kJ/mol" factor="0.001"/>
+    </Unit>
+    <Unit name="1/K">
+      <BaseUnit K="-1"/>
+    </Unit>
+    <Unit name="J/K">
+      <BaseUnit kg="1" m="2" s="-2" K="-1"/>
+      <DisplayUnit name="kJ/K" factor="0.001"/>
+    </Unit>
+    <Unit name="W/K">
+      <BaseUnit kg="1" m="2" s="-3" K="-1"/>
+    </Unit>
   </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="ThermalModel">
+      <Enumeration>
+        <Item name="isothermal" value="1" description="Held at the soak temperature (T_amb at initialization); no heat is followed"/>
+        <Item name="lumped" value="2" description="One thermal node heated by the pack&apos;s losses, exchanging with ambient, cabin and the thermal system"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Model events: depletion, segment changes, stops"/>
     <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
@@ -193,15 +219,75 @@
     <ScalarVariable name="solver.max_step" valueReference="43" description="Longest internal step (the update is exact for the held current)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="1"/>
     </ScalarVariable>
+    <ScalarVariable name="P_hvac" valueReference="44" description="Electric power the thermal system (HVAC, battery conditioning) draws at the bus" causality="input" variability="continuous">
+      <Real unit="W" displayUnit="kW" min="0" max="1000000" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_amb" valueReference="45" description="Ambient air temperature; at initialization also the pack&apos;s soak temperature" causality="input" variability="continuous">
+      <Real unit="K" displayUnit="degC" min="150" max="400" start="298.15"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_cabin" valueReference="46" description="Cabin air temperature" causality="input" variability="continuous">
+      <Real unit="K" displayUnit="degC" min="150" max="400" start="298.15"/>
+    </ScalarVariable>
+    <ScalarVariable name="P_thermal" valueReference="47" description="Heat the thermal system puts into the pack (&lt; 0 cools it); lumped model only" causality="input" variability="continuous">
+      <Real unit="W" displayUnit="kW" min="-1000000" max="1000000" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_hvac" valueReference="48" description="Current the thermal system draws at the bus" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_batt" valueReference="49" description="Pack temperature" causality="output" variability="continuous" initial="calculated">
+      <Real unit="K" displayUnit="degC"/>
+    </ScalarVariable>
+    <ScalarVariable name="Q_cabin" valueReference="50" description="Heat from the pack to the cabin, the mean over the last step" causality="output" variability="discrete" initial="calculated">
+      <Real unit="W"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_hvac" valueReference="51" description="Energy delivered to the thermal system at the bus" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_heat_ambient" valueReference="52" description="Heat from the ambient into the pack" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_heat_cabin" valueReference="53" description="Heat from the cabin into the pack" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_heat_conditioning" valueReference="54" description="Heat from the thermal system into the pack (the integral of P_thermal)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_heat_stored" valueReference="55" description="Heat stored in the pack since the start, C (T_batt - T_soak)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.T_ref" valueReference="56" description="Temperature the cell&apos;s resistances and capacity are given at" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="K" displayUnit="degC" min="150" max="400" start="298.15"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.Ea_series" valueReference="57" description="Activation energy of the series resistance: R(T) = R exp(Ea/R_gas (1/T - 1/T_ref))" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J/mol" displayUnit="kJ/mol" min="0" max="200000" start="17100"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.Ea_rc" valueReference="58" description="Activation energy of both RC pairs&apos; resistances (their capacitances stay)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J/mol" displayUnit="kJ/mol" min="0" max="200000" start="30300"/>
+    </ScalarVariable>
+    <ScalarVariable name="cell.capacity_tc" valueReference="59" description="Share of the capacity unavailable per kelvin below cell.T_ref (0: through the resistances only)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1/K" min="0" max="0.01" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="thermal.model" valueReference="60" description="How the pack&apos;s temperature is followed" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="ThermalModel" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="thermal.C" valueReference="61" description="Heat capacity of the pack" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J/K" displayUnit="kJ/K" min="0" start="61710"/>
+    </ScalarVariable>
+    <ScalarVariable name="thermal.G_ambient" valueReference="62" description="Thermal conductance from the pack to the ambient air" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W/K" min="0" start="18.59"/>
+    </ScalarVariable>
+    <ScalarVariable name="thermal.G_cabin" valueReference="63" description="Thermal conductance from the pack to the cabin" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W/K" min="0" start="0.3852"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="3" dependencies="1 2" dependenciesKind="dependent dependent"/>
-      <Unknown index="4" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="3" dependencies="1 2 45" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="4" dependencies="1 2 45" dependenciesKind="dependent dependent dependent"/>
       <Unknown index="5" dependencies=""/>
       <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies="1 2" dependenciesKind="dependent dependent"/>
-      <Unknown index="8" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="7" dependencies="1 2 45" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="8" dependencies="1 2 45" dependenciesKind="dependent dependent dependent"/>
       <Unknown index="9" dependencies=""/>
       <Unknown index="10" dependencies=""/>
       <Unknown index="11" dependencies=""/>
@@ -210,14 +296,22 @@
       <Unknown index="14" dependencies=""/>
       <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
+      <Unknown index="49" dependencies="1 2 45" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="50" dependencies=""/>
+      <Unknown index="51" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="3" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="4" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="5" dependencies="19 21 30 31 32 33 34 35" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="3" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42 45 46 57 58 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="4" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42 45 46 57 58 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="5" dependencies="19 21 30 31 32 33 34 35 46 57 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="6" dependencies="21" dependenciesKind="dependent"/>
-      <Unknown index="7" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="8" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="7" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42 45 46 57 58 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="8" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42 45 46 57 58 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="9" dependencies=""/>
       <Unknown index="10" dependencies=""/>
       <Unknown index="11" dependencies=""/>
@@ -228,6 +322,14 @@
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies="19 20 27 28" dependenciesKind="dependent dependent dependent dependent"/>
       <Unknown index="18" dependencies="40 41 42" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="49" dependencies="1 2 19 20 21 22 30 31 32 33 34 35 36 37 38 39 40 41 42 45 46 57 58 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="50" dependencies="46" dependenciesKind="dependent"/>
+      <Unknown index="51" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

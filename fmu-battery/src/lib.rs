@@ -2,11 +2,14 @@
 //! behind the Battery interface of interface.md. The physics is in [`physics`]; this file is
 //! the variable table and the mapping onto the FMI runtime.
 
+pub mod params;
 pub mod physics;
+pub mod thermal;
 
 use fmi_export::{EventLog, InitContext, Model, ModelInfo, StepOutcome, Variable};
 use physics::{Inputs, Outputs, Params, State};
 use serde::{Deserialize, Serialize};
+use thermal::ThermalModel;
 
 /// The whole FMU value: parameters, held inputs, state and the last computed outputs.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -22,7 +25,9 @@ pub struct Battery {
     capacity_coulomb: f64,
 }
 
-const LOADS: &[&str] = &["i_load_1", "i_load_2"];
+/// The inputs the bus solution depends on directly: both load currents and the thermal
+/// system's constant-power load.
+const LOADS: &[&str] = &["i_load_1", "i_load_2", "P_hvac"];
 
 /// What the bus outputs depend on in initialization mode (InitialUnknowns).
 const INITIAL_BUS: &[&str] = &[
@@ -45,7 +50,15 @@ const INITIAL_BUS: &[&str] = &[
     "cable.length",
     "cable.area",
     "cable.resistivity",
+    "P_hvac",
+    "T_amb",
+    "cell.T_ref",
+    "cell.Ea_series",
+    "cell.capacity_tc",
 ];
+
+/// What the pack's temperature depends on in initialization mode: it is soaked at `T_amb`.
+const INITIAL_TEMPERATURE: &[&str] = &["T_amb"];
 
 type V = Variable<Battery>;
 
@@ -88,6 +101,9 @@ const VARIABLES: &[V] = &[
     V::real("v_ocv", "V", "Pack open-circuit voltage", |m| m.y.v_ocv).initially_depends_on(&[
         "N_s",
         "soc_0",
+        "T_amb",
+        "cell.T_ref",
+        "cell.capacity_tc",
         "ocv.a0",
         "ocv.a1",
         "ocv.a2",
@@ -336,6 +352,172 @@ const VARIABLES: &[V] = &[
     )
     .parameter(|m, v| m.p.max_step = v)
     .above(0.0),
+    // The pack's temperature (appended, so that the value references above stay).
+    V::real(
+        "P_hvac",
+        "W",
+        "Electric power the thermal system (HVAC, battery conditioning) draws at the bus",
+        |m| m.u.p_hvac,
+    )
+    .input(|m, v| m.u.p_hvac = v)
+    .min(0.0)
+    .max(1e6)
+    .display("kW"),
+    V::real(
+        "T_amb",
+        "K",
+        "Ambient air temperature; at initialization also the pack's soak temperature",
+        |m| m.u.t_amb,
+    )
+    .input(|m, v| m.u.t_amb = v)
+    // A physical range that keeps the Arrhenius factors finite.
+    .min(150.0)
+    .max(400.0)
+    .display("degC"),
+    V::real("T_cabin", "K", "Cabin air temperature", |m| m.u.t_cabin)
+        .input(|m, v| m.u.t_cabin = v)
+        .min(150.0)
+        .max(400.0)
+        .display("degC"),
+    V::real(
+        "P_thermal",
+        "W",
+        "Heat the thermal system puts into the pack (< 0 cools it); lumped model only",
+        |m| m.u.p_thermal,
+    )
+    .input(|m, v| m.u.p_thermal = v)
+    .min(-1e6)
+    .max(1e6)
+    .display("kW"),
+    V::real(
+        "i_hvac",
+        "A",
+        "Current the thermal system draws at the bus",
+        |m| m.y.i_hvac,
+    )
+    .initially_depends_on(INITIAL_BUS)
+    .depends_on(LOADS),
+    V::real("T_batt", "K", "Pack temperature", |m| m.y.t_batt)
+        .initially_depends_on(INITIAL_TEMPERATURE)
+        .display("degC"),
+    V::real(
+        "Q_cabin",
+        "W",
+        "Heat from the pack to the cabin, the mean over the last step",
+        |m| m.y.q_cabin,
+    )
+    .discrete(),
+    V::real(
+        "E_hvac",
+        "J",
+        "Energy delivered to the thermal system at the bus",
+        |m| m.y.e_hvac,
+    )
+    .display("kWh"),
+    V::real(
+        "E_heat_ambient",
+        "J",
+        "Heat from the ambient into the pack",
+        |m| m.y.e_heat_ambient,
+    )
+    .display("kWh"),
+    V::real(
+        "E_heat_cabin",
+        "J",
+        "Heat from the cabin into the pack",
+        |m| m.y.e_heat_cabin,
+    )
+    .display("kWh"),
+    V::real(
+        "E_heat_conditioning",
+        "J",
+        "Heat from the thermal system into the pack (the integral of P_thermal)",
+        |m| m.y.e_heat_conditioning,
+    )
+    .display("kWh"),
+    V::real(
+        "E_heat_stored",
+        "J",
+        "Heat stored in the pack since the start, C (T_batt - T_soak)",
+        |m| m.y.e_heat_stored,
+    )
+    .display("kWh"),
+    V::real(
+        "cell.T_ref",
+        "K",
+        "Temperature the cell's resistances and capacity are given at",
+        |m| m.p.temperature.t_ref,
+    )
+    .parameter(|m, v| m.p.temperature.t_ref = v)
+    .min(150.0)
+    .max(400.0)
+    .display("degC"),
+    V::real(
+        "cell.Ea_series",
+        "J/mol",
+        "Activation energy of the series resistance: R(T) = R exp(Ea/R_gas (1/T - 1/T_ref))",
+        |m| m.p.temperature.ea_series,
+    )
+    .parameter(|m, v| m.p.temperature.ea_series = v)
+    .min(0.0)
+    .max(2e5)
+    .display("kJ/mol"),
+    V::real(
+        "cell.Ea_rc",
+        "J/mol",
+        "Activation energy of both RC pairs' resistances (their capacitances stay)",
+        |m| m.p.temperature.ea_rc,
+    )
+    .parameter(|m, v| m.p.temperature.ea_rc = v)
+    .min(0.0)
+    .max(2e5)
+    .display("kJ/mol"),
+    V::real(
+        "cell.capacity_tc",
+        "1/K",
+        "Share of the capacity unavailable per kelvin below cell.T_ref (0: through the resistances only)",
+        |m| m.p.temperature.capacity_tc,
+    )
+    .parameter(|m, v| m.p.temperature.capacity_tc = v)
+    .min(0.0)
+    .max(0.01),
+    V::enumeration(
+        "thermal.model",
+        "ThermalModel",
+        ThermalModel::ITEMS,
+        "How the pack's temperature is followed",
+        |m| m.p.thermal.model as i32,
+    )
+    .parameter_integer(|m, k| {
+        if let Some(model) = ThermalModel::from_index(k) {
+            m.p.thermal.model = model;
+        }
+    }),
+    V::real(
+        "thermal.C",
+        "J/K",
+        "Heat capacity of the pack",
+        |m| m.p.thermal.c,
+    )
+    .parameter(|m, v| m.p.thermal.c = v)
+    .above(0.0)
+    .display("kJ/K"),
+    V::real(
+        "thermal.G_ambient",
+        "W/K",
+        "Thermal conductance from the pack to the ambient air",
+        |m| m.p.thermal.g_ambient,
+    )
+    .parameter(|m, v| m.p.thermal.g_ambient = v)
+    .min(0.0),
+    V::real(
+        "thermal.G_cabin",
+        "W/K",
+        "Thermal conductance from the pack to the cabin",
+        |m| m.p.thermal.g_cabin,
+    )
+    .parameter(|m, v| m.p.thermal.g_cabin = v)
+    .min(0.0),
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
@@ -359,6 +541,13 @@ E_ocv = E_loss_internal + E_loss_cable + E_aux + E_load + E_rc_stored closes to 
 located inside the step (bisection to 1e-12 s); <code>depleted</code> latches, and with
 <code>stop_on_depletion</code> the FMU returns fmi2Discard at the crossing with fmi2Terminated and
 fmi2LastSuccessfulTime = the crossing time.</p>
+<p>Temperature: every resistance follows an Arrhenius law, R(T) = R exp(Ea/R<sub>gas</sub> (1/T - 1/T<sub>ref</sub>)),
+exactly 1 at cell.T_ref (Ecker et al. 2015: 17.1 kJ/mol for the series resistance, 30.3 kJ/mol for the RC
+pairs); below T_ref the OCV sees the available capacity f = 1 - capacity_tc (T_ref - T). thermal.model =
+isothermal holds the pack at its soak temperature (T_amb at initialization); lumped integrates
+C dT/dt = Q_loss + P_thermal + G_ambient (T_amb - T) + G_cabin (T_cabin - T) exactly over each step, so
+C (T - T_soak) = E_loss_internal + E_heat_conditioning + E_heat_ambient + E_heat_cabin to rounding. P_hvac is
+the thermal system's electric draw at the bus, a constant-power load like the auxiliaries.</p>
 <p>The uncentred OCV fit of the original's init script is reached by parameters alone:
 ocv.a0 = 3.278, ocv.a1 = 0.2279, ocv.a2 = -0.7642, ocv.a3 = -49, ocv.x_mean = 0, ocv.x_scale = 1.</p>
 "#;
@@ -396,7 +585,8 @@ impl Model for Battery {
 
     fn initialize(&mut self, ctx: &InitContext, _log: &mut dyn EventLog) -> Result<(), String> {
         self.p.validate()?;
-        self.s = State::initial(&self.p, ctx.start_time);
+        // Soaked: the pack starts at the ambient temperature it is given.
+        self.s = State::soaked(&self.p, ctx.start_time, self.u.t_amb);
         Ok(())
     }
 
@@ -444,10 +634,17 @@ impl Model for Battery {
         }
         self.p.validate()?;
         let s = &self.s;
+        if s.t_batt <= 0.0 {
+            return Err(format!(
+                "T_batt = {} K: a temperature must be above 0 K",
+                s.t_batt
+            ));
+        }
         for (name, e) in [
             ("E_loss_internal", s.e_loss_internal),
             ("E_loss_cable", s.e_loss_cable),
             ("E_aux", s.e_aux),
+            ("E_hvac", s.e_hvac),
         ] {
             if e < 0.0 {
                 return Err(format!("{name} = {e} J: a loss cannot be negative"));
@@ -479,6 +676,14 @@ fn zero_outputs() -> Outputs {
         e_aux: 0.0,
         e_load: 0.0,
         e_rc_stored: 0.0,
+        i_hvac: 0.0,
+        e_hvac: 0.0,
+        t_batt: 0.0,
+        q_cabin: 0.0,
+        e_heat_ambient: 0.0,
+        e_heat_cabin: 0.0,
+        e_heat_conditioning: 0.0,
+        e_heat_stored: 0.0,
     }
 }
 

@@ -8,347 +8,42 @@
 //! losses. The only approximation is holding the auxiliary current, which depends on the bus
 //! voltage, over the step.
 
+pub use crate::params::*;
+use crate::thermal::{NodeInputs, ThermalModel};
 use serde::{Deserialize, Serialize};
 
 /// Bracket width, s, at which the end-of-discharge bisection stops: near the resolution of a
 /// time of a few thousand seconds in f64, so nothing finer would mean anything.
 const CROSSING_TOLERANCE: f64 = 1e-12;
 
-/// Per-cell equivalent-circuit parameters (interface group `cell.`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Cell {
-    /// `cell.R_series`, ohm.
-    pub r_series: f64,
-    /// `cell.R_ts`, ohm: short-time RC pair resistance.
-    pub r_ts: f64,
-    /// `cell.C_ts`, F.
-    pub c_ts: f64,
-    /// `cell.R_tl`, ohm: long-time RC pair resistance.
-    pub r_tl: f64,
-    /// `cell.C_tl`, F.
-    pub c_tl: f64,
-    /// `cell.capacity`, Ah: nominal capacity C_N.
-    pub capacity: f64,
-    /// `cell.V_nom`, V: enters the nominal pack energy only.
-    pub v_nom: f64,
-    /// `cell.V_min`, V: end-of-discharge voltage.
-    pub v_min: f64,
-}
-
-/// Cell open-circuit voltage fit `a0 exp(a1 x) + a2 exp(a3 x)`, `x = (soc - x_mean) / x_scale`
-/// (interface group `ocv.`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct OcvFit {
-    /// `ocv.a0`, V.
-    pub a0: f64,
-    /// `ocv.a1`, 1.
-    pub a1: f64,
-    /// `ocv.a2`, V.
-    pub a2: f64,
-    /// `ocv.a3`, 1.
-    pub a3: f64,
-    /// `ocv.x_mean`, 1.
-    pub x_mean: f64,
-    /// `ocv.x_scale`, 1.
-    pub x_scale: f64,
-}
-
-impl OcvFit {
-    /// The published centred and scaled fit (the default).
-    pub fn published() -> Self {
-        Self {
-            a0: 3.672,
-            a1: 0.06615,
-            a2: -1.907e-11,
-            a3: -14.22,
-            x_mean: 0.4983,
-            x_scale: 0.2503,
-        }
-    }
-
-    /// The uncentred fit of the original's init script.
-    pub fn init_script() -> Self {
-        Self {
-            a0: 3.278,
-            a1: 0.2279,
-            a2: -0.7642,
-            a3: -49.0,
-            x_mean: 0.0,
-            x_scale: 1.0,
-        }
-    }
-
-    /// Cell open-circuit voltage, V.
-    pub fn eval(&self, soc: f64) -> f64 {
-        let x = (soc - self.x_mean) / self.x_scale;
-        self.a0 * (self.a1 * x).exp() + self.a2 * (self.a3 * x).exp()
-    }
-}
-
-impl Default for OcvFit {
-    fn default() -> Self {
-        Self::published()
-    }
-}
-
-/// Auxiliary loads on the DC bus (interface group `aux.`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Aux {
-    /// `aux.P_LV`, W: low-voltage loads, fed through the DC/DC converter.
-    pub p_lv: f64,
-    /// `aux.P_HV`, W: high-voltage loads, fed from the bus directly.
-    pub p_hv: f64,
-    /// `aux.eta_dcdc`, 1: DC/DC efficiency, in (0, 1].
-    pub eta_dcdc: f64,
-    /// `aux.t_on`, s: the auxiliaries draw nothing while time < t_on.
-    pub t_on: f64,
-}
-
-/// The HV battery cable between pack and bus (interface group `cable.`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Cable {
-    /// `cable.length`, m: total conductor length (both poles); 0 removes the cable.
-    pub length: f64,
-    /// `cable.area`, m^2.
-    pub area: f64,
-    /// `cable.resistivity`, ohm m.
-    pub resistivity: f64,
-}
-
-/// Every parameter of the battery FMU. `Default` gives the Mamba values of model.md.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    /// `N_s`: cells in series, >= 1.
-    pub n_s: i32,
-    /// `N_p`: cells in parallel, >= 1.
-    pub n_p: i32,
-    /// `soc_0`, 1: initial state of charge.
-    pub soc_0: f64,
-    pub cell: Cell,
-    pub ocv: OcvFit,
-    pub aux: Aux,
-    pub cable: Cable,
-    /// `stop_on_depletion`: stop stepping at the end-of-discharge crossing (else only flag it).
-    pub stop_on_depletion: bool,
-    /// `solver.max_step`, s. The update is exact for a held current and the loads are held by
-    /// the runtime anyway; only the auxiliary current (P / v_bus) is frozen over a step, and the
-    /// bus moves by well under 1 % in a second, so 1 s costs nothing in accuracy.
-    pub max_step: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Self {
-            n_s: 42,
-            n_p: 48,
-            soc_0: 1.0,
-            cell: Cell {
-                r_series: 0.019,
-                r_ts: 0.012,
-                c_ts: 700.0,
-                r_tl: 0.012,
-                c_tl: 4500.0,
-                capacity: 2.9,
-                v_nom: 3.6,
-                v_min: 2.5,
-            },
-            ocv: OcvFit::published(),
-            aux: Aux {
-                p_lv: 100.0,
-                p_hv: 0.0,
-                eta_dcdc: 0.92,
-                t_on: 0.0,
-            },
-            cable: Cable {
-                length: 8.0,
-                area: 95e-6,
-                resistivity: 1.68e-8,
-            },
-            stop_on_depletion: true,
-            max_step: 1.0,
-        }
-    }
-}
-
-/// One RC pair at pack level.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RcPair {
-    /// ohm
-    pub r: f64,
-    /// F
-    pub c: f64,
-}
-
-impl RcPair {
-    /// Time constant, s (the same for cell and pack).
-    pub fn tau(&self) -> f64 {
-        self.r * self.c
-    }
-
-    /// Energy stored in the capacitor at voltage `v`, J.
-    pub fn stored_energy(&self, v: f64) -> f64 {
-        0.5 * self.c * v * v
-    }
-}
-
-/// Pack-level equivalents derived from [`Params`] (identical cells).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Pack {
-    /// N_s as a real, the OCV multiplier.
-    pub n_s: f64,
-    /// (N_s/N_p) R_series, ohm.
-    pub r_series: f64,
-    /// Short-time pair: R (N_s/N_p), C (N_p/N_s).
-    pub ts: RcPair,
-    /// Long-time pair.
-    pub tl: RcPair,
-    /// Q = N_p C_N 3600, C.
-    pub charge: f64,
-    /// N_s V_min, V.
-    pub v_min: f64,
-    /// rho L / A, ohm.
-    pub r_cable: f64,
-    /// N_s N_p C_N V_nom 3600, J.
-    pub e_nom: f64,
-}
-
-impl Params {
-    pub fn pack(&self) -> Pack {
-        let n_s = f64::from(self.n_s);
-        let n_p = f64::from(self.n_p);
-        let ratio = n_s / n_p;
-        let c = &self.cell;
-        Pack {
-            n_s,
-            r_series: ratio * c.r_series,
-            ts: RcPair {
-                r: ratio * c.r_ts,
-                c: c.c_ts / ratio,
-            },
-            tl: RcPair {
-                r: ratio * c.r_tl,
-                c: c.c_tl / ratio,
-            },
-            charge: n_p * c.capacity * 3600.0,
-            v_min: n_s * c.v_min,
-            r_cable: self.r_cable(),
-            e_nom: n_s * n_p * c.capacity * c.v_nom * 3600.0,
-        }
-    }
-
-    /// Cell open-circuit voltage at `soc`, V.
-    pub fn ocv_cell(&self, soc: f64) -> f64 {
-        self.ocv.eval(soc)
-    }
-
-    /// Pack open-circuit voltage at `soc`, V.
-    pub fn ocv_pack(&self, soc: f64) -> f64 {
-        f64::from(self.n_s) * self.ocv.eval(soc)
-    }
-
-    /// End-of-discharge pack voltage N_s V_min, V.
-    pub fn v_min_pack(&self) -> f64 {
-        f64::from(self.n_s) * self.cell.v_min
-    }
-
-    /// `E_nom`, J: nominal pack energy, the denominator of every energy share.
-    pub fn e_nom(&self) -> f64 {
-        self.pack().e_nom
-    }
-
-    /// Battery cable resistance, ohm.
-    pub fn r_cable(&self) -> f64 {
-        self.cable.resistivity * self.cable.length / self.cable.area
-    }
-
-    /// Power the auxiliaries draw from the bus at `time`, W (DC/DC loss included).
-    pub fn aux_power(&self, time: f64) -> f64 {
-        if time < self.aux.t_on {
-            0.0
-        } else {
-            self.aux.p_lv / self.aux.eta_dcdc + self.aux.p_hv
-        }
-    }
-
-    /// The rules that relate several parameters; the message names the parameters, the
-    /// values and the rule. Each parameter's own range is declared once, in the variable
-    /// table (lib.rs), and the runtime checks it at every set, at initialization and on a
-    /// restored FMU state, before this runs; only `ocv.x_scale != 0`, which no range can
-    /// say, is checked here for one parameter.
-    pub fn validate(&self) -> Result<(), String> {
-        let c = &self.cell;
-        require("ocv.x_scale", self.ocv.x_scale, |v| v != 0.0, "!= 0")?;
-        if c.v_min >= c.v_nom {
-            return Err(format!(
-                "cell.V_min = {} is out of range: must be below cell.V_nom = {} V",
-                c.v_min, c.v_nom
-            ));
-        }
-        let ocv_0 = self.ocv_cell(self.soc_0);
-        if !(ocv_0.is_finite() && ocv_0 > 0.0) {
-            return Err(format!(
-                "the OCV fit (ocv.a0..ocv.a3, ocv.x_mean, ocv.x_scale) gives {ocv_0} V at \
-                 soc_0 = {}: the cell open-circuit voltage must be finite and > 0 V there",
-                self.soc_0
-            ));
-        }
-        // Extreme but individually valid values can still overflow or underflow once combined.
-        let p = self.pack();
-        let derived = [
-            (
-                "cable.resistivity * cable.length / cable.area (ohm)",
-                p.r_cable,
-                true,
-            ),
-            ("(N_s/N_p) * cell.R_series (ohm)", p.r_series, true),
-            ("cell.R_ts * cell.C_ts (s)", p.ts.tau(), false),
-            ("cell.R_tl * cell.C_tl (s)", p.tl.tau(), false),
-            ("pack capacitance (N_p/N_s) * cell.C_ts (F)", p.ts.c, false),
-            ("pack capacitance (N_p/N_s) * cell.C_tl (F)", p.tl.c, false),
-            (
-                "pack charge N_p * cell.capacity * 3600 (C)",
-                p.charge,
-                false,
-            ),
-            (
-                "E_nom = N_s N_p cell.capacity cell.V_nom 3600 (J)",
-                p.e_nom,
-                false,
-            ),
-        ];
-        for (name, value, zero_allowed) in derived {
-            if !(value.is_finite() && (value > 0.0 || (zero_allowed && value == 0.0))) {
-                let range = if zero_allowed {
-                    "finite and >= 0"
-                } else {
-                    "finite and > 0"
-                };
-                return Err(format!("{name} = {value} is out of range: must be {range}"));
-            }
-        }
-        Ok(())
-    }
-}
-
-fn require(name: &str, value: f64, ok: impl Fn(f64) -> bool, range: &str) -> Result<(), String> {
-    if value.is_finite() && ok(value) {
-        Ok(())
-    } else if value.is_finite() {
-        Err(format!("{name} = {value} is out of range: must be {range}"))
-    } else {
-        Err(format!(
-            "{name} = {value} is out of range: must be finite and {range}"
-        ))
-    }
-}
-
 /// The load currents at the DC bus (held over a communication step).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Inputs {
     /// `i_load_1`, A (> 0 while driving, < 0 when regenerating).
     pub i_load_1: f64,
     /// `i_load_2`, A.
     pub i_load_2: f64,
+    /// `P_hvac`, W: electric power the thermal system draws at the bus (>= 0).
+    pub p_hvac: f64,
+    /// `T_amb`, K: ambient air; at initialization also the soak temperature of the pack.
+    pub t_amb: f64,
+    /// `T_cabin`, K.
+    pub t_cabin: f64,
+    /// `P_thermal`, W: heat the thermal system puts into the pack (< 0 cools it).
+    pub p_thermal: f64,
+}
+
+impl Default for Inputs {
+    fn default() -> Self {
+        Self {
+            i_load_1: 0.0,
+            i_load_2: 0.0,
+            p_hvac: 0.0,
+            t_amb: 298.15,
+            t_cabin: 298.15,
+            p_thermal: 0.0,
+        }
+    }
 }
 
 impl Inputs {
@@ -383,11 +78,31 @@ pub struct State {
     pub e_aux: f64,
     /// `E_load`, J: delivered to the loads at the bus.
     pub e_load: f64,
+    /// `E_hvac`, J: delivered to the thermal system at the bus.
+    pub e_hvac: f64,
+    /// `T_batt`, K: the pack's temperature.
+    pub t_batt: f64,
+    /// The soak temperature the run started from, K (`E_heat_stored` is counted from it).
+    pub t_soak: f64,
+    /// `E_heat_ambient`, J: heat from the ambient into the pack.
+    pub e_heat_ambient: f64,
+    /// `E_heat_cabin`, J: heat from the cabin into the pack.
+    pub e_heat_cabin: f64,
+    /// `E_heat_conditioning`, J: heat from the thermal system into the pack.
+    pub e_heat_conditioning: f64,
+    /// `Q_cabin`, W: heat from the pack to the cabin, the mean over the last step.
+    pub q_cabin: f64,
 }
 
 impl State {
-    /// The state at `start_time`: relaxed RC pairs, SOC = soc_0, nothing integrated yet.
+    /// The state at `start_time` soaked at `cell.T_ref`: relaxed RC pairs, SOC = soc_0,
+    /// nothing integrated yet.
     pub fn initial(params: &Params, start_time: f64) -> Self {
+        Self::soaked(params, start_time, params.temperature.t_ref)
+    }
+
+    /// The same with the pack soaked at `t_soak` (K).
+    pub fn soaked(params: &Params, start_time: f64, t_soak: f64) -> Self {
         Self {
             time: start_time,
             soc: params.soc_0,
@@ -400,6 +115,21 @@ impl State {
             e_loss_cable: 0.0,
             e_aux: 0.0,
             e_load: 0.0,
+            e_hvac: 0.0,
+            t_batt: t_soak,
+            t_soak,
+            e_heat_ambient: 0.0,
+            e_heat_cabin: 0.0,
+            e_heat_conditioning: 0.0,
+            q_cabin: 0.0,
+        }
+    }
+
+    /// `E_heat_stored`, J: `C (T - T_soak)` (0 for an isothermal pack).
+    pub fn heat_stored(&self, params: &Params) -> f64 {
+        match params.thermal.model {
+            ThermalModel::Isothermal => 0.0,
+            ThermalModel::Lumped => params.thermal.c * (self.t_batt - self.t_soak),
         }
     }
 
@@ -414,6 +144,12 @@ impl State {
             self.e_loss_cable,
             self.e_aux,
             self.e_load,
+            self.e_hvac,
+            self.t_batt,
+            self.e_heat_ambient,
+            self.e_heat_cabin,
+            self.e_heat_conditioning,
+            self.q_cabin,
         ]
         .iter()
         .all(|v| v.is_finite())
@@ -449,6 +185,22 @@ pub struct Outputs {
     pub e_load: f64,
     /// `E_rc_stored`, J: 0.5 C v^2 of both RC pairs.
     pub e_rc_stored: f64,
+    /// `i_hvac`, A: the thermal system's current at the bus.
+    pub i_hvac: f64,
+    /// `E_hvac`, J.
+    pub e_hvac: f64,
+    /// `T_batt`, K.
+    pub t_batt: f64,
+    /// `Q_cabin`, W.
+    pub q_cabin: f64,
+    /// `E_heat_ambient`, J.
+    pub e_heat_ambient: f64,
+    /// `E_heat_cabin`, J.
+    pub e_heat_cabin: f64,
+    /// `E_heat_conditioning`, J.
+    pub e_heat_conditioning: f64,
+    /// `E_heat_stored`, J.
+    pub e_heat_stored: f64,
 }
 
 /// The solved DC bus at one instant.
@@ -458,7 +210,9 @@ pub struct Bus {
     pub v_bus: f64,
     /// A
     pub i_aux: f64,
-    /// Pack current i_load + i_aux, A.
+    /// The thermal system's current, A.
+    pub i_hvac: f64,
+    /// Pack current i_load + i_aux + i_hvac, A.
     pub i_batt: f64,
     /// V
     pub v_terminal: f64,
@@ -472,9 +226,12 @@ fn solve_bus_at(
     v_ocv: f64,
     v_ts: f64,
     v_tl: f64,
-    p_aux: f64,
+    (p_base, p_hvac): (f64, f64),
     i_load: f64,
 ) -> Result<Bus, String> {
+    // Both constant-power loads sit in the one quadratic; with p_hvac = 0 the sum is p_base
+    // bitwise, and so is everything below.
+    let p_aux = p_base + p_hvac;
     let r = pack.r_series + pack.r_cable;
     let e = v_ocv - v_ts - v_tl;
     let b = e - i_load * r;
@@ -500,24 +257,25 @@ fn solve_bus_at(
     if !v_bus.is_finite() {
         return Err(format!("the bus voltage overflowed (v_bus = {v_bus} V)"));
     }
-    let i_aux = p_aux / v_bus;
-    let i_batt = i_load + i_aux;
+    let i_batt = i_load + p_aux / v_bus;
     Ok(Bus {
         v_bus,
-        i_aux,
+        i_aux: p_base / v_bus,
+        i_hvac: p_hvac / v_bus,
         i_batt,
         v_terminal: e - i_batt * pack.r_series,
     })
 }
 
-/// The bus solution for `state` with the given total load current.
-pub fn solve_bus(params: &Params, state: &State, i_load: f64) -> Result<Bus, String> {
+/// The bus solution for `state` with the given total load current and thermal system power.
+pub fn solve_bus(params: &Params, state: &State, i_load: f64, p_hvac: f64) -> Result<Bus, String> {
+    let pack = params.pack_at(state.t_batt);
     solve_bus_at(
-        &params.pack(),
-        params.ocv_pack(state.soc),
+        &pack,
+        params.ocv_pack_in(&pack, state.soc),
         state.v_ts,
         state.v_tl,
-        params.aux_power(state.time),
+        (params.aux_power(state.time), p_hvac),
         i_load,
     )
 }
@@ -525,9 +283,9 @@ pub fn solve_bus(params: &Params, state: &State, i_load: f64) -> Result<Bus, Str
 /// The outputs for `state` and `inputs`. v_bus, v_terminal, i_batt and i_aux depend directly on
 /// the inputs; the rest are functions of the state alone. Fails where the bus has no solution.
 pub fn outputs(params: &Params, state: &State, inputs: &Inputs) -> Result<Outputs, String> {
-    let pack = params.pack();
-    let v_ocv = params.ocv_pack(state.soc);
-    let bus = solve_bus(params, state, inputs.i_load())?;
+    let pack = params.pack_at(state.t_batt);
+    let v_ocv = params.ocv_pack_in(&pack, state.soc);
+    let bus = solve_bus(params, state, inputs.i_load(), inputs.p_hvac)?;
     Ok(Outputs {
         v_bus: bus.v_bus,
         v_terminal: bus.v_terminal,
@@ -542,6 +300,14 @@ pub fn outputs(params: &Params, state: &State, inputs: &Inputs) -> Result<Output
         e_aux: state.e_aux,
         e_load: state.e_load,
         e_rc_stored: pack.ts.stored_energy(state.v_ts) + pack.tl.stored_energy(state.v_tl),
+        i_hvac: bus.i_hvac,
+        e_hvac: state.e_hvac,
+        t_batt: state.t_batt,
+        q_cabin: state.q_cabin,
+        e_heat_ambient: state.e_heat_ambient,
+        e_heat_cabin: state.e_heat_cabin,
+        e_heat_conditioning: state.e_heat_conditioning,
+        e_heat_stored: state.heat_stored(params),
     })
 }
 
@@ -570,9 +336,9 @@ pub fn step(params: &Params, state: &mut State, inputs: &Inputs, dt: f64) -> Ste
     if state.depleted && params.stop_on_depletion {
         return StepOutcome::Depleted { time: state.time };
     }
-    let pack = params.pack();
     let mut next = state.clone();
     let t_end = state.time + dt;
+    let e_cabin_before = state.e_heat_cabin;
     let t_on = params.aux.t_on;
     // The auxiliaries switch on at t_on exactly: split the step there so that each part holds
     // the right current.
@@ -585,16 +351,27 @@ pub fn step(params: &Params, state: &mut State, inputs: &Inputs, dt: f64) -> Ste
         if h <= 0.0 {
             continue;
         }
-        match advance(params, &pack, &mut next, inputs, h) {
+        match advance(params, &mut next, inputs, h) {
             Ok(None) => next.time = t_stop,
             Ok(Some(time)) => {
                 next.time = time;
+                next.q_cabin = mean_heat_to_cabin(&next, e_cabin_before, time - state.time);
                 return commit(state, next, StepOutcome::Depleted { time });
             }
             Err(message) => return StepOutcome::Err(message),
         }
     }
+    next.q_cabin = mean_heat_to_cabin(&next, e_cabin_before, dt);
     commit(state, next, StepOutcome::Continue)
+}
+
+/// The pack's heat to the cabin over a step of length `h` (0 for an empty step).
+fn mean_heat_to_cabin(next: &State, e_cabin_before: f64, h: f64) -> f64 {
+    if h > 0.0 {
+        -(next.e_heat_cabin - e_cabin_before) / h
+    } else {
+        next.q_cabin
+    }
 }
 
 fn commit(state: &mut State, next: State, outcome: StepOutcome) -> StepOutcome {
@@ -612,25 +389,25 @@ fn commit(state: &mut State, next: State, outcome: StepOutcome) -> StepOutcome {
 /// run ends inside it. Does not update `state.time` unless it stops.
 fn advance(
     params: &Params,
-    pack: &Pack,
     state: &mut State,
     inputs: &Inputs,
     h: f64,
 ) -> Result<Option<f64>, String> {
+    // The resistances at the segment's starting temperature, held over it (the node's time
+    // constant is of the order of an hour).
+    let pack = params.pack_at(state.t_batt);
     let i_load = inputs.i_load();
-    let ocv_start = params.ocv_pack(state.soc);
+    let ocv_start = params.ocv_pack_in(&pack, state.soc);
     let bus = solve_bus_at(
-        pack,
+        &pack,
         ocv_start,
         state.v_ts,
         state.v_tl,
-        params.aux_power(state.time),
+        (params.aux_power(state.time), inputs.p_hvac),
         i_load,
     )
     .map_err(|e| format!("at t = {} s: {e}", state.time))?;
-    let held = HeldCurrent::new(
-        params, pack, state, bus.i_batt, i_load, bus.i_aux, ocv_start,
-    );
+    let held = HeldCurrent::new(params, &pack, state, &bus, i_load, ocv_start);
     let decays = held.decays(h);
     if !state.depleted {
         if let Some(t_cross) = held.crossing_time(h, &decays) {
@@ -638,13 +415,44 @@ fn advance(
             state.depleted = true;
             state.t_depleted = Some(time);
             if params.stop_on_depletion {
-                held.integrate(state, t_cross, &held.decays(t_cross));
+                integrate_segment(params, &held, state, inputs, t_cross, &held.decays(t_cross));
                 return Ok(Some(time));
             }
         }
     }
-    held.integrate(state, h, &decays);
+    integrate_segment(params, &held, state, inputs, h, &decays);
     Ok(None)
+}
+
+/// The electrical integrals of a segment, then the thermal node over it with the segment's
+/// mean loss power.
+fn integrate_segment(
+    params: &Params,
+    held: &HeldCurrent,
+    state: &mut State,
+    inputs: &Inputs,
+    h: f64,
+    decays: &StepDecays,
+) {
+    let loss_before = state.e_loss_internal;
+    held.integrate(state, h, decays);
+    if params.thermal.model == ThermalModel::Isothermal || h <= 0.0 {
+        return;
+    }
+    let node = params.thermal.advance(
+        state.t_batt,
+        &NodeInputs {
+            loss_power: (state.e_loss_internal - loss_before) / h,
+            p_thermal: inputs.p_thermal,
+            t_ambient: inputs.t_amb,
+            t_cabin: inputs.t_cabin,
+        },
+        h,
+    );
+    state.t_batt = node.t;
+    state.e_heat_ambient += node.e_ambient;
+    state.e_heat_cabin += node.e_cabin;
+    state.e_heat_conditioning += node.e_conditioning;
 }
 
 /// One exponential decay over a step, `exp(-z) - 1` for `z = h / tau`: the end value, the
@@ -747,6 +555,7 @@ struct HeldCurrent<'a> {
     i: f64,
     i_load: f64,
     i_aux: f64,
+    i_hvac: f64,
     soc0: f64,
     /// OCV_pack at the start (the value the bus was solved with).
     ocv_start: f64,
@@ -761,22 +570,23 @@ impl<'a> HeldCurrent<'a> {
         params: &'a Params,
         pack: &'a Pack,
         state: &State,
-        i: f64,
+        bus: &Bus,
         i_load: f64,
-        i_aux: f64,
         ocv_start: f64,
     ) -> Self {
+        let i = bus.i_batt;
         let o = &params.ocv;
-        let x0 = (state.soc - o.x_mean) / o.x_scale;
-        // x(t) = x0 - (i / (Q x_scale)) t
-        let dx_dt = -i / (pack.charge * o.x_scale);
+        let x0 = (pack.ocv_soc(state.soc) - o.x_mean) / o.x_scale;
+        // x(t) = x0 - (i / (Q_ocv x_scale)) t, Q_ocv the charge available at this temperature
+        let dx_dt = -i / (pack.ocv_charge * o.x_scale);
         let term = |amp: f64, k: f64| (pack.n_s * amp * (k * x0).exp(), -k * dx_dt);
         Self {
             params,
             pack,
             i,
             i_load,
-            i_aux,
+            i_aux: bus.i_aux,
+            i_hvac: bus.i_hvac,
             soc0: state.soc,
             ocv_start,
             ts: RcResponse::new(&pack.ts, state.v_ts, i),
@@ -791,7 +601,7 @@ impl<'a> HeldCurrent<'a> {
 
     fn v_terminal(&self, t: f64) -> f64 {
         self.terminal_from(
-            self.params.ocv_pack(self.soc(t)),
+            self.params.ocv_pack_in(self.pack, self.soc(t)),
             self.ts.at(t),
             self.tl.at(t),
         )
@@ -885,6 +695,7 @@ impl<'a> HeldCurrent<'a> {
             i * i * self.pack.r_series * h + self.ts.loss(h, ts) + self.tl.loss(h, tl);
         state.e_loss_cable += i * i * self.pack.r_cable * h;
         state.e_aux += self.i_aux * v_bus_integral;
+        state.e_hvac += self.i_hvac * v_bus_integral;
         state.e_load += self.i_load * v_bus_integral;
         state.soc = self.soc(h);
         state.v_ts = self.ts.at_end(ts);
@@ -911,56 +722,5 @@ fn bisect(below: impl Fn(f64) -> bool, mut lo: f64, mut hi: f64) -> f64 {
 }
 
 #[cfg(test)]
-mod bound_tests {
-    use super::*;
-
-    /// The bound that lets a step skip the V_min search is never above the terminal voltage
-    /// anywhere in the step (a fine grid of 2001 points), over charge and discharge currents,
-    /// relaxed and charged RC pairs (recovery against a falling OCV makes the dips), SOCs
-    /// across the fit and steps from 1 ms to 100 s; and far from V_min it is close (within
-    /// 1 %), so that it does decide.
-    #[test]
-    fn terminal_voltage_lower_bound_holds() {
-        let params = Params::default();
-        let pack = params.pack();
-        let mut tight = 0;
-        for (k, &i) in [-300.0, -20.0, 0.0, 5.0, 120.0, 400.0].iter().enumerate() {
-            for &soc in &[0.02, 0.2, 0.5, 0.9, 1.0] {
-                for &(v_ts, v_tl) in &[(0.0, 0.0), (3.0, 6.0), (-2.0, 4.0), (5.0, -5.0)] {
-                    for &h in &[1e-3, 0.1, 2.0, 100.0] {
-                        let state = State {
-                            soc,
-                            v_ts,
-                            v_tl,
-                            ..State::initial(&params, 0.0)
-                        };
-                        let held = HeldCurrent::new(
-                            &params,
-                            &pack,
-                            &state,
-                            i,
-                            i,
-                            0.0,
-                            params.ocv_pack(state.soc),
-                        );
-                        let bound = held.v_terminal_lower_bound(&held.decays(h));
-                        let min = (0..=2000)
-                            .map(|j| held.v_terminal(h * j as f64 / 2000.0))
-                            .fold(f64::INFINITY, f64::min);
-                        assert!(
-                            bound <= min + 1e-12 * min.abs(),
-                            "case {k}: i {i} soc {soc} rc ({v_ts}, {v_tl}) h {h}: bound {bound} > min {min}"
-                        );
-                        if h <= 2.0 && (min - bound) <= 0.01 * min.abs() {
-                            tight += 1;
-                        }
-                    }
-                }
-            }
-        }
-        assert!(
-            tight >= 300,
-            "the bound was close in only {tight} of 360 short steps"
-        );
-    }
-}
+#[path = "bound_tests.rs"]
+mod bound_tests;

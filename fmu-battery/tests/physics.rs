@@ -138,6 +138,7 @@ fn balance_residual(o: &Outputs) -> f64 {
         o.e_aux,
         o.e_load,
         o.e_rc_stored,
+        o.e_hvac,
     ];
     let scale = sinks.iter().fold(o.e_ocv.abs(), |m, v| m.max(v.abs()));
     (o.e_ocv - sinks.iter().sum::<f64>()).abs() / scale
@@ -148,6 +149,7 @@ fn constant_current_discharge_matches_closed_forms() {
     let i_load = Inputs {
         i_load_1: 100.0,
         i_load_2: 50.0,
+        ..Inputs::default()
     };
     let i = i_load.i_load();
     // (communication step, max step): equal, splitting, and step larger than both time constants.
@@ -220,6 +222,7 @@ fn check_depletion(p: &Params, soc_0: f64, i: f64, h: f64) {
     let inputs = Inputs {
         i_load_1: i,
         i_load_2: 0.0,
+        ..Inputs::default()
     };
 
     // Stopping: the step ends at the located crossing.
@@ -330,6 +333,7 @@ fn already_below_at_the_start_stops_at_the_start() {
     let inputs = Inputs {
         i_load_1: 900.0,
         i_load_2: 0.0,
+        ..Inputs::default()
     };
     let mut s = State::initial(&p, 12.5);
     let before = out(&p, &s, &inputs);
@@ -383,6 +387,7 @@ fn bus_loop_is_solved_exactly_on_the_high_root() {
             let inputs = Inputs {
                 i_load_1: 0.25 * i_load,
                 i_load_2: 0.75 * i_load,
+                ..Inputs::default()
             };
             let o = out(&p, &s, &inputs);
             let ctx = format!("soc {soc}, i_load {i_load}");
@@ -414,6 +419,7 @@ fn auxiliaries_draw_nothing_before_t_on_and_the_step_splits_there() {
     let inputs = Inputs {
         i_load_1: 80.0,
         i_load_2: 20.0,
+        ..Inputs::default()
     };
     let s0 = State::initial(&p, 0.0);
     assert_eq!(out(&p, &s0, &inputs).i_aux, 0.0);
@@ -467,6 +473,7 @@ fn energy_balance_closes_over_a_varying_profile_with_regeneration() {
         let inputs = Inputs {
             i_load_1: 0.6 * i_load,
             i_load_2: 0.4 * i_load,
+            ..Inputs::default()
         };
         assert_eq!(
             communication_step(&p, &mut s, &inputs, h),
@@ -498,6 +505,7 @@ fn tiny_and_zero_currents_integrate_without_cancellation() {
         let inputs = Inputs {
             i_load_1: i,
             i_load_2: 0.0,
+            ..Inputs::default()
         };
         let mut s = State::initial(&p, 0.0);
         assert_eq!(step(&p, &mut s, &inputs, 1.0), StepOutcome::Continue);
@@ -523,6 +531,7 @@ fn zero_step_is_a_no_op_and_bad_steps_are_refused() {
     let inputs = Inputs {
         i_load_1: 50.0,
         i_load_2: 50.0,
+        ..Inputs::default()
     };
     let mut s = State::initial(&p, 3.0);
     let before = s.clone();
@@ -545,10 +554,11 @@ fn load_beyond_the_deliverable_power_is_an_error_not_nan() {
     let inputs = Inputs {
         i_load_1: 1e5,
         i_load_2: 0.0,
+        ..Inputs::default()
     };
     let err = outputs(&p, &s, &inputs).expect_err("no bus solution");
     assert!(err.contains("deliverable power"), "{err}");
-    assert!(solve_bus(&p, &s, 1e5).is_err());
+    assert!(solve_bus(&p, &s, 1e5, 0.0).is_err());
     let before = s.clone();
     let StepOutcome::Err(msg) = step(&p, &mut s, &inputs, 0.5) else {
         panic!("expected Err")
@@ -670,6 +680,7 @@ fn wild_inputs_and_parameters_never_panic_or_leave_non_finite_state() {
             let inputs = Inputs {
                 i_load_1: rng.pick(&currents),
                 i_load_2: rng.pick(&currents),
+                ..Inputs::default()
             };
             let before = s.clone();
             match step(&p, &mut s, &inputs, rng.pick(&dts)) {
