@@ -201,7 +201,7 @@
       <Real unit="W/K" min="0" start="881.6321317014631"/>
     </ScalarVariable>
     <ScalarVariable name="hvac.Ki" valueReference="40" description="Integral gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/(K.s)" min="0" start="34.0671708520381"/>
+      <Real unit="W/(K.s)" min="0" start="3.2"/>
     </ScalarVariable>
     <ScalarVariable name="hvac.Kd" valueReference="41" description="Derivative gain (on the cabin temperature&apos;s rate)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="J/K" min="0" start="10"/>
@@ -237,10 +237,10 @@
       <Real unit="K" min="0" max="50" start="15"/>
     </ScalarVariable>
     <ScalarVariable name="battery.Kp" valueReference="52" description="Proportional gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/K" min="0" start="7.776638335865715"/>
+      <Real unit="W/K" min="0" start="1000"/>
     </ScalarVariable>
     <ScalarVariable name="battery.Ki" valueReference="53" description="Integral gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/(K.s)" min="0" start="1.014641941728727"/>
+      <Real unit="W/(K.s)" min="0" start="1.45"/>
     </ScalarVariable>
     <ScalarVariable name="battery.Kd" valueReference="54" description="Derivative gain" causality="parameter" variability="fixed" initial="exact">
       <Real unit="J/K" min="0" start="10"/>

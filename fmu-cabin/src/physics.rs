@@ -5,7 +5,8 @@
 //! with two loads FASTSim does not have (solar through the glazing, the occupants). The
 //! shell's conductance is a flat plate `L x W` whose outer film coefficient, moving, is the
 //! flat-plate correlation of Incropera and DeWitt (Fundamentals of Heat and Mass Transfer, 7th
-//! ed., eqs. 7.30 and 7.38) in series with the shell's own coefficient; stopped, a fixed one.
+//! ed., eqs. 7.30 and 7.38, in FASTSim's form: see [`nusselt`]) in series with the shell's own
+//! coefficient; stopped, a fixed one.
 //! Over one internal step every term is held (the HVAC's powers are decided at the
 //! communication points, the film coefficient at the step's start), so the node is linear and
 //! is advanced by its exact solution: the heat balance closes to rounding.
@@ -48,14 +49,17 @@ pub fn prandtl(t: f64) -> f64 {
     CP_AIR * viscosity(t) / conductivity(t)
 }
 
-/// Mean Nusselt number of a flat plate of Reynolds number `re`: laminar `0.664 Re^0.5
-/// Pr^(1/3)` below the transition, mixed `(0.037 Re^0.8 - 871) Pr^(1/3)` above it (Incropera
-/// 7.30, 7.38). FASTSim 3.1 multiplies the second by Pr rather than Pr^(1/3).
+/// Mean Nusselt number of a flat plate of Reynolds number `re`, as FASTSim 3.1 computes it
+/// (`cabin.rs`): laminar `0.664 Re^0.5 Pr^(1/3)` below the transition (Incropera 7.30), and
+/// above it `(0.037 Re^0.8 - 871) Pr`, where Incropera's mixed-boundary-layer form (7.38) has
+/// `Pr^(1/3)`. We keep FASTSim's form because its cabin parameters (`h_shell`, `h_stopped`)
+/// were calibrated with it on Argonne's tests: with the textbook exponent the same parameters
+/// would give a shell conductance about 9 % higher at highway speed than the one calibrated.
 pub fn nusselt(re: f64, pr: f64) -> f64 {
     if re < RE_CRITICAL {
         0.664 * re.sqrt() * pr.cbrt()
     } else {
-        (0.037 * re.powf(0.8) - 871.0) * pr.cbrt()
+        (0.037 * re.powf(0.8) - 871.0) * pr
     }
 }
 

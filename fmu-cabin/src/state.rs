@@ -94,11 +94,13 @@ impl Params {
     fn cabin_targets(&self) -> Targets {
         let h = &self.hvac;
         let on = h.mode == HvacMode::Auto;
+        // The deadband is the comfort band: the cabin is held at its edge nearest the
+        // ambient, where FASTSim's controller also settles on average, at the least energy.
         Targets {
             heat_below: h.t_set - h.deadband,
-            heat_to: h.t_set,
+            heat_to: h.t_set - h.deadband,
             cool_above: h.t_set + h.deadband,
-            cool_to: h.t_set,
+            cool_to: h.t_set + h.deadband,
             can_heat: on && h.heater != Heater::None,
             can_cool: on,
         }

@@ -43,15 +43,19 @@ fn air_properties_match_the_tables() {
     assert!(viscosity(266.45) < viscosity(298.15));
 }
 
-/// Incropera's mixed-boundary-layer correlation subtracts 871 so that it meets the laminar one
-/// at Re = 5e5 (eq. 7.39): the two agree there to 0.1 %.
+/// Below the transition the laminar flat plate (Incropera 7.30); above it FASTSim's form of the
+/// mixed boundary layer, `(0.037 Re^0.8 - 871) Pr` (its cabin.rs): with Incropera's 871 (eq.
+/// 7.39) the bracket meets the laminar `0.664 Re^0.5` at Re = 5e5 (0.1 %), so the step there is
+/// exactly the ratio Pr / Pr^(1/3) of the two forms.
 #[test]
-fn flat_plate_correlations_meet_at_the_transition() {
+fn flat_plate_correlations_on_either_side_of_the_transition() {
     let pr: f64 = 0.71;
-    let lam = 0.664 * 5e5f64.sqrt() * pr.cbrt();
+    let lam = nusselt(4.999_999e5, pr);
+    assert!((lam / (0.664 * 4.999_999e5f64.sqrt() * pr.cbrt()) - 1.0).abs() < 1e-12);
     let turb = nusselt(5e5, pr);
-    assert!((turb / lam - 1.0).abs() < 1e-3, "{turb} vs {lam}");
-    assert!(nusselt(4.99e5, pr) < turb * 1.001);
+    let bracket = 0.037 * 5e5f64.powf(0.8) - 871.0;
+    assert!((bracket / (0.664 * 5e5f64.sqrt()) - 1.0).abs() < 1e-3);
+    assert!((turb / lam - pr / pr.cbrt()).abs() < 1e-3);
     assert!(nusselt(1e6, pr) > turb);
 }
 
@@ -91,10 +95,11 @@ fn cabin_heats_up_in_the_sun_as_the_closed_form() {
 }
 
 /// Cold-soaked at -6.7 degC at a steady 15 m/s with the resistance heater: first the heater at
-/// its 5 kW electric limit, then the cabin settles on the set point and stays there. Over the
-/// last 10 minutes the cabin is within 0.02 K of T_set, the power moves by less than 0.5 %, the
-/// loop never leaves heating, and the mean power is the steady loss G (T_set - T_amb) - Q_occ
-/// (0.5 %: the residual error of the PI in 10 minutes). No hunting.
+/// its 5 kW electric limit, then the cabin settles on the comfort band's lower edge
+/// (T_set - deadband) and stays there. Over the last 10 minutes the cabin is within 0.02 K of
+/// it, the power moves by less than 0.5 %, the loop never leaves heating, and the mean power is
+/// the steady loss G (T_edge - T_amb) - Q_occ (0.5 %: the residual error of the PI in 10
+/// minutes). No hunting.
 #[test]
 fn the_controller_settles_without_hunting() {
     let mut p = Params::default();
@@ -126,17 +131,15 @@ fn the_controller_settles_without_hunting() {
     let (tmin, tmax) = late
         .iter()
         .fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v.0), a.1.max(v.0)));
-    assert!(
-        tmin > 295.15 - 0.02 && tmax < 295.15 + 0.02,
-        "{tmin} .. {tmax}"
-    );
+    let edge = 295.15 - 0.5;
+    assert!(tmin > edge - 0.02 && tmax < edge + 0.02, "{tmin} .. {tmax}");
     let (pmin, pmax) = late
         .iter()
         .fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v.1), a.1.max(v.1)));
     let mean = late.iter().map(|v| v.1).sum::<f64>() / late.len() as f64;
     assert!((pmax - pmin) < 0.005 * mean, "{pmin} .. {pmax}");
-    let g = p.shell.conductance(15.0, 295.15, 266.45, 0.0);
-    let steady = g * (295.15 - 266.45) - p.shell.occupants_heat();
+    let g = p.shell.conductance(15.0, edge, 266.45, 0.0);
+    let steady = g * (edge - 266.45) - p.shell.occupants_heat();
     assert!((mean / steady - 1.0).abs() < 0.005, "{mean} vs {steady}");
     let (r, scale) = balance(&p, &s);
     assert!(r.abs() < 1e-10 * scale);
@@ -144,8 +147,8 @@ fn the_controller_settles_without_hunting() {
     assert!((s.e_heat_hvac - s.e_heating).abs() < 1e-9 * s.e_heating);
 }
 
-/// At 35 degC in the sun the air conditioner cools the cabin to the set point; its electric
-/// power is the heat removed over COP = f T_cabin / max(T_amb - T_cabin, 5 K).
+/// At 35 degC in the sun the air conditioner cools the cabin to the band's upper edge; its
+/// electric power is the heat removed over COP = f T_cabin / max(T_amb - T_cabin, 5 K).
 #[test]
 fn air_conditioning_cools_to_the_set_point() {
     let mut p = Params::default();
@@ -162,7 +165,7 @@ fn air_conditioning_cools_to_the_set_point() {
         comm_step(&p, &mut s, &u, 0.1);
     }
     assert_eq!(s.cabin_loop.mode, LoopMode::Cooling);
-    assert!((s.t_cabin - 295.15).abs() < 0.05, "{}", s.t_cabin);
+    assert!((s.t_cabin - 295.65).abs() < 0.05, "{}", s.t_cabin);
     let d = s.cabin_demand;
     let cop = p.cycle.cop_fraction * s.t_cabin / (308.15 - s.t_cabin).max(5.0);
     assert!((d.cop - cop).abs() < 1e-12);
