@@ -606,14 +606,16 @@ impl<M: Model> Instance<M> {
                 return self.error(&format!("{call}: {msg}"));
             }
         }
-        let mut parameter_changed = false;
+        // Initialization reads the inputs as well as the parameters (the battery soaks at its
+        // ambient temperature), so in initialization mode any change reruns it.
+        let mut initialization_changed = self.s.phase == Phase::InitializationMode;
         for (vr, value) in vrs.iter().zip(values) {
             // Every reference was found in the first pass.
             let var = &vars[*vr as usize];
             write(&var.access, &mut self.s.model, *value);
-            parameter_changed |= var.causality == Causality::Parameter;
+            initialization_changed |= var.causality == Causality::Parameter;
         }
-        if parameter_changed {
+        if initialization_changed {
             self.s.needs_init = true;
         }
         self.invalidate_outputs();
@@ -675,7 +677,8 @@ impl<M: Model> Instance<M> {
     /// or nothing. Returns false, having changed nothing, when the general path must decide
     /// and report (a parameter, an unknown reference, a refused value or phase).
     fn set_real_fast(&mut self, vrs: &[u32], values: &[f64]) -> bool {
-        if SET.0 & self.s.phase.bit() == 0 {
+        // In initialization mode an input reruns the initialization (set_values).
+        if SET.0 & self.s.phase.bit() == 0 || self.s.phase == Phase::InitializationMode {
             return false;
         }
         let accepted = vrs.iter().zip(values).all(|(&vr, &v)| {

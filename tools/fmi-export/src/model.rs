@@ -63,8 +63,10 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// A model with every start value in place.
     fn new() -> Self;
 
-    /// Checks the parameters together and (re)builds the initial state from them. Called on the
-    /// first read in initialization mode and at fmi2ExitInitializationMode; must be idempotent.
+    /// Checks the parameters together and (re)builds the initial state from them and the
+    /// inputs. Called on the first read in initialization mode after a parameter or (in
+    /// initialization mode) an input changed, and at fmi2ExitInitializationMode; must be
+    /// idempotent.
     fn initialize(&mut self, ctx: &InitContext, log: &mut dyn EventLog) -> Result<(), String>;
 
     /// Upper bound of one internal step, seconds (a parameter of the model).
