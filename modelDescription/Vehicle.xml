@@ -302,24 +302,24 @@
     <InitialUnknowns>
       <Unknown index="5" dependencies="42" dependenciesKind="dependent"/>
       <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies="1 2 3 4 26 37 41 42 43 44 45 46 47 48 49 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="8" dependencies="42" dependenciesKind="dependent"/>
-      <Unknown index="9" dependencies="42" dependenciesKind="dependent"/>
-      <Unknown index="10" dependencies="42" dependenciesKind="dependent"/>
-      <Unknown index="11" dependencies="41 42" dependenciesKind="dependent dependent"/>
+      <Unknown index="7" dependencies="1 2 3 4 26 27 28 29 30 31 32 33 34 35 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 56 57 58 59 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="8" dependencies="37 42 44 45" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="9" dependencies="37 42 43 44 45" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="10" dependencies="1 2 3 4 26 27 28 29 30 31 32 33 34 35 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 56 57 58" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="11" dependencies="38 39 40 41 42 56 59 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="12" dependencies="4 26" dependenciesKind="dependent dependent"/>
-      <Unknown index="13" dependencies="1 2 3 4 26 27 28 29 37 41 42 43 44 45 46 47 48 49 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="14" dependencies="1 2 3 4 26 27 28 29 37 41 42 43 44 45 46 47 48 49 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="13" dependencies="1 2 3 4 26 27 28 29 30 31 32 33 34 35 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 56 57 58 59 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="14" dependencies="1 2 3 4 26 27 28 29 30 31 32 33 34 35 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 56 57 58 59 60" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="15" dependencies="1 2 3 4 26 37 41 42 43 44 45 46 47 48 49" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="16" dependencies="1 2 43 44 45 46 47 48 49" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="17" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="17" dependencies="1 2 37 42 43 44 45 46 47 48 49" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="18" dependencies=""/>
       <Unknown index="19" dependencies=""/>
       <Unknown index="20" dependencies=""/>
       <Unknown index="21" dependencies=""/>
       <Unknown index="22" dependencies=""/>
       <Unknown index="23" dependencies=""/>
-      <Unknown index="24" dependencies="42" dependenciesKind="dependent"/>
+      <Unknown index="24" dependencies="26 37 42 43 44 45 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="25" dependencies="26 37 43 44 45 50 51 52 53 54" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </InitialUnknowns>
   </ModelStructure>

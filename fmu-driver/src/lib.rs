@@ -419,7 +419,8 @@ const VARIABLES: &[V] = &[
         "Largest acceleration between the points of the trace the procedure plays (0 before initialization)",
         |m| m.driver.as_ref().map_or(0.0, |d| d.trace_acceleration_max()),
     )
-    .calculated_parameter(),
+    .calculated_parameter()
+    .initially_depends_on(&["procedure"]),
     V::enumeration(
         "segment_kind",
         "SegmentKind",
@@ -430,7 +431,8 @@ const VARIABLES: &[V] = &[
                 .map_or(1, |k| index_of(&SEGMENT_KIND_VALUES, &k))
         },
     )
-    .output_discrete(),
+    .output_discrete()
+    .initially_depends_on(&["procedure"]),
     param!(
         "mct.csc_speed",
         "m/s",

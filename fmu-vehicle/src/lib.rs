@@ -23,7 +23,9 @@ pub struct Vehicle {
 
 const ALL_INPUTS: &[&str] = &["T_motor_1", "T_motor_2", "T_brake", "grade"];
 
-/// What the axle loads depend on in initialization mode (InitialUnknowns).
+/// What the acceleration and the axle loads depend on in initialization mode
+/// (InitialUnknowns): every input and every parameter of the load balance. At v_0 = 0 the
+/// speed-borne terms vanish, but a car may start moving (tests/dependencies.rs tries both).
 const INITIAL_LOADS: &[&str] = &[
     "T_motor_1",
     "T_motor_2",
@@ -33,7 +35,16 @@ const INITIAL_LOADS: &[&str] = &[
     "f",
     "r",
     "h",
+    "tyre.pressure",
+    "rr.a",
+    "rr.b",
+    "rr.c",
+    "rr.alpha",
+    "rr.beta",
     "R_wheel",
+    "rho_air",
+    "C_d",
+    "A_front",
     "v_wind",
     "v_0",
     "n_paths",
@@ -48,7 +59,67 @@ const INITIAL_LOADS: &[&str] = &[
     "dt.J_axle",
     "dt.J_wheel",
     "dt.J_rotor",
+    "road_load",
+    "coastdown.A",
+    "coastdown.B",
+    "coastdown.C",
+    "coastdown.rho_ref",
 ];
+
+/// The rolling resistance at initialization: the same but the drag's coastdown terms.
+const INITIAL_ROLLING: &[&str] = &[
+    "T_motor_1",
+    "T_motor_2",
+    "T_brake",
+    "grade",
+    "m",
+    "f",
+    "r",
+    "h",
+    "tyre.pressure",
+    "rr.a",
+    "rr.b",
+    "rr.c",
+    "rr.alpha",
+    "rr.beta",
+    "R_wheel",
+    "rho_air",
+    "C_d",
+    "A_front",
+    "v_wind",
+    "v_0",
+    "n_paths",
+    "dt.G_gearbox",
+    "dt.G_diff",
+    "dt.eta_clutch",
+    "dt.eta_gearbox",
+    "dt.eta_diff",
+    "dt.eta_axle",
+    "dt.J_gearbox",
+    "dt.J_diff",
+    "dt.J_axle",
+    "dt.J_wheel",
+    "dt.J_rotor",
+    "road_load",
+    "coastdown.A",
+    "coastdown.B",
+];
+
+/// The drag at initialization.
+const INITIAL_DRAG: &[&str] = &[
+    "rho_air",
+    "C_d",
+    "A_front",
+    "v_wind",
+    "v_0",
+    "road_load",
+    "coastdown.C",
+    "coastdown.rho_ref",
+];
+
+/// A rotor's speed at initialization (path 2's also on n_paths).
+const INITIAL_ROTOR_1: &[&str] = &["R_wheel", "v_0", "dt.G_gearbox", "dt.G_diff"];
+const INITIAL_ROTOR_2: &[&str] = &["R_wheel", "v_0", "n_paths", "dt.G_gearbox", "dt.G_diff"];
 
 const ROAD_LOADS: &[(&str, &str)] = &[
     (
@@ -113,34 +184,13 @@ const VARIABLES: &[V] = &[
         .display("km/h"),
     V::real("s", "m", "Distance driven", |m| m.y.s).display("km"),
     V::real("a", "m/s2", "Acceleration", |m| m.y.a)
-        .initially_depends_on(&[
-            "T_motor_1",
-            "T_motor_2",
-            "T_brake",
-            "grade",
-            "m",
-            "R_wheel",
-            "v_wind",
-            "v_0",
-            "n_paths",
-            "dt.G_gearbox",
-            "dt.G_diff",
-            "dt.eta_clutch",
-            "dt.eta_gearbox",
-            "dt.eta_diff",
-            "dt.eta_axle",
-            "dt.J_gearbox",
-            "dt.J_diff",
-            "dt.J_axle",
-            "dt.J_wheel",
-            "dt.J_rotor",
-        ])
+        .initially_depends_on(INITIAL_LOADS)
         .depends_on(ALL_INPUTS)
         .derived(),
     V::real("w_motor_1", "rad/s", "Rotor speed on path 1", |m| {
         m.y.w_motor_1
     })
-    .initially_depends_on(&["v_0"])
+    .initially_depends_on(INITIAL_ROTOR_1)
     .display("rpm"),
     V::real(
         "w_motor_2",
@@ -148,14 +198,14 @@ const VARIABLES: &[V] = &[
         "Rotor speed on path 2 (0 with n_paths = 1)",
         |m| m.y.w_motor_2,
     )
-    .initially_depends_on(&["v_0"])
+    .initially_depends_on(INITIAL_ROTOR_2)
     .display("rpm"),
     V::real("F_rr", "N", "Rolling resistance, both axles", |m| m.y.f_rr)
-        .initially_depends_on(&["v_0"])
+        .initially_depends_on(INITIAL_ROLLING)
         .depends_on(ALL_INPUTS)
         .derived(),
     V::real("F_aero", "N", "Aerodynamic drag", |m| m.y.f_aero)
-        .initially_depends_on(&["v_wind", "v_0"])
+        .initially_depends_on(INITIAL_DRAG)
         .derived(),
     V::real("F_grade", "N", "Grade force m g sin(grade)", |m| {
         m.y.f_grade
@@ -221,7 +271,19 @@ const VARIABLES: &[V] = &[
         "Power at the wheels from the motors, T_wheel v / R_wheel",
         |m| m.y.t_wheel * m.y.v / m.p.r_wheel,
     )
-    .initially_depends_on(&["v_0"])
+    .initially_depends_on(&[
+        "T_motor_1",
+        "T_motor_2",
+        "R_wheel",
+        "v_0",
+        "n_paths",
+        "dt.G_gearbox",
+        "dt.G_diff",
+        "dt.eta_clutch",
+        "dt.eta_gearbox",
+        "dt.eta_diff",
+        "dt.eta_axle",
+    ])
     .depends_on(&["T_motor_1", "T_motor_2"])
     .derived(),
     V::real(
@@ -269,7 +331,19 @@ const VARIABLES: &[V] = &[
         "Kinetic energy including rotating parts, 0.5 m_eq v^2",
         |m| m.y.e_kinetic,
     )
-    .initially_depends_on(&["v_0"])
+    .initially_depends_on(&[
+        "m",
+        "R_wheel",
+        "v_0",
+        "n_paths",
+        "dt.G_gearbox",
+        "dt.G_diff",
+        "dt.J_gearbox",
+        "dt.J_diff",
+        "dt.J_axle",
+        "dt.J_wheel",
+        "dt.J_rotor",
+    ])
     .display("kWh"),
     V::real(
         "m_eq",

@@ -32,10 +32,33 @@ type Point = &'static [(&'static str, Value)];
 const POINTS: &[(&str, &[Point])] = &[
     (
         "Battery",
-        &[&[
-            ("i_load_1", Value::Real(150.0)),
-            ("i_load_2", Value::Real(40.0)),
-        ]],
+        &[
+            &[
+                ("i_load_1", Value::Real(150.0)),
+                ("i_load_2", Value::Real(40.0)),
+            ],
+            // Cold-soaked below cell.T_ref (the Arrhenius factors and the available capacity
+            // differ from 1) with the thermal system drawing from the bus.
+            &[
+                ("i_load_1", Value::Real(150.0)),
+                ("i_load_2", Value::Real(40.0)),
+                ("P_hvac", Value::Real(2000.0)),
+                ("T_amb", Value::Real(263.15)),
+                ("cell.capacity_tc", Value::Real(0.002)),
+                // Below full, where the capacity lost in the cold shows in the OCV.
+                ("soc_0", Value::Real(0.6)),
+            ],
+            // The same with the lumped thermal node (its temperature follows the losses).
+            &[
+                ("i_load_1", Value::Real(150.0)),
+                ("i_load_2", Value::Real(40.0)),
+                ("P_hvac", Value::Real(2000.0)),
+                ("T_amb", Value::Real(263.15)),
+                ("T_cabin", Value::Real(293.15)),
+                ("P_thermal", Value::Real(500.0)),
+                ("thermal.model", Value::Integer(2)),
+            ],
+        ],
     ),
     (
         "MotorDrive",
@@ -106,6 +129,27 @@ const POINTS: &[(&str, &[Point])] = &[
                 ("T_motor_2", Value::Real(70.0)),
                 ("T_brake", Value::Real(30.0)),
                 ("grade", Value::Real(0.02)),
+            ],
+            // At speed (the start values leave the car at rest, where every speed-borne
+            // dependency is zero).
+            &[
+                ("T_motor_1", Value::Real(80.0)),
+                ("T_motor_2", Value::Real(70.0)),
+                ("T_brake", Value::Real(30.0)),
+                ("grade", Value::Real(0.02)),
+                ("v_0", Value::Real(20.0)),
+            ],
+            // The measured road load (road_load = coastdown) at speed.
+            &[
+                ("T_motor_1", Value::Real(80.0)),
+                ("T_motor_2", Value::Real(70.0)),
+                ("T_brake", Value::Real(30.0)),
+                ("grade", Value::Real(0.02)),
+                ("road_load", Value::Integer(2)),
+                ("coastdown.A", Value::Real(130.0)),
+                ("coastdown.B", Value::Real(1.5)),
+                ("coastdown.C", Value::Real(0.45)),
+                ("v_0", Value::Real(20.0)),
             ],
             // Held at standstill on a slope by the brake.
             &[
@@ -362,8 +406,11 @@ const SHORT_STEP_TOLERANCE: f64 = 0.05;
 /// `baseline`): for every input and perturbation, (1) setting the input back without a step
 /// gives every output back bitwise, and (2) for each output declared to depend on it, the
 /// change read after the Set is, within SHORT_STEP_TOLERANCE, the change that output shows
-/// after a step of SHORT_STEP from there (the value is the one the step starts from, not a
-/// transient the step does not deliver).
+/// at the start of the step that follows (the value is the one the step starts from, not a
+/// transient the step does not deliver). That start is extrapolated from steps of SHORT_STEP
+/// and 2 SHORT_STEP (2 d(h) - d(2h)), which removes the change the state makes in the step,
+/// of order h: where a declared dependency does not act at the point (the measured road load
+/// does not feel the axle loads) the change read is 0 and the steps' is that order-h drift.
 #[allow(clippy::too_many_arguments)]
 fn get_after_set(
     f: &Fmu,
@@ -377,12 +424,14 @@ fn get_after_set(
 ) {
     let index: Vec<usize> = outputs.iter().map(|u| u.index).collect();
     let name = |k: usize| f.md.variables[k - 1].name.clone();
-    let short_step = || -> Option<Vec<u64>> {
-        inst.do_step(POINT_TIME, SHORT_STEP).ok()?;
+    let short_step = |h: f64| -> Option<Vec<u64>> {
+        inst.do_step(POINT_TIME, h).ok()?;
         read_all(f, inst, &index).ok()
     };
     inst.set_fmu_state(state).unwrap();
-    let stepped_base = short_step().expect("a short step from the operating point");
+    let stepped_base = short_step(SHORT_STEP).expect("a short step from the operating point");
+    inst.set_fmu_state(state).unwrap();
+    let stepped_base_2 = short_step(2.0 * SHORT_STEP).expect("two short steps' length");
     for &k in inputs {
         let var = &f.md.variables[k - 1];
         for p in perturbations(f, var, value_of(k)) {
@@ -412,8 +461,15 @@ fn get_after_set(
                     ));
                 }
             }
-            assert!(set(f, inst, k, p));
-            let Some(stepped) = short_step() else {
+            let mut stepped_from_set = |h: f64| {
+                inst.set_fmu_state(state).unwrap();
+                assert!(set(f, inst, k, p));
+                short_step(h)
+            };
+            let (Some(stepped), Some(stepped_2)) = (
+                stepped_from_set(SHORT_STEP),
+                stepped_from_set(2.0 * SHORT_STEP),
+            ) else {
                 continue;
             };
             for (u, unknown) in outputs.iter().enumerate() {
@@ -424,10 +480,14 @@ fn get_after_set(
                 let bits = |v: &[u64]| f64::from_bits(v[u]);
                 let read = bits(&after_set) - bits(baseline);
                 let delivered = bits(&stepped) - bits(&stepped_base);
-                if (delivered - read).abs() > SHORT_STEP_TOLERANCE * read.abs() {
+                let delivered_2 = bits(&stepped_2) - bits(&stepped_base_2);
+                let at_start = 2.0 * delivered - delivered_2;
+                let scale = read.abs().max(delivered.abs());
+                if (at_start - read).abs() > SHORT_STEP_TOLERANCE * scale {
                     problems.push(format!(
                         "{} Output {}: {} set to {p:?} changes it by {read:e} when read at once, \
-                         by {delivered:e} after a step of {SHORT_STEP} s",
+                         by {at_start:e} at the start of the next step ({delivered:e} after \
+                         {SHORT_STEP} s)",
                         f.id,
                         name(unknown.index),
                         name(k),
