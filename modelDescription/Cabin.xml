@@ -5,6 +5,7 @@
     <Unit name="m/s">
       <BaseUnit m="1" s="-1"/>
       <DisplayUnit name="km/h" factor="3.6"/>
+      <DisplayUnit name="mph" factor="2.2369362920544025"/>
     </Unit>
     <Unit name="K">
       <BaseUnit K="1"/>

@@ -273,7 +273,7 @@ fn list_as_text_and_json() {
     }
     let css = listing.lines().find(|l| l.contains("css_speed ")).unwrap();
     assert!(
-        css.contains("m/s (km/h)") && css.contains("(100 km/h)"),
+        css.contains("m/s (km/h, mph)") && css.contains("(100 km/h)"),
         "{css}"
     );
     assert!(css.contains("mamba-seed: 22.22222222222222"), "{css}");
@@ -363,7 +363,7 @@ fn misspelt_names_get_a_suggestion_before_anything_runs() {
         (&["--set", "vehicle.M=900"][..], "has no parameter 'M'; did you mean 'm'?"),
         (&["--set", "vehicl.m=900"][..], "no instance 'vehicl' (instances: driver, motor_1, motor_2, vehicle, battery); did you mean 'vehicle'?"),
         (&["--set", "vehicle.pressure=2bar"][..], "did you mean 'tyre.pressure'?"),
-        (&["--procedure", "citty"][..], "is not one of wltc, city, consecutive, stp, custom; did you mean 'city'?"),
+        (&["--procedure", "citty"][..], "is not one of wltc, city, consecutive, stp, custom, udds, hwfet, us06, ftp75, mct; did you mean 'city'?"),
         (&["--procedure", "WLTC"][..], "did you mean 'wltc'?"),
         (&["--set", "driver.stop_on=depletoin"][..], "did you mean 'depletion'?"),
     ] {
@@ -431,7 +431,7 @@ fn units_are_converted_to_the_declared_unit_and_read_back_so() {
         ),
         (
             "driver.css_speed=100kmh",
-            "driver.css_speed takes m/s or km/h; did you mean 'km/h'?",
+            "driver.css_speed takes m/s, km/h or mph; did you mean 'km/h'?",
         ),
         (
             "vehicle.tyre.pressure=2.5psi",

@@ -497,8 +497,8 @@ fn out_of_range_parameters_are_refused_with_the_variable_value_and_range() {
             &["Kp = inf", "finite"],
         );
         expect_error(
-            inst.set_integer(&vr("procedure"), &[6]),
-            &["procedure = 6", "custom"],
+            inst.set_integer(&vr("procedure"), &[11]),
+            &["procedure = 11", "mct"],
         );
         expect_error(
             inst.set_integer(&vr("stop_on"), &[0]),
