@@ -88,7 +88,7 @@ def run_fmpy(ssp, parameter_set, step, t_end):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
 
-    values = None if parameter_set == "-" else read_ssv(ssp, resource=f"resources/{parameter_set}/enumerations.ssv")
+    values = None if parameter_set == "-" else read_ssv(ssp, resource=f"resources/{parameter_set}.enumerations.ssv")
     # its loop is `while time < stop_time` over a float sum of steps (0.1 s summed 18000 times
     # is below 1800), and each row holds the values at the end of the step from row["time"]
     result = simulate_ssp(ssp, stop_time=t_end - 0.5 * step, step_size=step, parameter_set=values)

@@ -214,8 +214,8 @@ def swapped(evsim_command, ssp, vendors, tmp_path_factory):
 def test_swap_writes_the_mapping_the_ssp_way(evsim_command, ssp, vendors, swapped, tmp_path):
     paths, report = swapped
     print("\n" + report)
-    assert "resources/mamba-seed/battery.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
-    assert "resources/mamba-wltp/battery.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
+    assert "resources/mamba-seed.battery.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
+    assert "resources/mamba-wltp.battery.ssv: mapped battery.stop_on_depletion -> battery.stopAtEOD" in report
     assert "resources/Battery.fmu: removed (no component uses it)" in report
     import xml.etree.ElementTree as ET
     ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -224,7 +224,7 @@ def test_swap_writes_the_mapping_the_ssp_way(evsim_command, ssp, vendors, swappe
     with zipfile.ZipFile(paths["supplier"]) as z:
         names = z.namelist()
         root = ET.fromstring(z.read("SystemStructure.ssd"))
-        seed = ET.fromstring(z.read("resources/mamba-seed/battery.ssv"))
+        seed = ET.fromstring(z.read("resources/mamba-seed.battery.ssv"))
     assert "resources/SupplierBattery.fmu" in names and "resources/Battery.fmu" not in names
     system = root.find("ssd:System", ns)
     battery = [c for c in system.findall("ssd:Elements/ssd:Component", ns) if c.get("name") == "battery"][0]
@@ -318,7 +318,7 @@ def test_swap_refuses_inline_parameter_values(evsim_command, ssp, vendors, tmp_p
             data = z.read(name)
             if name == "SystemStructure.ssd":
                 text = data.decode()
-                old = '<ssd:ParameterBinding source="resources/mamba-seed/battery.ssv"/>'
+                old = '<ssd:ParameterBinding source="resources/mamba-seed.battery.ssv"/>'
                 assert old in text
                 data = text.replace(old, '<ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet '
                                     'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '

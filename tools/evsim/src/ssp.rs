@@ -41,14 +41,34 @@ pub fn variant_file(set: &str) -> String {
     }
 }
 
+/// The name of the variant that applies `set` (the SSD's `name`, which SSP 1.0 gives for
+/// presenting the system structure, as when a variant is chosen): `Mamba` for the default,
+/// `Mamba_` and the set's own part for another (`mamba-wltp`: `Mamba_wltp`). Distinct, and an
+/// identifier, as OMSimulator keys its variants by it and accepts `[A-Za-z][A-Za-z0-9_]*`.
+pub fn variant_name(set: &str) -> String {
+    match parameter_sets().first() {
+        Some((first, _, _)) if *first == set => "Mamba".into(),
+        _ => {
+            let own = set.strip_prefix("mamba-").unwrap_or(set);
+            let ident: String = own
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect();
+            format!("Mamba_{ident}")
+        }
+    }
+}
+
 /// The .ssv of `set`'s values for one instance (bare variable names, component-level binding).
+/// Every resource lies directly in `resources/` under a name of its own: OMSimulator keeps
+/// only a resource's file name and would look for `resources/SET/x.ssv` at `resources/x.ssv`.
 pub fn component_ssv(set: &str, instance: &str) -> String {
-    format!("resources/{set}/{instance}.ssv")
+    format!("resources/{set}.{instance}.ssv")
 }
 
 /// The .ssv of `set`'s Enumeration values (qualified names, system-level binding).
 pub fn enumerations_ssv(set: &str) -> String {
-    format!("resources/{set}/enumerations.ssv")
+    format!("resources/{set}.enumerations.ssv")
 }
 
 /// The order in which a variant binds the sets: its own first (libcosim takes a component's
@@ -254,7 +274,8 @@ pub fn system_structure(
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     x.push_str(&format!(
-        "<ssd:SystemStructureDescription xmlns:ssc=\"{NS_SSC}\" xmlns:ssd=\"{NS_SSD}\" xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\" xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\" version=\"1.0\" name=\"Mamba\" description=\"Parameter set {}: {}\">\n",
+        "<ssd:SystemStructureDescription xmlns:ssc=\"{NS_SSC}\" xmlns:ssd=\"{NS_SSD}\" xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\" xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\" version=\"1.0\" name=\"{}\" description=\"Parameter set {}: {}\">\n",
+        esc(&variant_name(set)),
         esc(set),
         esc(description)
     ));

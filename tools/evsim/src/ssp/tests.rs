@@ -96,6 +96,16 @@ fn binding_order_puts_a_variants_own_set_first_and_last() {
     );
     assert_eq!(variant_file("mamba-seed"), "SystemStructure.ssd");
     assert_eq!(variant_file("mamba-wltp"), "mamba-wltp.ssd");
+    assert_eq!(variant_name("mamba-seed"), "Mamba");
+    assert_eq!(variant_name("mamba-wltp"), "Mamba_wltp");
+    assert_eq!(
+        component_ssv("mamba-wltp", "battery"),
+        "resources/mamba-wltp.battery.ssv"
+    );
+    assert_eq!(
+        enumerations_ssv("mamba-seed"),
+        "resources/mamba-seed.enumerations.ssv"
+    );
     check_sets_alike(&parameter_sets()).unwrap();
 }
 
