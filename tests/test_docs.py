@@ -39,13 +39,16 @@ def variable_names(dist: Path, identifier: str) -> set:
 
 def test_every_variable_the_docs_name_exists(dist):
     """docs/*.md, the README and ARCHITECTURE.md name variables as instance.name (for --set and
-    in tables). swapping.md is left out: it sets the vendor battery's own parameters."""
-    pages = [p for p in sorted((REPO / "docs").glob("*.md")) if p.name != "swapping.md"]
+    in tables). swapping.md is left out: it sets the vendor battery's own parameters; so is
+    cabin.md: Cabin.fmu is not in the system yet, and its own `battery.*` parameters are its
+    pack-conditioning loop, not the battery instance's."""
+    pages = [p for p in sorted((REPO / "docs").glob("*.md")) if p.name not in ("swapping.md", "cabin.md")]
     text = "\n".join(p.read_text() for p in [REPO / "README.md", REPO / "ARCHITECTURE.md", *pages])
     names = {identifier: variable_names(dist, identifier) for identifier in set(INSTANCE_FMU.values())}
     pattern = re.compile(r"\b(battery|motor_1|motor_2|motor_\*|vehicle|driver)\.([A-Za-z_][\w.]*\w)")
-    # (driver.md and the like are links to the pages, not parameters)
-    found = [(m.group(1), m.group(2)) for m in pattern.finditer(text) if m.group(2) != "md"]
+    # (driver.md and the like are links to the pages, mamba-seed.battery.ssv a set's file: not
+    # parameters)
+    found = [(m.group(1), m.group(2)) for m in pattern.finditer(text) if m.group(2) not in ("md", "ssv")]
     assert len(found) > 30, f"the docs should name the parameters that restore the original: {found}"
     missing = sorted({f"{inst}.{var}" for inst, var in found if var not in names[INSTANCE_FMU[inst]]})
     assert not missing, f"the docs name variables the FMUs do not have: {missing}"

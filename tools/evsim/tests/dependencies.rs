@@ -461,7 +461,7 @@ fn get_after_set(
                     ));
                 }
             }
-            let mut stepped_from_set = |h: f64| {
+            let stepped_from_set = |h: f64| {
                 inst.set_fmu_state(state).unwrap();
                 assert!(set(f, inst, k, p));
                 short_step(h)
