@@ -127,13 +127,16 @@ def test_fmpy_read_ssd_reads_the_system(ssp):
     assert sets["mamba-seed"]["extra_high"] == "false"
 
 
-def test_fmpy_simulate_ssp_runs_the_start_values(ssp, reference):
-    """FMPy 0.3.32's simulate_ssp (fixed step, Jacobi, inputs at 0 before the first step) runs
-    the system with the FMUs' start values (it applies no binding of the SSD). Those equal
-    either set over the city procedure (the procedure is the start value), so the run is
-    compared with the same reference."""
-    got = run_tool("fmpy", ssp, "-")
-    check_run("FMPy simulate_ssp", got, reference["mamba-seed"], "(start values)")
+def test_fmpy_simulate_ssp_sets_every_input_to_zero_and_is_refused(ssp):
+    """FMPy 0.3.32's simulate_ssp (fixed step, Jacobi) sets every input connector to 0.0 before
+    each step, connected or not, over the FMU's start value. Since the battery has a
+    temperature (issue 28) its T_amb and T_cabin inputs (K, declared [150, 400]) refuse 0, so the
+    run stops at the first step with fmi2Error rather than computing with an ambient of 0 K.
+    (Before, it ran the start values; `python -m evsim.harness` is the FMPy master that runs
+    the SSP, docs/other-tools.md.)"""
+    p = child("fmpy", ssp, "-", t_end=1.0)
+    assert p.returncode != 0, p.stdout[-500:]
+    assert "fmi2SetReal failed with status 3 (error)" in p.stderr, p.stderr[-2000:]
 
 
 def test_fmpy_simulate_ssp_refuses_a_set_loudly(ssp):

@@ -109,7 +109,9 @@ def test_connectors_match_the_fmus(archive, models):
                 assert t.get("unit") == (v.unit if v.type == "Real" else None), f"{where}: unit"
                 seen.add(name)
             for v in variables.values():
-                if v.causality in ("input", "output"):
+                # (Enumeration and String variables have none, as the parameters: libcosim
+                # aborts on an ssc:Enumeration connector; driver.segment_kind is one.)
+                if v.causality in ("input", "output") and v.type not in ("Enumeration", "String"):
                     assert v.name in seen, f"{variant}: {c.get('name')}.{v.name} has no connector"
         for k in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NS):
             assert k.get("startConnector") and k.get("endConnector")
