@@ -271,6 +271,7 @@ pub struct Forces {
 /// Integrated quantities in RK4 order.
 type Y = [f64; 8];
 const V: usize = 0;
+const S: usize = 1;
 
 /// Newton iterations for the implicit acceleration; it converges in 2-4 with sane values.
 const MAX_ACCEL_ITER: usize = 50;
@@ -809,8 +810,13 @@ impl Params {
                 // Stopped. The net force just before the stop was backward, so by continuity
                 // the car is held for the rest of the step.
                 let (_, y_stop) = self.locate_speed(&y, &y_end, remaining, 0.0, inputs, loads)?;
+                // From a speed of a few ulps the located stop can lie where RK4's stages were
+                // already backward, a distance of ulps behind the piece's start (the fuzzer's
+                // v_0 = 5e-324 under a brake): the car never rolls back.
+                let s_start = y[S];
                 y = y_stop;
                 y[V] = 0.0;
+                y[S] = y[S].max(s_start);
                 break;
             } else {
                 y = y_end;
