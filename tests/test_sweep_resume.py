@@ -101,10 +101,12 @@ def test_the_directories_of_killed_runs_go_at_the_next_start(evsim_command, ssp,
 
 
 def test_ctrl_c_of_the_dask_sweep_ends_in_one_line(evsim_command, ssp, tmp_path):
+    # 100 variants: since issue 29 a WLTC variant takes about 0.2 s, and six were all done
+    # before the interrupt arrived.
     out = tmp_path / "d.csv"
     proc = subprocess.Popen(
         [sys.executable, "-m", "evsim.dask_sweep", "--evsim", " ".join(evsim_command), "--ssp", str(ssp),
-         "--parameter-set", SEED, "--procedure", "wltc", "--grid", "vehicle.m=600,620,640,660,680,700",
+         "--parameter-set", SEED, "--procedure", "wltc", "--grid", "vehicle.m=600:1590:10",
          "--workers", "1", "--out", str(out)],
         stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     started = time.perf_counter()
