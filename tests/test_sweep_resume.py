@@ -108,7 +108,10 @@ def test_ctrl_c_of_the_dask_sweep_ends_in_one_line(evsim_command, ssp, tmp_path)
         [sys.executable, "-m", "evsim.dask_sweep", "--evsim", " ".join(evsim_command), "--ssp", str(ssp),
          "--parameter-set", SEED, "--procedure", "wltc", "--grid", "vehicle.m=600:1590:10",
          "--workers", "1", "--out", str(out)],
-        stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        # A shell's background job starts with SIGINT ignored, and Python then never raises
+        # KeyboardInterrupt: the child gets the default, as from a terminal.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     started = time.perf_counter()
     while not (out.exists() and out.read_text().count("\n") >= 2):
         assert proc.poll() is None, proc.stderr.read()
