@@ -76,11 +76,10 @@ def harness_in_child(ssp, parameter_set, procedure, step, sets=(), max_time=None
 
     For every system with a PythonFMU component. PythonFMU 0.7.0's fmi2Instantiate takes one
     reference from the FMU's Python module's namespace that it never held (findClass in
-    PySlaveInstance.cpp decrefs the borrowed PyModule_GetDict result). A namespace that only
-    its module references (tests/vendor/SupplierBattery.py defines no function) is freed at
-    once while sys.modules still holds the module, and the next garbage collection or walk
-    of sys.modules crashes the process; the others lose one reference per instance. So no
-    PythonFMU runs in the test process."""
+    PySlaveInstance.cpp decrefs the borrowed PyModule_GetDict result); the harness gives it
+    back before each instantiation (test_matcher's runs-again-and-again test proves it). The
+    children stay: a script's own fault, or another PythonFMU version's, then fails one test
+    instead of crashing the session, and no PythonFMU runs in the test process."""
     args = [sys.executable, "-m", "evsim.harness", str(ssp), parameter_set, "--procedure", procedure,
             "--step", repr(step)]
     if max_time is not None:

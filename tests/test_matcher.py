@@ -279,3 +279,29 @@ def test_observables_left_out_and_a_nominal_energy_given(evsim_command, ssp, fmu
     fmpy = harness_in_child(tmp_path / "given.ssp", "mamba-seed", "city", 0.1, max_time=120)
     for k in (*SAME, "nominal_energy_kwh", "energy_kwh", "given"):
         assert fmpy[k] == given[k], k
+
+
+def test_a_pythonfmu_system_runs_again_and_again_in_one_process(evsim_command, ssp, fmus, tmp_path):
+    """PythonFMU 0.7.0 releases a reference to its script module's namespace on every
+    fmi2Instantiate; the harness gives it back first. Three runs of a system whose battery is
+    BareBattery (a script that defines no function, so only its module holds the namespace)
+    in one child process, with a garbage collection after each: without the harness's
+    compensation the child crashes at the first collection (SIGSEGV), and a leak or a double
+    give-back would move the count. The count is read after a collection, so it is exact."""
+    p = swap(evsim_command, ssp, fmus["BareBattery"], tmp_path / "bare.ssp", *full_map("BareBattery"),
+             "--no-observables", "--nominal-energy", "60kWh")
+    assert p.returncode == 0, p.stderr
+    child = (
+        "import gc, json, sys\n"
+        "from evsim import harness\n"
+        "counts = []\n"
+        "for _ in range(3):\n"
+        f"    harness.run({str(tmp_path / 'bare.ssp')!r}, 'mamba-seed', 'city', 0.1, max_time=20)\n"
+        "    gc.collect()\n"
+        "    counts.append(sys.getrefcount(sys.modules['BareBattery'].__dict__))\n"
+        "print(json.dumps(counts))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, cwd=REPO)
+    assert r.returncode == 0, f"the child ended with {r.returncode}:\n{r.stderr[-3000:]}"
+    counts = json.loads(r.stdout.splitlines()[-1])
+    assert len(set(counts)) == 1, counts

@@ -243,6 +243,26 @@ _CALLBACKS.allocateMemory = defaultCallbacks.allocateMemory
 _CALLBACKS.freeMemory = defaultCallbacks.freeMemory
 
 
+def _hold_pythonfmu_namespace(unzip_dir):
+    """PythonFMU 0.7.0's fmi2Instantiate releases one reference to its script module's
+    namespace that it never took (findClass decrefs PyModule_GetDict's borrowed result). A
+    namespace only its module holds is then freed under the live module, and the next garbage
+    collection or import crashes the process. So the module is imported here first, as
+    PythonFMU would import it (by the name in resources/slavemodule.txt, from resources/),
+    and given the one reference each instantiation will take."""
+    import importlib
+
+    resources = os.path.join(unzip_dir, "resources")
+    with open(os.path.join(resources, "slavemodule.txt"), encoding="utf-8") as f:
+        module_name = f.readline().strip()
+    sys.path.insert(0, resources)
+    try:
+        module = importlib.import_module(module_name)
+    finally:
+        sys.path.remove(resources)
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
+
+
 def _c_array(ctype, values):
     return (ctype * max(1, len(values)))(*values)
 
@@ -268,6 +288,11 @@ class Instance:
         # _log, which finds this instance by its name: the FMU's errors become the
         # FmuError's message, everything else goes to the `evsim.fmu` logger.
         _BY_NAME[name] = self
+        if (md.generationTool or "").startswith("PythonFMU 0.7.0"):
+            try:
+                _hold_pythonfmu_namespace(unzip_dir)
+            except Exception as e:  # noqa: BLE001 - the script's own import error, as PythonFMU would meet it
+                raise self.error("fmi2Instantiate", None, f"importing the PythonFMU script: {e}") from None
         try:
             self.slave.instantiate(visible=False, callbacks=_CALLBACKS, loggingOn=False)
         except Exception as e:
@@ -441,12 +466,6 @@ class System:
                 with zipfile.ZipFile(os.path.join(self.dir, source)) as z:
                     z.extractall(target)
                 unpacked[source] = (target, read_model_description(target, validate=False))
-                if (unpacked[source][1].generationTool or "").startswith("PythonFMU"):
-                    FMU_LOG.warning(
-                        "%s is a PythonFMU FMU: it runs Python inside this process, and PythonFMU "
-                        "0.7.0 releases a reference to the script's module namespace it does not "
-                        "own, which can crash this process later; run such a system natively "
-                        "(evsim.run(..., master='native')) or in a child process", source)
             target, md = unpacked[source]
             self.instances.append(Instance(name, md, target, source))
         self.by_name = {i.name: i for i in self.instances}
