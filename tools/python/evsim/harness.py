@@ -70,6 +70,7 @@ from fmpy.fmi2 import (
 )
 
 from .errors import EvsimError, FmuError
+from .result import Result
 from .study import Study
 
 # fmi2Status / fmi2StatusKind
@@ -901,8 +902,6 @@ def main(argv=None):
         summary = run(args.ssp, args.parameter_set, args.procedure, args.step, sets, args.max_time,
                       trace=args.out is not None, progress=True, master=args.master)
         if args.out is not None:
-            from .api import Result
-
             Result.from_harness(summary).save(args.out)
             summary.pop("trace"), summary.pop("trace_units")
     except EvsimError as e:

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .result import split_header
+
 # The trace columns the plots use; a trace without one of them gets NaN there.
 TRACE_COLUMNS = ("time", "v", "v_ref", "s", "soc", "v_bus", "v_terminal", "i_batt",
                  "T_ref", "T_brake", "T_shaft_1", "T_shaft_2", "P_wheel")
@@ -45,15 +47,6 @@ def load_summary(run_dir):
     if not isinstance(summary, dict):
         raise RunError(f"{path}: not a JSON object")
     return summary
-
-
-def split_header(cell):
-    """('v', 'm/s') from 'v [m/s]' (the runner's header), ('v', None) from a plain 'v'."""
-    cell = cell.strip()
-    name, sep, unit = cell.rpartition(" [")
-    if sep and unit.endswith("]"):
-        return name.strip(), unit[:-1]
-    return cell, None
 
 
 @dataclass
