@@ -155,3 +155,15 @@ def test_the_code_map_names_files_that_exist():
             missing.append(name)
     assert len(names) > 20, names
     assert not missing, f"ARCHITECTURE.md names files the repository lacks: {missing}"
+
+
+def test_the_code_map_names_every_crate_of_the_workspace():
+    """Every member of the workspace (Cargo.toml) appears in ARCHITECTURE.md, so that a new
+    crate cannot go undocumented."""
+    import tomllib
+
+    members = tomllib.loads((REPO / "Cargo.toml").read_text())["workspace"]["members"]
+    text = (REPO / "ARCHITECTURE.md").read_text()
+    assert len(members) >= 9, members
+    missing = [m for m in members if m not in text]
+    assert not missing, f"ARCHITECTURE.md does not name the workspace's {missing}"
