@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# A memory-checked short fuzz for CI: the release-built C-ABI fuzzer (tools/fmi-fuzz, binary
+# A memory-checked short fuzz for CI: the optimised C-ABI fuzzer (tools/fmi-fuzz, binary
 # evsim-fuzz) runs MEMCHECK_SEQUENCES random call sequences per FMU (default 200) and
 # MEMCHECK_LOAD_CYCLES load/instantiate/step/free/unload cycles per FMU (default 50) under
 # valgrind memcheck. Exits non-zero on any invalid access, use of uninitialised memory, definite
 # leak, fuzz failure or crash; prints valgrind's summary either way. ("still reachable" from
 # Rust's runtime and dlopen at exit is expected; "definitely lost" must be 0.)
 #   EVSIM_DIST: where the packaged FMUs go (default <repo>/dist); MEMCHECK_NO_PACKAGE=1 uses
-#   what is there instead of packaging the current sources; MEMCHECK_SEED picks the sequences.
+#   what is there instead of packaging the current sources; MEMCHECK_SEED picks the sequences;
+#   MEMCHECK_PROFILE is the cargo profile the fuzzer is built in (default release; tools/test.sh
+#   uses ci, whose build it already has).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -23,9 +25,10 @@ fi
 if [ "${MEMCHECK_NO_PACKAGE:-0}" != 1 ] || [ ! -f "$dist/Battery.fmu" ]; then
     cargo run --release --quiet -p evsim -- package --out "$dist" >/dev/null
 fi
-cargo build --release --quiet -p fmi-fuzz --bin evsim-fuzz
+profile=${MEMCHECK_PROFILE:-release}
+cargo build --profile "$profile" --quiet -p fmi-fuzz --bin evsim-fuzz
 target=${CARGO_TARGET_DIR:-$root/target}
-fuzz="$target/release/evsim-fuzz"
+fuzz="$target/$profile/evsim-fuzz"
 
 log=$(mktemp "${TMPDIR:-/tmp}/memcheck.XXXXXX.log")
 out=$(mktemp "${TMPDIR:-/tmp}/memcheck.XXXXXX.out")

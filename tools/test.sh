@@ -29,7 +29,10 @@ export FMI_SIM="$root/.tools/bin/fmi-sim" EVSIM_REQUIRE_FMISIM=1
 cargo run --release --quiet -p evsim -- package --out dist
 export EVSIM_DIST="$root/dist"
 stage package
-cargo test --release --workspace
+# The test programs in the ci profile (Cargo.toml: release optimisation without LTO, parallel
+# code generation): their build was the largest stage under the release profile, and their
+# results are the same (the packaged FMUs they test are release builds either way).
+cargo test --profile ci --workspace
 stage "cargo test"
 # The win64 DLLs under Wine: evsim.exe against the Linux runs and the C-ABI tests
 # (cross-builds them first; docs/platforms.md has the time). In the background: its
@@ -47,11 +50,11 @@ trap '[ -z "$wine_pid" ] || kill "$wine_pid" 2>/dev/null || true' EXIT
 # seed 20261217 pass sequences 127,261 and 130,214, where a longer run found a parameter that
 # read back wrong (issue 19). One core for about 3 minutes (524,288 sequences took 176 s on
 # the shared 2-core machine); the whole suite stays far inside CI's 90.
-cargo run --release --quiet -p fmi-fuzz --bin evsim-fuzz -- --sequences 131072 --seed 20261217
+cargo run --profile ci --quiet -p fmi-fuzz --bin evsim-fuzz -- --sequences 131072 --seed 20261217
 stage fuzz
 .venv/bin/python -m pytest tests -q
 stage pytest
-MEMCHECK_NO_PACKAGE=1 tools/memcheck.sh
+MEMCHECK_NO_PACKAGE=1 MEMCHECK_PROFILE=ci tools/memcheck.sh
 stage memcheck
 if [ -n "$wine_pid" ]; then
     wine_status=0
