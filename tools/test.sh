@@ -29,15 +29,10 @@ export FMI_SIM="$root/.tools/bin/fmi-sim" EVSIM_REQUIRE_FMISIM=1
 cargo run --release --quiet -p evsim -- package --out dist
 export EVSIM_DIST="$root/dist"
 stage package
-# The test programs in the ci profile (Cargo.toml: release optimisation without LTO, parallel
-# code generation): their build was the largest stage under the release profile, and their
-# results are the same (the packaged FMUs they test are release builds either way).
-cargo test --profile ci --workspace
-stage "cargo test"
 # The win64 DLLs under Wine: evsim.exe against the Linux runs and the C-ABI tests
 # (cross-builds them first; docs/platforms.md has the time). In the background: its
-# cross-build keeps a core busy while the fuzzer, pytest and memcheck, which run on one
-# core, take the other. Its output is printed when it ends.
+# cross-build (its own target directory) keeps a core busy beside cargo test, then beside the
+# fuzzer, pytest and memcheck, which run on one core. Its output is printed when it ends.
 wine_pid=""
 wine_log="$root/target/test-wine.log"
 if [ "${EVSIM_PLATFORMS:-}" != linux64 ]; then
@@ -46,6 +41,11 @@ if [ "${EVSIM_PLATFORMS:-}" != linux64 ]; then
 fi
 # If a foreground stage fails, the background one goes too.
 trap '[ -z "$wine_pid" ] || kill "$wine_pid" 2>/dev/null || true' EXIT
+# The test programs in the ci profile (Cargo.toml: release optimisation without LTO, parallel
+# code generation): their build was the largest stage under the release profile, and their
+# results are the same (the packaged FMUs they test are release builds either way).
+cargo test --profile ci --workspace
+stage "cargo test"
 # The fuzzer for a fixed number of sequences, well beyond its test's 500: 131,072 per FMU of
 # seed 20261217 pass sequences 127,261 and 130,214, where a longer run found a parameter that
 # read back wrong (issue 19). One core for about 3 minutes (524,288 sequences took 176 s on
