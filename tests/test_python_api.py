@@ -173,7 +173,7 @@ def test_report_of_results(ssp, evsim_command, tmp_path):
 
 
 def test_balance_sums_as_the_native_runner():
-    """Study.balance keeps study.rs's association: each group per FMU and variable first
+    """Study.balance keeps the Rust study's association: each group per FMU and variable first
     ((m1 + m2) copper + (m1 + m2) friction; battery cable + (m1 + m2) cable), then the groups
     in table order, the stored terms last. Values chosen so that another order differs."""
     from conftest import packaged_study

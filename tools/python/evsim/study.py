@@ -2,7 +2,7 @@
 
 `evsim package` writes the study (trace columns, energy groups, stored terms, supply
 variables, stop reasons, procedures, default step, summary fields) into Mamba.ssp as
-``resources/evsim-study.json``; the Rust side defines it once (tools/evsim/src/study.rs) and
+``resources/evsim-study.json``; the Rust side defines it once (tools/evsim/src/study/definition.rs) and
 every Python consumer reads it from the SSP, never from a copy of its own.
 """
 

@@ -1,3 +1,4 @@
+use super::energy::siblings;
 use super::*;
 
 #[test]
