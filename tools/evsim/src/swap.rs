@@ -18,6 +18,7 @@
 use crate::check::{self, NameMap, Severity, Vendor};
 use crate::contract::{self, Conversion};
 use crate::md::{Causality, Kind, ModelDescription};
+use fmi_schema::escape;
 use quick_xml::events::Event;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -135,13 +136,6 @@ impl Element {
         self.write(&mut out, 0);
         out
     }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 pub fn parse_xml(xml: &str, file: &str) -> Result<Element, String> {

@@ -4,14 +4,7 @@
 use crate::model::Model;
 use crate::units::UNITS;
 use crate::variables::{value_reference, Access, Bound, Causality, Variable};
-use fmi_schema::format_real;
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use fmi_schema::{escape, format_real};
 
 pub fn documentation<M: Model>() -> String {
     let info = &M::INFO;

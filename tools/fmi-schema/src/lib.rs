@@ -39,4 +39,4 @@ pub use types::{
     format_real, Causality, DependencyKind, Initial, Kind, NamingConvention, UnknownWord, Value,
     Variability,
 };
-pub use write::write;
+pub use write::{escape, write};

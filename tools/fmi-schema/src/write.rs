@@ -280,3 +280,14 @@ fn unknown(u: &Unknown) -> El {
                 .map(|d| join(d.iter().map(|k| k.to_string()).collect())),
         )
 }
+
+/// `text` for an XML attribute or text node between double quotes: `&`, `<`, `>` and `"`
+/// replaced by their entities (apostrophes stay: every attribute written here is in double
+/// quotes). The one escaper of the project's hand-written XML and HTML (the SSP, the swap,
+/// the FMUs' documentation).
+pub fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}

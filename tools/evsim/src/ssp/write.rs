@@ -6,6 +6,7 @@
 
 use super::Value;
 use crate::md::{self, Causality, Kind, ModelDescription};
+use fmi_schema::escape;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -32,13 +33,6 @@ pub struct SystemSpec {
     pub sets: Vec<SetSpec>,
     /// The fixed communication step the SSD's tool annotations give.
     pub step: f64,
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -205,7 +199,7 @@ fn component_values<'a>(
 fn connector_type(v: &md::ScalarVariable) -> Option<String> {
     Some(match v.kind {
         Kind::Real => match &v.unit {
-            Some(u) => format!("<ssc:Real unit=\"{}\"/>", esc(u)),
+            Some(u) => format!("<ssc:Real unit=\"{}\"/>", escape(u)),
             None => "<ssc:Real/>".into(),
         },
         Kind::Integer => "<ssc:Integer/>".into(),
@@ -233,7 +227,7 @@ pub fn connector_variables(
 fn base_unit_element(attributes: &[(String, String)]) -> String {
     let mut x = String::from("<ssc:BaseUnit");
     for (k, v) in attributes {
-        x.push_str(&format!(" {k}=\"{}\"", esc(v)));
+        x.push_str(&format!(" {k}=\"{}\"", escape(v)));
     }
     x.push_str("/>");
     x
@@ -260,7 +254,7 @@ fn unit_definitions(
             found.ok_or_else(|| format!("unit {name} is not in any FMU's UnitDefinitions"))?;
         x.push_str(&format!(
             "{indent}<ssc:Unit name=\"{}\">{}</ssc:Unit>\n",
-            esc(name),
+            escape(name),
             base_unit_element(&base)
         ));
     }
@@ -279,11 +273,14 @@ fn enumeration_definitions(
             .values()
             .find_map(|md| md.enumeration_items(name))
             .ok_or_else(|| format!("enumeration type {name} is not in any FMU"))?;
-        x.push_str(&format!("{indent}<ssc:Enumeration name=\"{}\">", esc(name)));
+        x.push_str(&format!(
+            "{indent}<ssc:Enumeration name=\"{}\">",
+            escape(name)
+        ));
         for item in items {
             x.push_str(&format!(
                 "<ssc:Item name=\"{}\" value=\"{}\"/>",
-                esc(&item.name),
+                escape(&item.name),
                 item.value
             ));
         }
@@ -338,20 +335,20 @@ pub fn system_structure(
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     x.push_str(&format!(
         "<ssd:SystemStructureDescription xmlns:ssc=\"{NS_SSC}\" xmlns:ssd=\"{NS_SSD}\" xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\" xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\" version=\"1.0\" name=\"{}\" description=\"Parameter set {}: {}\">\n",
-        esc(&spec.variant_name(set)),
-        esc(set),
-        esc(&own.description)
+        escape(&spec.variant_name(set)),
+        escape(set),
+        escape(&own.description)
     ));
     x.push_str(&format!(
         "  <ssd:System name=\"{}\" description=\"{}\">\n",
-        esc(&identifier(&spec.name)),
-        esc(&spec.description)
+        escape(&identifier(&spec.name)),
+        escape(&spec.description)
     ));
     x.push_str("    <ssd:ParameterBindings>\n");
     for name in &order {
         x.push_str(&format!(
             "      <ssd:ParameterBinding source=\"{}\"/>\n",
-            esc(&enumerations_ssv(name))
+            escape(&enumerations_ssv(name))
         ));
     }
     x.push_str("    </ssd:ParameterBindings>\n    <ssd:Elements>\n");
@@ -361,8 +358,8 @@ pub fn system_structure(
             .ok_or_else(|| format!("no FMU {id} for instance {instance}"))?;
         x.push_str(&format!(
             "      <ssd:Component name=\"{}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{}.fmu\">\n        <ssd:Connectors>\n",
-            esc(instance),
-            esc(id)
+            escape(instance),
+            escape(id)
         ));
         for (v, ty) in connector_variables(md) {
             if let Some(u) = &v.unit {
@@ -372,7 +369,7 @@ pub fn system_structure(
             }
             x.push_str(&format!(
                 "          <ssd:Connector name=\"{}\" kind=\"{}\">{ty}</ssd:Connector>\n",
-                esc(&v.name),
+                escape(&v.name),
                 v.causality
             ));
         }
@@ -382,7 +379,7 @@ pub fn system_structure(
             for name in &order {
                 x.push_str(&format!(
                     "          <ssd:ParameterBinding source=\"{}\"/>\n",
-                    esc(&component_ssv(name, instance))
+                    escape(&component_ssv(name, instance))
                 ));
             }
             x.push_str("        </ssd:ParameterBindings>\n");
@@ -393,7 +390,7 @@ pub fn system_structure(
     for (from, out, to, inp) in &spec.connections {
         x.push_str(&format!(
             "      <ssd:Connection startElement=\"{}\" startConnector=\"{}\" endElement=\"{}\" endConnector=\"{}\"/>\n",
-            esc(from), esc(out), esc(to), esc(inp)
+            escape(from), escape(out), escape(to), escape(inp)
         ));
     }
     let step = spec.step;
@@ -432,14 +429,14 @@ fn value_element(value: &Value, enumeration: Option<&str>) -> String {
         Value::Real(r) => format!("<ssv:Real value=\"{}\"/>", fmt_real(*r)),
         Value::Integer(i) => format!("<ssv:Integer value=\"{i}\"/>"),
         Value::Boolean(b) => format!("<ssv:Boolean value=\"{b}\"/>"),
-        Value::String(s) => format!("<ssv:String value=\"{}\"/>", esc(s)),
+        Value::String(s) => format!("<ssv:String value=\"{}\"/>", escape(s)),
         Value::Enumeration(s) => match enumeration {
             Some(t) => format!(
                 "<ssv:Enumeration value=\"{}\" name=\"{}\"/>",
-                esc(s),
-                esc(t)
+                escape(s),
+                escape(t)
             ),
-            None => format!("<ssv:Enumeration value=\"{}\"/>", esc(s)),
+            None => format!("<ssv:Enumeration value=\"{}\"/>", escape(s)),
         },
     }
 }
@@ -456,13 +453,13 @@ fn parameter_values(
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     x.push_str(&format!(
         "<ssv:ParameterSet xmlns:ssc=\"{NS_SSC}\" xmlns:ssv=\"{NS_SSV}\" version=\"1.0\" name=\"{}\" description=\"{}\">\n  <ssv:Parameters>\n",
-        esc(name),
-        esc(description)
+        escape(name),
+        escape(description)
     ));
     for (pname, value, enumeration) in values {
         x.push_str(&format!(
             "    <ssv:Parameter name=\"{}\">{}</ssv:Parameter>\n",
-            esc(pname),
+            escape(pname),
             value_element(value, *enumeration)
         ));
     }
