@@ -23,19 +23,17 @@ for f in ("Battery", "MotorDrive", "Vehicle", "Driver"):
         sys.exit(f"test-wine: dist/{f}.fmu has no binaries/win64/{f}.dll: package first")
 '
 
-# The programs in the ci profile (Cargo.toml: no LTO, parallel code generation), as the Linux
-# tests; the DLLs they load are dist's, the release builds of evsim package.
 win=target/win64
-bin=$win/x86_64-pc-windows-gnu/ci
+bin=$win/x86_64-pc-windows-gnu/release
 tests=(platforms battery_abi driver_abi motor_drive_abi vehicle_abi)
 test_args=()
 for t in "${tests[@]}"; do test_args+=(--test "$t"); done
 echo "test-wine: cross-building evsim and the C-ABI tests for win64"
-tools/win64-cargo.sh build --profile ci --quiet -p evsim --bin evsim
-tools/win64-cargo.sh test --profile ci --quiet -p evsim --no-run --message-format=json "${test_args[@]}" \
+tools/win64-cargo.sh build --release --quiet -p evsim --bin evsim
+tools/win64-cargo.sh test --release --quiet -p evsim --no-run --message-format=json "${test_args[@]}" \
     >"$win/tests.json"
 # And the vehicle's physics (its load-term reference must not depend on msvcrt's pow).
-tools/win64-cargo.sh test --profile ci --quiet -p fmu-vehicle --no-run --message-format=json --test physics \
+tools/win64-cargo.sh test --release --quiet -p fmu-vehicle --no-run --message-format=json --test physics \
     >>"$win/tests.json"
 tests+=(physics)
 mapfile -t executables < <(python3 -c '
