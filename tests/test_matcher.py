@@ -302,6 +302,6 @@ def test_a_pythonfmu_system_runs_again_and_again_in_one_process(evsim_command, s
         "print(json.dumps(counts))\n"
     )
     r = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, cwd=REPO)
-    assert r.returncode == 0, f"the child ended with {r.returncode}:\n{r.stderr[-3000:]}"
+    assert r.returncode == 0, f"the child ended with {r.returncode}:\n{r.stdout[-1000:]}\n{r.stderr[-3000:]}"
     counts = json.loads(r.stdout.splitlines()[-1])
     assert len(set(counts)) == 1, counts
