@@ -8,8 +8,9 @@ through the same steps.
 
 A PythonFMU binary does not link libpython: it expects the Python C API in the process. FMPy
 (a Python process) provides it; `evsim range` loads a shared libpython itself (RTLD_GLOBAL)
-when a binary lacks it (fmu.rs `preload_libpython`: $EVSIM_LIBPYTHON, else the python3 on
-PATH, else ldconfig), checked below without and with LD_PRELOAD.
+when a binary lacks it (fmi-import's `LibPython`, set in evsim's importer.rs:
+$EVSIM_LIBPYTHON, else the python3 on PATH, else ldconfig), checked below without and with
+LD_PRELOAD.
 
 This is the manual route of docs/swapping.md (the vendor file under our file name, the SSD
 unchanged); tests/test_check_swap.py does the same with `evsim check` and `evsim swap`.

@@ -1,6 +1,3 @@
-// The importer's logger callback is variadic; stable Rust cannot define one, so a few lines
-// of C format the message and hand the text to Rust.
-//
 // EVSIM_VERSION (for `evsim --version`): the crate version, plus `git describe` of the
 // checkout when there is one, rebuilt when HEAD moves (only files that exist are watched:
 // cargo reruns a build script every time for a missing one).
@@ -13,11 +10,6 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    println!("cargo:rerun-if-changed=csrc/logger.c");
-    cc::Build::new()
-        .file("csrc/logger.c")
-        .compile("evsim_logger");
-
     let version = env!("CARGO_PKG_VERSION");
     let describe = git(&["describe", "--always", "--tags"]);
     let mut watched = vec![git(&["rev-parse", "--git-path", "HEAD"])];

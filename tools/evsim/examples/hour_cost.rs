@@ -5,8 +5,8 @@
 //! (the FMUs from $EVSIM_DIST, else built and packaged into target/test-dist). That an hour of
 //! each FMU steps cleanly with finite outputs is a test: abi_conformance.rs.
 
-use evsim::fmu::Instance;
 use fmi_fuzz::Target;
+use fmi_import::Instance;
 use std::time::Instant;
 
 /// A start value of the hour's instance.
@@ -45,7 +45,9 @@ fn hour(
     let out_vrs: Vec<u32> = t
         .vars
         .iter()
-        .filter(|v| v.causality == evsim::md::Causality::Output && v.base == fmi_fuzz::Base::Real)
+        .filter(|v| {
+            v.causality == fmi_import::md::Causality::Output && v.base == fmi_fuzz::Base::Real
+        })
         .map(|v| v.vr)
         .collect();
     let mut out = vec![0.0; out_vrs.len()];

@@ -6,9 +6,9 @@
 //! confirmed (`--map contract=vendor ...`), 1 refused.
 
 use crate::contract::{self, Conversion, Entry, FmuUnits, Need, Role};
-use crate::fmu::{self, Instance, Library};
-use crate::md::{self, ModelDescription};
 use crate::ssp;
+use fmi_import::md::{self, ModelDescription};
+use fmi_import::Instance;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -100,15 +100,17 @@ impl Vendor {
         if let Some(inst) = self.session.get() {
             if self.used.replace(true) {
                 match inst.reset() {
-                    Ok(s) if s == fmu::OK || s == fmu::WARNING => {}
-                    Ok(s) => return Err(format!("fmi2Reset returned {}", fmu::status_name(s))),
+                    Ok(s) if s == fmi_import::OK || s == fmi_import::WARNING => {}
+                    Ok(s) => {
+                        return Err(format!("fmi2Reset returned {}", fmi_import::status_name(s)))
+                    }
                     Err(e) => return Err(format!("fmi2Reset: {e}")),
                 }
             }
             return Ok(inst);
         }
-        let lib = Library::load(&self.binary())?;
-        let resources = fmu::file_uri(&self.dir.path().join("resources"));
+        let lib = crate::importer::load(&self.binary())?;
+        let resources = fmi_import::file_uri(&self.dir.path().join("resources"));
         let inst =
             Instance::instantiate(&lib, "check", &self.md.guid, Some(&resources), false, false)?;
         self.used.set(true);
@@ -547,7 +549,7 @@ impl Probed<'_> {
         let l = self
             .line(name)
             .ok_or_else(|| format!("the FMU has no {name}"))?;
-        self.md.vr(l.vendor.as_ref().expect("found"))
+        Ok(self.md.vr(l.vendor.as_ref().expect("found"))?)
     }
 
     /// Reads a contract Real in the contract's unit.
@@ -581,10 +583,10 @@ impl Probed<'_> {
             .fmu
             .do_step(t, PROBE_STEP)
             .map_err(|e| format!("fmi2DoStep at t = {t} s, h = {PROBE_STEP} s: {e}"))?;
-        if status != fmu::OK && status != fmu::WARNING {
+        if status != fmi_import::OK && status != fmi_import::WARNING {
             return Err(format!(
                 "fmi2DoStep at t = {t} s, h = {PROBE_STEP} s returned {}",
-                fmu::status_name(status)
+                fmi_import::status_name(status)
             ));
         }
         Ok(())
@@ -630,9 +632,9 @@ fn start<'a>(
     };
     let mut out = Vec::new();
     let mut machine = Vec::new();
-    let call = |what: &str, r: Result<u32, fmu::CallError>| match r {
-        Ok(s) if s == fmu::OK || s == fmu::WARNING => Ok(()),
-        Ok(s) => Err(format!("{what} returned {}", fmu::status_name(s))),
+    let call = |what: &str, r: Result<u32, fmi_import::CallError>| match r {
+        Ok(s) if s == fmi_import::OK || s == fmi_import::WARNING => Ok(()),
+        Ok(s) => Err(format!("{what} returned {}", fmi_import::status_name(s))),
         Err(e) => Err(e.to_string()),
     };
     call(
@@ -663,12 +665,12 @@ fn start<'a>(
 
 fn finish(p: Probed, mut out: Vec<Probe>) -> Vec<Probe> {
     let t = p.fmu.terminate();
-    let ok = matches!(t, Ok(s) if s == fmu::OK || s == fmu::WARNING);
+    let ok = matches!(t, Ok(s) if s == fmi_import::OK || s == fmi_import::WARNING);
     out.push(probe(
         "fmi2Terminate",
         ok,
         match t {
-            Ok(s) => fmu::status_name(s).to_string(),
+            Ok(s) => fmi_import::status_name(s).to_string(),
             Err(e) => e.to_string(),
         },
     ));

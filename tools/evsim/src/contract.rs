@@ -5,7 +5,7 @@
 //! Units are the contract's SI units; a vendor unit of the same dimension converts with
 //! its UnitDefinitions' factor and offset (FMI: value in base units = factor * value + offset).
 
-use crate::md::Kind;
+use fmi_import::md::Kind;
 use quick_xml::events::Event;
 use std::collections::BTreeMap;
 

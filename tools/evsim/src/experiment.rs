@@ -7,9 +7,8 @@
 use crate::behaviour::Experiment;
 use crate::check::Vendor;
 use crate::contract::{FmuUnits, Role};
-use crate::fmu;
 use crate::matcher::{Observations, Series, VendorUnit, VendorVariable};
-use crate::md::{Causality, Kind};
+use fmi_import::md::{Causality, Kind};
 use std::collections::BTreeMap;
 
 /// The vendor's variables as the matcher reads them.
@@ -17,7 +16,7 @@ pub fn describe(vendor: &Vendor) -> Vec<VendorVariable> {
     describe_md(&vendor.md, &vendor.units)
 }
 
-pub fn describe_md(md: &crate::md::ModelDescription, units: &FmuUnits) -> Vec<VendorVariable> {
+pub fn describe_md(md: &fmi_import::md::ModelDescription, units: &FmuUnits) -> Vec<VendorVariable> {
     md.variables
         .iter()
         .map(|v| {
@@ -72,9 +71,9 @@ pub fn run(
 ) -> Result<(Observations, Option<String>), String> {
     let exp: &Experiment = &role.behaviour.experiment;
     let inst = vendor.instance()?;
-    let ok = |what: &str, r: Result<u32, fmu::CallError>| match r {
-        Ok(s) if s == fmu::OK || s == fmu::WARNING => Ok(()),
-        Ok(s) => Err(format!("{what} returned {}", fmu::status_name(s))),
+    let ok = |what: &str, r: Result<u32, fmi_import::CallError>| match r {
+        Ok(s) if s == fmi_import::OK || s == fmi_import::WARNING => Ok(()),
+        Ok(s) => Err(format!("{what} returned {}", fmi_import::status_name(s))),
         Err(e) => Err(format!("{what}: {e}")),
     };
     ok("fmi2SetupExperiment", inst.setup_experiment(0.0, None))?;
@@ -175,10 +174,10 @@ pub fn run(
             }
             let status = inst.do_step(t, h);
             let refused = match status {
-                Ok(s) if s == fmu::OK || s == fmu::WARNING => None,
+                Ok(s) if s == fmi_import::OK || s == fmi_import::WARNING => None,
                 Ok(s) => Some(format!(
                     "fmi2DoStep at t = {t} s returned {}",
-                    fmu::status_name(s)
+                    fmi_import::status_name(s)
                 )),
                 Err(e) => Some(format!("fmi2DoStep at t = {t} s: {e}")),
             };

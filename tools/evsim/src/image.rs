@@ -9,9 +9,9 @@
 //! removed when the image is dropped. Another platform's binaries, the documentation and
 //! anything else in the archive are never inflated.
 
-use crate::fmu::{self, Library};
-use crate::md::ModelDescription;
 use crate::ssp::{self, ParameterSet, SystemStructure};
+use fmi_import::md::ModelDescription;
+use fmi_import::Library;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read};
@@ -160,12 +160,12 @@ fn load_fmu(source: &str, archive: &[u8], unpacked: &Path) -> Result<LoadedFmu, 
         .map_err(|e| format!("{source}: not a zip archive: {e}"))?;
     let xml = entry_bytes(&mut zip, "modelDescription.xml")
         .ok_or_else(|| format!("{source} has no modelDescription.xml"))??;
-    let md = crate::md::parse(&String::from_utf8_lossy(&xml))?;
+    let md = fmi_import::md::parse(&String::from_utf8_lossy(&xml))?;
     let binary = format!(
         "binaries/{}/{}.{}",
-        fmu::PLATFORM,
+        fmi_import::PLATFORM,
         md.model_identifier,
-        fmu::LIBRARY_EXTENSION
+        fmi_import::LIBRARY_EXTENSION
     );
     let wanted = |name: &str| name == binary || name.starts_with("resources/");
     let names: Vec<String> = zip.file_names().map(String::from).collect();
@@ -177,7 +177,7 @@ fn load_fmu(source: &str, archive: &[u8], unpacked: &Path) -> Result<LoadedFmu, 
             .collect();
         return Err(format!(
             "{source} has no binary for {} ({binary}); it has {}",
-            fmu::PLATFORM,
+            fmi_import::PLATFORM,
             if others.is_empty() {
                 "none".to_string()
             } else {
@@ -204,10 +204,10 @@ fn load_fmu(source: &str, archive: &[u8], unpacked: &Path) -> Result<LoadedFmu, 
             std::fs::File::create(&target).map_err(|e| format!("{}: {e}", target.display()))?;
         std::io::copy(&mut entry, &mut out).map_err(|e| format!("{}: {e}", target.display()))?;
     }
-    let lib = Library::load(&fmu::binary_path(unpacked, &md.model_identifier))?;
+    let lib = crate::importer::load(&fmi_import::binary_path(unpacked, &md.model_identifier))?;
     Ok(LoadedFmu {
         lib,
         md: Arc::new(md),
-        resources: fmu::file_uri(&unpacked.join("resources")),
+        resources: fmi_import::file_uri(&unpacked.join("resources")),
     })
 }

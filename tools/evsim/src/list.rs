@@ -6,9 +6,9 @@
 //! The same catalog checks `--set`/`--grid` names before a sweep runs, with a
 //! "did you mean" for a misspelt instance or parameter.
 
-use crate::md::{Causality, Kind, ModelDescription, ScalarVariable};
 use crate::ssp::{self, Value};
 use crate::suggest;
+use fmi_import::md::{Causality, Kind, ModelDescription, ScalarVariable};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -151,7 +151,7 @@ impl Catalog {
                 .map_err(|e| format!("{what}: component {name}: {e}"))?;
             let xml = ssp::read_zip_entry(&fmu, "modelDescription.xml")
                 .map_err(|e| format!("{what}: {source}: {e}"))?;
-            let md = crate::md::parse(&String::from_utf8_lossy(&xml))
+            let md = fmi_import::md::parse(&String::from_utf8_lossy(&xml))
                 .map_err(|e| format!("{what}: {source}: {e}"))?;
             mds.push(Arc::new(md));
         }

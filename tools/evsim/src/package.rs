@@ -5,8 +5,8 @@
 //! and the Wine tests check that the DLL writes the same XML. Archives are byte-identical for
 //! identical inputs: entries sorted, fixed timestamps and permissions.
 
-use crate::fmu::Library;
-use crate::md;
+use fmi_import::md;
+use fmi_import::Library;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -153,7 +153,7 @@ pub fn build_release(platforms: &[Platform]) -> Result<(), String> {
 /// documentation from the Linux library, and the library of every platform.
 pub fn fmu_entries(f: &FmuCrate, platforms: &[Platform]) -> Result<Vec<(String, Vec<u8>)>, String> {
     let linux = f.built_library(Platform::Linux64);
-    let xml = Library::packaging_text(&linux, "evsim_model_description")?;
+    let xml = Library::text_export(&linux, "evsim_model_description")?;
     let parsed = md::parse(&xml)?;
     if parsed.model_identifier != f.model_identifier {
         return Err(format!(
@@ -163,7 +163,7 @@ pub fn fmu_entries(f: &FmuCrate, platforms: &[Platform]) -> Result<Vec<(String, 
             f.model_identifier
         ));
     }
-    let html = Library::packaging_text(&linux, "evsim_documentation")?;
+    let html = Library::text_export(&linux, "evsim_documentation")?;
     let mut entries = vec![
         ("modelDescription.xml".to_string(), xml.into_bytes()),
         ("documentation/index.html".to_string(), html.into_bytes()),

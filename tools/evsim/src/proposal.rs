@@ -7,7 +7,7 @@ use crate::check::{Found, Line, NameMap, Severity, Vendor};
 use crate::contract::{self, Conversion, Need, Role, UnitMatch};
 use crate::experiment;
 use crate::matcher::{self, Choice, Observations, Proposal, Reason, VendorVariable};
-use crate::md::Kind;
+use fmi_import::md::Kind;
 use std::collections::BTreeMap;
 
 /// The matcher's outcome for one FMU and role.

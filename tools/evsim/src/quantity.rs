@@ -14,8 +14,8 @@
 //! 3600000.0000000005 J where 250000 and 3600000 are meant; 100 km/h stays 100 / 3.6 =
 //! 27.77777777777778 m/s (no shorter decimal is that close).
 
-use crate::md::{Kind, ModelDescription, ScalarVariable, Unit};
 use crate::ssp::Value;
+use fmi_import::md::{Kind, ModelDescription, ScalarVariable, Unit};
 
 /// The units a Real variable accepts: its declared unit first, then that unit's display units.
 pub fn accepted_units<'a>(md: &'a ModelDescription, sv: &'a ScalarVariable) -> Vec<&'a str> {
@@ -194,7 +194,7 @@ mod tests {
 </fmiModelDescription>"#;
 
     fn value(name: &str, text: &str) -> Result<f64, String> {
-        let md = crate::md::parse(XML).unwrap();
+        let md = fmi_import::md::parse(XML).unwrap();
         let sv = md.variable(name).unwrap();
         real_in_unit(&md, sv, &format!("x.{name}"), text)
     }
@@ -262,7 +262,7 @@ mod tests {
 
     #[test]
     fn enumerations_by_item_with_a_suggestion() {
-        let md = crate::md::parse(XML).unwrap();
+        let md = fmi_import::md::parse(XML).unwrap();
         let sv = md.variable("procedure").unwrap();
         assert_eq!(
             parse_value(&md, sv, "driver.procedure", "city").unwrap(),

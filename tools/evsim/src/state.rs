@@ -1,7 +1,6 @@
 //! Snapshots of a whole system (fmi2GetFMUstate of every instance plus the master's
 //! buffers and time), and their bytes.
 
-use crate::fmu;
 use crate::system::System;
 
 impl System {
@@ -137,7 +136,7 @@ pub struct SystemState {
 }
 
 struct ComponentState {
-    fmu: fmu::FmuState,
+    fmu: fmi_import::FmuState,
     real_out: Vec<f64>,
     bool_out: Vec<bool>,
 }

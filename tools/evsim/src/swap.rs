@@ -17,7 +17,7 @@
 
 use crate::check::{self, NameMap, Severity, Vendor};
 use crate::contract::{self, Conversion};
-use crate::md::{Causality, Kind, ModelDescription};
+use fmi_import::md::{Causality, Kind, ModelDescription};
 use fmi_schema::escape;
 use quick_xml::events::Event;
 use std::collections::BTreeMap;

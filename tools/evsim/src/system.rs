@@ -18,11 +18,11 @@
 
 use crate::contract::Conversion;
 use crate::error::Error;
-use crate::fmu::{self, Instance};
 use crate::image::Image;
-use crate::md::{Causality, Kind, ModelDescription};
 use crate::ssp::{ParameterSet, SystemStructure, Value};
 use crate::study::RunOptions;
+use fmi_import::md::{Causality, Kind, ModelDescription};
+use fmi_import::Instance;
 use std::sync::Arc;
 
 pub(crate) struct Component {
@@ -129,7 +129,7 @@ impl Component {
             ));
         }
         let vr = sv.value_reference;
-        let culprit = |e: fmu::CallError| format!("{}.{var}: {e}", self.name);
+        let culprit = |e: fmi_import::CallError| format!("{}.{var}: {e}", self.name);
         match (sv.kind, value) {
             (Kind::Real, Value::Real(x)) => self.fmu.set_real(&[vr], &[*x]).map_err(culprit)?,
             (Kind::Real, Value::Integer(i)) => {
@@ -230,8 +230,8 @@ fn slot(list: &mut Vec<u32>, vr: u32) -> usize {
 /// `from` and `to` are the qualified names (`instance.variable`) of the ends.
 fn check_connection(
     what: &str,
-    (from, source): (&str, &crate::md::ScalarVariable),
-    (to, target): (&str, &crate::md::ScalarVariable),
+    (from, source): (&str, &fmi_import::md::ScalarVariable),
+    (to, target): (&str, &fmi_import::md::ScalarVariable),
     transform: &Conversion,
 ) -> Result<bool, String> {
     if source.causality != Causality::Output {
@@ -575,7 +575,7 @@ impl System {
                 .fmu
                 .do_step(self.time, h)
                 .map_err(|e| format!("{} at t = {} s: {e}", c.name, self.time))?;
-            if status == fmu::DISCARD && c.fmu.terminated().unwrap_or(false) {
+            if status == fmi_import::DISCARD && c.fmu.terminated().unwrap_or(false) {
                 let t = c.fmu.last_successful_time().unwrap_or(self.time + h);
                 stop = Some(stop.map_or(t, |s: f64| s.min(t)));
             }

@@ -18,8 +18,8 @@
 mod common;
 
 use common::{assert_status, check_wrong_state_refusals, expect_error, fmu, Fmu, Value};
-use evsim::fmu::{Instance, OK};
-use evsim::md::{Causality, Kind};
+use fmi_import::md::{Causality, Kind};
+use fmi_import::{Instance, OK};
 
 /// What the generic checks need to know of one FMU.
 struct Case {

@@ -5,8 +5,8 @@
 mod common;
 
 use common::*;
-use evsim::fmu::{self, Instance, DISCARD, ERROR, OK};
-use evsim::md::Kind;
+use fmi_import::md::Kind;
+use fmi_import::{Instance, DISCARD, ERROR, OK};
 use fmi_sys::fmi2::*;
 use std::ffi::CString;
 use std::time::Instant;
@@ -268,10 +268,10 @@ fn run_against_reference(
 #[test]
 fn exports_types_platform_and_version() {
     let f = battery();
-    assert_eq!(fmu::FUNCTION_NAMES.len(), 34);
+    assert_eq!(fmi_import::FUNCTION_NAMES.len(), 34);
     // SAFETY: only symbol lookups, no calls.
     let raw = unsafe { libloading::Library::new(&f.so) }.unwrap();
-    for name in fmu::FUNCTION_NAMES {
+    for name in fmi_import::FUNCTION_NAMES {
         let symbol = unsafe { raw.get::<*const ()>(format!("{name}\0").as_bytes()) };
         assert!(
             symbol.is_ok(),
@@ -280,8 +280,8 @@ fn exports_types_platform_and_version() {
         );
     }
     // SAFETY: both return static NUL-terminated strings.
-    let platform = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_types_platform.unwrap()()) };
-    let version = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_version.unwrap()()) };
+    let platform = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_types_platform)()) };
+    let version = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_version)()) };
     assert_eq!(platform.to_str().unwrap(), "default");
     assert_eq!(version.to_str().unwrap(), "2.0");
     assert_eq!(f.md.guid, "{a8e94e2f-e0d6-4d10-b536-3060ffb2d996}");
@@ -484,7 +484,7 @@ fn instantiate_refusals_return_null_with_a_message() {
     // NULL callback functions: NULL, no crash (nothing to log to).
     // SAFETY: the FMU must check the pointer before use.
     let c = unsafe {
-        lib.api.instantiate.unwrap()(
+        (lib.api.instantiate)(
             name.as_ptr(),
             cs,
             guid.as_ptr(),
@@ -496,11 +496,15 @@ fn instantiate_refusals_return_null_with_a_message() {
     };
     assert!(c.is_null());
 
-    // The evsim wrapper reports the message too.
+    // The importer reports the message too.
     let err = Instance::instantiate(lib, "x", "{bad}", None, false, false)
         .err()
         .unwrap();
-    assert!(err.contains("{bad}"), "{err}");
+    assert!(
+        matches!(err, fmi_import::Error::Instantiate { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("{bad}"), "{err}");
 }
 
 #[test]
@@ -643,49 +647,49 @@ fn bad_values_are_refused_with_the_variable_value_and_range() {
     // SAFETY: the FMU must refuse NULL arrays before touching them.
     unsafe {
         assert_status(
-            api.get_real.unwrap()(c, null_vr, 2, std::ptr::null_mut()),
+            (api.get_real)(c, null_vr, 2, std::ptr::null_mut()),
             ERROR,
             "GetReal(NULL, 2, NULL)",
         );
         expect_log(&inst, ERROR, &["fmi2GetReal", "NULL array", "2 values"]);
         assert_status(
-            api.get_real.unwrap()(c, vrs.as_ptr(), 2, std::ptr::null_mut()),
+            (api.get_real)(c, vrs.as_ptr(), 2, std::ptr::null_mut()),
             ERROR,
             "GetReal(vr, 2, NULL)",
         );
         expect_log(&inst, ERROR, &["fmi2GetReal", "NULL array"]);
         assert_status(
-            api.set_real.unwrap()(c, vrs.as_ptr(), 1, std::ptr::null()),
+            (api.set_real)(c, vrs.as_ptr(), 1, std::ptr::null()),
             ERROR,
             "SetReal(vr, 1, NULL)",
         );
         expect_log(&inst, ERROR, &["fmi2SetReal", "NULL array", "1 values"]);
         assert_status(
-            api.get_integer.unwrap()(c, null_vr, 3, std::ptr::null_mut()),
+            (api.get_integer)(c, null_vr, 3, std::ptr::null_mut()),
             ERROR,
             "GetInteger NULL",
         );
         expect_log(&inst, ERROR, &["fmi2GetInteger", "NULL array"]);
         assert_status(
-            api.set_boolean.unwrap()(c, null_vr, 1, std::ptr::null()),
+            (api.set_boolean)(c, null_vr, 1, std::ptr::null()),
             ERROR,
             "SetBoolean NULL",
         );
         expect_log(&inst, ERROR, &["fmi2SetBoolean", "NULL array"]);
         assert_status(
-            api.get_string.unwrap()(c, null_vr, 1, std::ptr::null_mut()),
+            (api.get_string)(c, null_vr, 1, std::ptr::null_mut()),
             ERROR,
             "GetString NULL",
         );
         expect_log(&inst, ERROR, &["fmi2GetString", "NULL array"]);
         assert_status(
-            api.get_real.unwrap()(c, null_vr, 0, std::ptr::null_mut()),
+            (api.get_real)(c, null_vr, 0, std::ptr::null_mut()),
             OK,
             "GetReal(NULL, 0, NULL)",
         );
         // Calls on a NULL component.
         assert_status(
-            api.do_step.unwrap()(std::ptr::null_mut(), 0.0, 1.0, 1),
+            (api.do_step)(std::ptr::null_mut(), 0.0, 1.0, 1),
             ERROR,
             "DoStep(NULL)",
         );
@@ -837,17 +841,17 @@ fn fmu_state_get_set_gives_bitwise_equal_continuations() {
         "continuation after fmi2SetFMUstate differs"
     );
     // Overwriting a state in place (fmi2GetFMUstate with *FMUstate != NULL).
-    let mut handle = state.0;
+    let mut handle = state.as_raw();
     let c = inst.raw();
     // SAFETY: a handle of this instance.
     unsafe {
         assert_status(
-            f.lib.api.get_fmu_state.unwrap()(c, &mut handle),
+            (f.lib.api.get_fmu_state)(c, &mut handle),
             OK,
             "GetFMUstate into an existing state",
         )
     };
-    assert_eq!(handle, state.0, "the existing state is reused");
+    assert_eq!(handle, state.as_raw(), "the existing state is reused");
     inst.set_fmu_state(&state).unwrap();
     // Accepted at t2 only if the overwritten state is the one at t2.
     let third = continue_from(&inst, k2, 50);
@@ -863,17 +867,17 @@ fn fmu_state_get_set_gives_bitwise_equal_continuations() {
     // SAFETY: NULL and a pointer to NULL are no-ops.
     unsafe {
         assert_status(
-            f.lib.api.free_fmu_state.unwrap()(c, std::ptr::null_mut()),
+            (f.lib.api.free_fmu_state)(c, std::ptr::null_mut()),
             OK,
             "FreeFMUstate(NULL)",
         );
         let mut null_state: fmi2FMUstate = std::ptr::null_mut();
         assert_status(
-            f.lib.api.free_fmu_state.unwrap()(c, &mut null_state),
+            (f.lib.api.free_fmu_state)(c, &mut null_state),
             OK,
             "FreeFMUstate(&NULL)",
         );
-        f.lib.api.free_instance.unwrap()(std::ptr::null_mut());
+        (f.lib.api.free_instance)(std::ptr::null_mut());
     }
     assert_status(
         inst.do_step((k2 + 50) as f64 * 0.1, 0.1).unwrap(),
@@ -982,9 +986,9 @@ fn serialized_fmu_state_round_trips_and_bad_blobs_are_refused() {
     // SAFETY: a valid state handle and a buffer of the size given.
     unsafe {
         assert_status(
-            f.lib.api.serialize_fmu_state.unwrap()(
+            (f.lib.api.serialize_fmu_state)(
                 c,
-                state.0,
+                state.as_raw(),
                 small.as_mut_ptr() as *mut fmi2Byte,
                 small.len(),
             ),
@@ -1265,7 +1269,7 @@ fn unsupported_functions_refuse_with_a_message() {
     // SAFETY: valid pointers of the sizes given.
     unsafe {
         assert_status(
-            api.get_directional_derivative.unwrap()(
+            (api.get_directional_derivative)(
                 c,
                 vr.as_ptr(),
                 1,
@@ -1286,19 +1290,13 @@ fn unsupported_functions_refuse_with_a_message() {
             ],
         );
         assert_status(
-            api.set_real_input_derivatives.unwrap()(
-                c,
-                vr.as_ptr(),
-                1,
-                order.as_ptr(),
-                value.as_ptr(),
-            ),
+            (api.set_real_input_derivatives)(c, vr.as_ptr(), 1, order.as_ptr(), value.as_ptr()),
             ERROR,
             "SetRealInputDerivatives",
         );
         expect_log(&inst, ERROR, &["canInterpolateInputs"]);
         assert_status(
-            api.get_real_output_derivatives.unwrap()(
+            (api.get_real_output_derivatives)(
                 c,
                 vr.as_ptr(),
                 1,
@@ -1309,29 +1307,29 @@ fn unsupported_functions_refuse_with_a_message() {
             "GetRealOutputDerivatives",
         );
         expect_log(&inst, ERROR, &["maxOutputDerivativeOrder"]);
-        assert_status(api.cancel_step.unwrap()(c), ERROR, "CancelStep");
+        assert_status((api.cancel_step)(c), ERROR, "CancelStep");
         expect_log(&inst, ERROR, &["canRunAsynchronuously"]);
         let mut status: fmi2Status = 0;
         assert_status(
-            api.get_status.unwrap()(c, fmi2StatusKind_fmi2DoStepStatus, &mut status),
+            (api.get_status)(c, fmi2StatusKind_fmi2DoStepStatus, &mut status),
             DISCARD,
             "GetStatus",
         );
         let mut i: fmi2Integer = 0;
         assert_status(
-            api.get_integer_status.unwrap()(c, fmi2StatusKind_fmi2DoStepStatus, &mut i),
+            (api.get_integer_status)(c, fmi2StatusKind_fmi2DoStepStatus, &mut i),
             DISCARD,
             "GetIntegerStatus",
         );
         let mut s: fmi2String = std::ptr::null();
         assert_status(
-            api.get_string_status.unwrap()(c, fmi2StatusKind_fmi2PendingStatus, &mut s),
+            (api.get_string_status)(c, fmi2StatusKind_fmi2PendingStatus, &mut s),
             DISCARD,
             "GetStringStatus",
         );
         let mut r = 0.0;
         assert_status(
-            api.get_real_status.unwrap()(c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut r),
+            (api.get_real_status)(c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut r),
             OK,
             "GetRealStatus",
         );
@@ -1365,7 +1363,7 @@ fn log_messages_with_percent_arrive_verbatim() {
     let cat = CString::new("log%d%%All").unwrap();
     let cats = [cat.as_ptr()];
     // SAFETY: one valid category string.
-    let s = unsafe { f.lib.api.set_debug_logging.unwrap()(inst.raw(), 1, 1, cats.as_ptr()) };
+    let s = unsafe { (f.lib.api.set_debug_logging)(inst.raw(), 1, 1, cats.as_ptr()) };
     assert_status(s, ERROR, "SetDebugLogging with an unknown category");
     expect_log(
         &inst,
@@ -1387,7 +1385,7 @@ fn debug_logging_is_honoured() {
     // SAFETY: n = 0 with a NULL array means all categories.
     unsafe {
         assert_status(
-            f.lib.api.set_debug_logging.unwrap()(c, 1, 0, std::ptr::null()),
+            (f.lib.api.set_debug_logging)(c, 1, 0, std::ptr::null()),
             OK,
             "SetDebugLogging(on, all)",
         )
@@ -1401,7 +1399,7 @@ fn debug_logging_is_honoured() {
     // SAFETY: one valid category.
     unsafe {
         assert_status(
-            f.lib.api.set_debug_logging.unwrap()(c, 0, 1, cats.as_ptr()),
+            (f.lib.api.set_debug_logging)(c, 0, 1, cats.as_ptr()),
             OK,
             "SetDebugLogging(off, logAll)",
         )
@@ -1470,7 +1468,7 @@ fn timing() {
 
 /// Runs the depletion scenario without the stop on `inst` (instantiated) and returns the
 /// logEvents lines.
-fn depletion_events(inst: &Instance) -> Vec<fmu::LogLine> {
+fn depletion_events(inst: &Instance) -> Vec<fmi_import::LogLine> {
     let f = battery();
     for (n, v) in depletion_params(false) {
         f.set(inst, n, v);
@@ -1497,7 +1495,7 @@ fn model_events_follow_the_log_categories() {
         let cats = [c.as_ptr()];
         // SAFETY: one valid category string.
         let s = unsafe {
-            f.lib.api.set_debug_logging.unwrap()(inst.raw(), on as fmi2Boolean, 1, cats.as_ptr())
+            (f.lib.api.set_debug_logging)(inst.raw(), on as fmi2Boolean, 1, cats.as_ptr())
         };
         assert_status(s, OK, "fmi2SetDebugLogging");
     };
@@ -1567,10 +1565,10 @@ fn deserialize_over_an_existing_handle() {
     let c = inst.raw();
 
     // Over one of this instance's handles: that state is replaced.
-    let mut handle = state.0;
+    let mut handle = state.as_raw();
     // SAFETY: a valid blob and a pointer to a handle of this instance.
     let status = unsafe {
-        f.lib.api.deserialize_fmu_state.unwrap()(
+        (f.lib.api.deserialize_fmu_state)(
             c,
             bytes.as_ptr() as *const fmi2Byte,
             bytes.len(),
@@ -1579,17 +1577,21 @@ fn deserialize_over_an_existing_handle() {
     };
     assert_status(status, OK, "fmi2DeSerializeFMUstate over an own handle");
     assert!(inst.take_log().is_empty());
-    inst.set_fmu_state(&fmu::FmuState(handle)).unwrap();
+    // SAFETY: the handle fmi2DeSerializeFMUstate just wrote for this instance.
+    inst.set_fmu_state(&unsafe { fmi_import::FmuState::from_raw(handle) })
+        .unwrap();
     assert!(continue_from(&inst, k1, 100) == reference);
-    inst.free_fmu_state(fmu::FmuState(handle)).unwrap();
+    // SAFETY: the handle fmi2DeSerializeFMUstate just wrote for this instance.
+    inst.free_fmu_state(unsafe { fmi_import::FmuState::from_raw(handle) })
+        .unwrap();
 
     // Over a handle of another instance.
     let other = f.start_instance("other", None, &[]);
     let foreign_handle = other.get_fmu_state().unwrap();
-    let mut handle = foreign_handle.0;
+    let mut handle = foreign_handle.as_raw();
     // SAFETY: a valid blob and a pointer to a (foreign) handle, which must not be touched.
     let status = unsafe {
-        f.lib.api.deserialize_fmu_state.unwrap()(
+        (f.lib.api.deserialize_fmu_state)(
             c,
             bytes.as_ptr() as *const fmi2Byte,
             bytes.len(),
@@ -1597,8 +1599,10 @@ fn deserialize_over_an_existing_handle() {
         )
     };
     assert_status(status, OK, "fmi2DeSerializeFMUstate with *FMUstate != NULL");
-    assert_ne!(handle, foreign_handle.0);
-    inst.set_fmu_state(&fmu::FmuState(handle)).unwrap();
+    assert_ne!(handle, foreign_handle.as_raw());
+    // SAFETY: the handle fmi2DeSerializeFMUstate just wrote for this instance.
+    inst.set_fmu_state(&unsafe { fmi_import::FmuState::from_raw(handle) })
+        .unwrap();
     assert!(
         continue_from(&inst, k1, 100) == reference,
         "the state deserialized over a foreign handle"

@@ -15,8 +15,8 @@
 mod common;
 
 use common::{expect_error, fmu, Fmu, Value};
-use evsim::fmu::Instance;
-use evsim::md::{Causality, Kind, ScalarVariable, Value as Declared};
+use fmi_import::md::{Causality, Kind, ScalarVariable, Value as Declared};
+use fmi_import::Instance;
 
 /// One end of a declared range: the bound, the nearest value beyond it, and the strict rule
 /// the FMU's message gives when it refuses the bound itself.
@@ -64,7 +64,7 @@ fn ends(f: &Fmu, v: &ScalarVariable) -> Vec<End> {
                     .unwrap_or_else(|| panic!("{}: an Enumeration without a declaredType", v.name));
                 let n =
                     f.md.enumeration_items(ty)
-                        .map_or(0, <[evsim::md::Item]>::len);
+                        .map_or(0, <[fmi_import::md::Item]>::len);
                 assert!(n > 0, "{}: enumeration type {ty} has no items", v.name);
                 n as i32
             });

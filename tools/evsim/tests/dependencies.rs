@@ -18,8 +18,8 @@
 mod common;
 
 use common::*;
-use evsim::fmu::Instance;
-use evsim::md::{Causality, Kind, ScalarVariable};
+use fmi_import::md::{Causality, Kind, ScalarVariable};
+use fmi_import::Instance;
 use quick_xml::events::Event;
 use quick_xml::Reader;
 use std::collections::BTreeSet;
@@ -415,7 +415,7 @@ const SHORT_STEP_TOLERANCE: f64 = 0.05;
 fn get_after_set(
     f: &Fmu,
     inst: &Instance,
-    state: &evsim::fmu::FmuState,
+    state: &fmi_import::FmuState,
     outputs: &[Unknown],
     inputs: &[usize],
     value_of: &dyn Fn(usize) -> Value,

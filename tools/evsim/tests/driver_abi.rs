@@ -6,8 +6,8 @@
 mod common;
 
 use common::*;
-use evsim::fmu::{self, Instance, OK};
-use evsim::md::Kind;
+use fmi_import::md::Kind;
+use fmi_import::{Instance, OK};
 use std::path::{Path, PathBuf};
 
 fn driver() -> &'static Fmu {
@@ -114,8 +114,8 @@ fn run_follower(inst: &Instance, k0: usize, h: f64, n: usize) -> Vec<Vec<u64>> {
 fn exports_guid_and_enumerations() {
     let f = driver();
     // SAFETY: both return static NUL-terminated strings.
-    let platform = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_types_platform.unwrap()()) };
-    let version = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_version.unwrap()()) };
+    let platform = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_types_platform)()) };
+    let version = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_version)()) };
     assert_eq!(platform.to_str().unwrap(), "default");
     assert_eq!(version.to_str().unwrap(), "2.0");
     assert_eq!(f.md.guid, "{2b1dae74-0e9b-4600-a96a-7bfaa66e6c9c}");
@@ -240,7 +240,7 @@ fn resource_location_spellings_all_reach_the_packaged_trace() {
     let trace = "wltc_class3b.csv";
     std::fs::copy(f.dir.join("resources").join(trace), dir.join(trace)).unwrap();
 
-    let uri = fmu::file_uri(&dir);
+    let uri = fmi_import::file_uri(&dir);
     let path = uri
         .strip_prefix("file:///")
         .unwrap_or_else(|| panic!("{uri}: not file:///"));
@@ -318,7 +318,7 @@ fn missing_resource_location_fails_initialization() {
 
     // A resource location where the trace is not.
     let empty = scratch_dir("empty-resources");
-    let uri = fmu::file_uri(&empty);
+    let uri = fmi_import::file_uri(&empty);
     let inst = Instance::instantiate(
         &f.lib,
         "wrong-resources",

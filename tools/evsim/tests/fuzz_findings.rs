@@ -12,8 +12,8 @@
 mod common;
 
 use common::{fmu, Fmu, Value};
-use evsim::fmu::{Instance, ERROR};
-use evsim::md::{Causality, Kind, ScalarVariable};
+use fmi_import::md::{Causality, Kind, ScalarVariable};
+use fmi_import::{Instance, ERROR};
 
 const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
 

@@ -5,8 +5,8 @@
 
 mod common;
 
-use evsim::fmu::{self, Instance, Library};
 use fmi_fuzz::cycles::{is_mapped, rss_bytes};
+use fmi_import::{Instance, Library};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -57,9 +57,9 @@ fn load_instantiate_free_unload_cycles() {
     for id in fmi_fuzz::FMU_IDS {
         let dir = private_copy(id);
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml")).unwrap();
-        let guid = evsim::md::parse(&xml).unwrap().guid.clone();
-        let so = fmu::binary_path(&dir, id);
-        let resources = fmu::file_uri(&dir.join("resources"));
+        let guid = fmi_import::md::parse(&xml).unwrap().guid.clone();
+        let so = fmi_import::binary_path(&dir, id);
+        let resources = fmi_import::file_uri(&dir.join("resources"));
         let started = Instant::now();
         let mut after_warmup = 0;
         for i in 0..cycles {

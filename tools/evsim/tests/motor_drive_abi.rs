@@ -5,8 +5,8 @@
 mod common;
 
 use common::*;
-use evsim::fmu::{Instance, OK, WARNING};
-use evsim::md::Kind;
+use fmi_import::md::Kind;
+use fmi_import::{Instance, OK, WARNING};
 
 fn drive() -> &'static Fmu {
     fmu("MotorDrive")
@@ -59,8 +59,8 @@ fn run_profile(inst: &Instance, k0: usize, h: f64, n: usize) -> Vec<Vec<u64>> {
 fn exports_and_interface() {
     let f = drive();
     // SAFETY: both return static NUL-terminated strings.
-    let platform = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_types_platform.unwrap()()) };
-    let version = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_version.unwrap()()) };
+    let platform = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_types_platform)()) };
+    let version = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_version)()) };
     assert_eq!(platform.to_str().unwrap(), "default");
     assert_eq!(version.to_str().unwrap(), "2.0");
     for name in INPUTS {
@@ -323,7 +323,7 @@ fn no_bus_voltage_disables_the_inverter_and_the_drive_recovers() {
         assert_status(status, want, what);
         k += 1;
     };
-    let warnings = |lines: &[evsim::fmu::LogLine]| {
+    let warnings = |lines: &[fmi_import::LogLine]| {
         lines
             .iter()
             .filter(|l| l.status == WARNING)

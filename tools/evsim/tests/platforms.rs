@@ -8,7 +8,7 @@
 mod common;
 
 use common::*;
-use evsim::fmu::{self, Library};
+use fmi_import::Library;
 use std::io::Read;
 
 const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
@@ -54,10 +54,14 @@ fn archives_carry_linux64_and_win64() {
 
 #[test]
 fn this_platforms_binary_exports_the_34_functions_and_the_archives_xml() {
-    assert_eq!(fmu::FUNCTION_NAMES.len(), 34);
+    assert_eq!(fmi_import::FUNCTION_NAMES.len(), 34);
     for id in FMUS {
         let f = fmu(id);
-        let expected = format!("{}/{id}.{}", fmu::PLATFORM, fmu::LIBRARY_EXTENSION);
+        let expected = format!(
+            "{}/{id}.{}",
+            fmi_import::PLATFORM,
+            fmi_import::LIBRARY_EXTENSION
+        );
         assert!(
             f.so.to_string_lossy()
                 .replace('\\', "/")
@@ -68,18 +72,18 @@ fn this_platforms_binary_exports_the_34_functions_and_the_archives_xml() {
         // Library::load resolves every one of the 34 functions (a strict importer's check).
         let lib = Library::load(&f.so).unwrap_or_else(|e| panic!("{e}"));
         // SAFETY: both return static NUL-terminated strings.
-        let platform = unsafe { std::ffi::CStr::from_ptr(lib.api.get_types_platform.unwrap()()) };
-        let version = unsafe { std::ffi::CStr::from_ptr(lib.api.get_version.unwrap()()) };
+        let platform = unsafe { std::ffi::CStr::from_ptr((lib.api.get_types_platform)()) };
+        let version = unsafe { std::ffi::CStr::from_ptr((lib.api.get_version)()) };
         assert_eq!(platform.to_str().unwrap(), "default", "{id}");
         assert_eq!(version.to_str().unwrap(), "2.0", "{id}");
 
-        let xml = Library::packaging_text(&f.so, "evsim_model_description").unwrap();
+        let xml = Library::text_export(&f.so, "evsim_model_description").unwrap();
         assert!(
             xml == f.xml,
             "{}: its modelDescription.xml differs from the archive's",
             f.so.display()
         );
-        let html = Library::packaging_text(&f.so, "evsim_documentation").unwrap();
+        let html = Library::text_export(&f.so, "evsim_documentation").unwrap();
         assert!(
             html == archive_text(f, "documentation/index.html"),
             "{}: its documentation differs from the archive's",

@@ -9,9 +9,9 @@
 
 mod common;
 
-use evsim::md::Kind;
 use evsim::study::{RunOptions, DEFAULT_STEP};
 use evsim::system::System;
+use fmi_import::md::Kind;
 use std::path::PathBuf;
 use tempfile::TempDir;
 
@@ -42,7 +42,7 @@ fn connection_outputs(ssp: &PathBuf) -> Vec<(String, bool)> {
             .1;
         let fmu = evsim::ssp::read_zip_entry(&archive, source).expect("FMU in the SSP");
         let xml = evsim::ssp::read_zip_entry(&fmu, "modelDescription.xml").expect("md");
-        let md = evsim::md::parse(&String::from_utf8(xml).expect("UTF-8")).expect("parse md");
+        let md = fmi_import::md::parse(&String::from_utf8(xml).expect("UTF-8")).expect("parse md");
         let boolean = md.variable(var).expect("connected variable").kind == Kind::Boolean;
         let name = format!("{from}.{var}");
         if !out.iter().any(|(n, _)| *n == name) {

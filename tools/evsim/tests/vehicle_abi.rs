@@ -6,8 +6,8 @@
 mod common;
 
 use common::*;
-use evsim::fmu::{Instance, ERROR, OK};
-use evsim::md::Kind;
+use fmi_import::md::Kind;
+use fmi_import::{Instance, ERROR, OK};
 use std::ffi::CString;
 
 fn vehicle() -> &'static Fmu {
@@ -64,8 +64,8 @@ fn run_profile(inst: &Instance, k0: usize, h: f64, n: usize) -> Vec<Vec<u64>> {
 fn exports_and_guid() {
     let f = vehicle();
     // SAFETY: both return static NUL-terminated strings.
-    let platform = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_types_platform.unwrap()()) };
-    let version = unsafe { std::ffi::CStr::from_ptr(f.lib.api.get_version.unwrap()()) };
+    let platform = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_types_platform)()) };
+    let version = unsafe { std::ffi::CStr::from_ptr((f.lib.api.get_version)()) };
     assert_eq!(platform.to_str().unwrap(), "default");
     assert_eq!(version.to_str().unwrap(), "2.0");
     assert_eq!(f.md.guid, "{a0b6136d-49e4-4d8b-83ab-f8cd51b5ca0b}");

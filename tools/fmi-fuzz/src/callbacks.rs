@@ -1,21 +1,10 @@
-//! The callbacks given to fmi2Instantiate: the importer's C logger and memory/stepFinished
-//! functions that count their calls (the FMUs must never call them).
+//! The callbacks given to fmi2Instantiate besides the importer's logger
+//! (`fmi_import::LOGGER`): memory and stepFinished functions that count their calls (the
+//! FMUs must never call them).
 
 use fmi_sys::fmi2::*;
-use std::ffi::{c_char, c_void};
+use std::ffi::c_void;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-extern "C" {
-    // The importer's C logger (tools/evsim/csrc/logger.c): vsnprintf, then the LogCapture.
-    pub(crate) fn evsim_fmi2_logger(
-        env: *mut c_void,
-        instance: *const c_char,
-        status: fmi2Status,
-        category: *const c_char,
-        format: *const c_char,
-        ...
-    );
-}
 
 /// Calls of the memory and stepFinished callbacks: the FMUs declare
 /// canNotUseMemoryManagementFunctions and canRunAsynchronuously="false", so these stay 0.

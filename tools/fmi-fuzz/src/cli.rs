@@ -69,7 +69,7 @@ type Failures = BTreeMap<String, (usize, String, Vec<(String, u64)>)>;
 struct Fleet {
     all: Vec<Loaded>,
     blobs: Vec<(String, Vec<u8>)>,
-    live: Vec<(String, evsim::fmu::Instance)>,
+    live: Vec<(String, fmi_import::Instance)>,
     no_foreign_components: bool,
 }
 
@@ -249,7 +249,7 @@ fn print_summary(total: &Stats, ids: &[&str], seed: u64, started: Instant) {
 
 fn run_load_cycles(fleet: &Fleet, cycles: usize) -> Result<(), String> {
     for l in &fleet.all {
-        let so = evsim::fmu::binary_path(&l.dir, &l.target.id);
+        let so = fmi_import::binary_path(&l.dir, &l.target.id);
         // A private copy, so that the cycles really load and unload it (the fuzzed library
         // stays loaded from its own path).
         let copy = l.dir.join(format!("cycle-{}.so", std::process::id()));

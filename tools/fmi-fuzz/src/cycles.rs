@@ -1,6 +1,6 @@
 //! Load/unload cycles: a library loaded, instantiated, stepped, freed and unloaded many times must not grow the process.
 
-use evsim::fmu::Library;
+use fmi_import::Library;
 
 use std::path::Path;
 
@@ -35,7 +35,7 @@ pub fn load_cycles(
     let mut after_warmup = rss_bytes();
     for i in 0..cycles {
         let lib = Library::load(so)?;
-        let inst = evsim::fmu::Instance::instantiate(
+        let inst = fmi_import::Instance::instantiate(
             &lib,
             "cycle",
             guid,

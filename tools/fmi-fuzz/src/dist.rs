@@ -5,8 +5,8 @@
 //! crates (cargo's own freshness check) and packages them into `target/test-dist`, once per
 //! process and under a file lock, so that test binaries running in parallel do not race.
 
-use evsim::fmu::Library;
 use evsim::package::{self, Platform, FMUS};
+use fmi_import::Library;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::SystemTime;
@@ -181,9 +181,9 @@ pub fn load(dist: &Path, id: &str) -> Result<Loaded, String> {
     let dir = extract_cached(&fmu, &cache_dir())?;
     let xml =
         std::fs::read_to_string(dir.join("modelDescription.xml")).map_err(|e| e.to_string())?;
-    let so = evsim::fmu::binary_path(&dir, id);
+    let so = fmi_import::binary_path(&dir, id);
     let lib = Library::load(&so)?;
-    let uri = evsim::fmu::file_uri(&dir.join("resources"));
+    let uri = fmi_import::file_uri(&dir.join("resources"));
     Ok(Loaded {
         target: crate::Target::new(lib, &xml, &uri)?,
         dir,

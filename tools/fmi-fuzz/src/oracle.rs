@@ -24,13 +24,13 @@
 
 use crate::seq::Seq;
 use crate::target::{Target, Val};
-use evsim::fmu::LogCapture;
-use evsim::fmu::{LogLine, DISCARD, ERROR, FATAL, OK, WARNING};
+use fmi_import::LogCapture;
+use fmi_import::{LogLine, DISCARD, ERROR, FATAL, OK, WARNING};
 use fmi_sys::fmi2::*;
 
 /// A status as the fuzzer's reports name it ("OK", "Error"): evsim's name without "fmi2".
 pub(crate) fn status_name(status: u32) -> &'static str {
-    let name = evsim::fmu::status_name(status);
+    let name = fmi_import::status_name(status);
     name.strip_prefix("fmi2").unwrap_or(name)
 }
 

@@ -57,7 +57,7 @@ pub(crate) struct Seq<'a> {
 
 impl Drop for Seq<'_> {
     fn drop(&mut self) {
-        let free = self.t.lib.api.free_instance.expect("resolved");
+        let free = self.t.lib.api.free_instance;
         for inst in self.insts.drain(..) {
             // SAFETY: a live component of this library, freed once.
             unsafe { free(inst.comp) };
@@ -292,7 +292,7 @@ pub fn run_sequence(
         let handles: Vec<usize> = s.insts[k].states.iter().map(|e| e.handle).collect();
         for h in handles {
             let c = s.insts[k].comp;
-            let f = s.t.lib.api.free_fmu_state.expect("resolved");
+            let f = s.t.lib.api.free_fmu_state;
             let mut p = h as fmi2FMUstate;
             let got = s.call(12, "fmi2FreeFMUstate", || unsafe { f(c, &mut p) });
             let want = if s.insts[k].s.phase == P::Fatal {
@@ -313,8 +313,8 @@ pub fn run_sequence(
 
 /// A serialized state of `t` (instantiate, initialize, two steps, get, serialize), for the
 /// other FMUs to refuse; and a live component for them to refuse.
-pub fn sample_blob(t: &Target) -> Result<(Vec<u8>, evsim::fmu::Instance), String> {
-    let inst = evsim::fmu::Instance::instantiate(
+pub fn sample_blob(t: &Target) -> Result<(Vec<u8>, fmi_import::Instance), String> {
+    let inst = fmi_import::Instance::instantiate(
         &t.lib,
         "foreign",
         &t.guid,
@@ -322,7 +322,7 @@ pub fn sample_blob(t: &Target) -> Result<(Vec<u8>, evsim::fmu::Instance), String
         false,
         false,
     )?;
-    let e = |e: evsim::fmu::CallError| e.to_string();
+    let e = |e: fmi_import::CallError| e.to_string();
     inst.setup_experiment(0.0, None).map_err(e)?;
     inst.enter_initialization_mode().map_err(e)?;
     inst.exit_initialization_mode().map_err(e)?;

@@ -2,8 +2,8 @@
 //! description declares them (read with evsim's model-description reader).
 
 use crate::oracle::Phase;
-use evsim::fmu::Library;
-use evsim::md::{self, Causality, Kind};
+use fmi_import::md::{self, Causality, Kind};
+use fmi_import::Library;
 use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

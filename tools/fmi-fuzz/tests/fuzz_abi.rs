@@ -40,8 +40,8 @@ fn targets() -> Vec<Target> {
 }
 
 /// For each FMU: the other FMUs' serialized states and live components (to be refused).
-fn foreign(targets: &[Target]) -> (Vec<Foreign>, Vec<evsim::fmu::Instance>) {
-    let samples: Vec<(Vec<u8>, evsim::fmu::Instance)> = targets
+fn foreign(targets: &[Target]) -> (Vec<Foreign>, Vec<fmi_import::Instance>) {
+    let samples: Vec<(Vec<u8>, fmi_import::Instance)> = targets
         .iter()
         .map(|t| sample_blob(t).unwrap_or_else(|e| panic!("{}: {e}", t.id)))
         .collect();

@@ -68,7 +68,7 @@ pub fn units_of(fmus: &Path) -> Result<Units, String> {
             .map_err(|e| format!("{}: {e} (the FMUs `evsim package` writes)", path.display()))?;
         let xml = crate::ssp::read_zip_entry(&bytes, "modelDescription.xml")
             .map_err(|e| format!("{}: {e}", path.display()))?;
-        models.push(crate::md::parse(&String::from_utf8_lossy(&xml))?.schema);
+        models.push(fmi_import::md::parse(&String::from_utf8_lossy(&xml))?.schema);
     }
     Ok(Units::from_models(&models))
 }

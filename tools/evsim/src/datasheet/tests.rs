@@ -2,7 +2,7 @@ use super::derive::{self, ParamValue};
 use super::*;
 
 /// The committed modelDescription files, by modelIdentifier.
-fn models() -> BTreeMap<String, crate::md::ModelDescription> {
+fn models() -> BTreeMap<String, fmi_import::md::ModelDescription> {
     [
         include_str!("../../../../modelDescription/Vehicle.xml"),
         include_str!("../../../../modelDescription/MotorDrive.xml"),
@@ -11,7 +11,7 @@ fn models() -> BTreeMap<String, crate::md::ModelDescription> {
     ]
     .iter()
     .map(|t| {
-        let md = crate::md::parse(t).expect("committed model description");
+        let md = fmi_import::md::parse(t).expect("committed model description");
         (md.model_identifier.clone(), md)
     })
     .collect()
@@ -74,25 +74,30 @@ fn every_derived_value_is_a_parameter_its_fmu_accepts() {
             let sv = md
                 .variable(var)
                 .unwrap_or_else(|| panic!("{}: {id} has no {var}", d.name));
-            assert_eq!(sv.causality, crate::md::Causality::Parameter, "{}", a.name);
+            assert_eq!(
+                sv.causality,
+                fmi_import::md::Causality::Parameter,
+                "{}",
+                a.name
+            );
             let within = |x: f64| {
-                let num = |v: &Option<crate::md::Value>| match v {
-                    Some(crate::md::Value::Real(r)) => Some(*r),
-                    Some(crate::md::Value::Integer(i)) => Some(f64::from(*i)),
+                let num = |v: &Option<fmi_import::md::Value>| match v {
+                    Some(fmi_import::md::Value::Real(r)) => Some(*r),
+                    Some(fmi_import::md::Value::Integer(i)) => Some(f64::from(*i)),
                     _ => None,
                 };
                 num(&sv.min).is_none_or(|m| x >= m) && num(&sv.max).is_none_or(|m| x <= m)
             };
             match &a.value {
                 ParamValue::Real(r) => {
-                    assert_eq!(sv.kind, crate::md::Kind::Real, "{}", a.name);
+                    assert_eq!(sv.kind, fmi_import::md::Kind::Real, "{}", a.name);
                     assert!(r.is_finite() && within(*r), "{} {} = {r}", d.name, a.name);
                 }
                 ParamValue::Integer(i) => {
-                    assert_eq!(sv.kind, crate::md::Kind::Integer, "{}", a.name);
+                    assert_eq!(sv.kind, fmi_import::md::Kind::Integer, "{}", a.name);
                     assert!(within(f64::from(*i)), "{} = {i}", a.name);
                 }
-                ParamValue::Boolean(_) => assert_eq!(sv.kind, crate::md::Kind::Boolean),
+                ParamValue::Boolean(_) => assert_eq!(sv.kind, fmi_import::md::Kind::Boolean),
                 ParamValue::Enumeration(item) => {
                     let ty = sv.declared_type.as_deref().expect("a declared type");
                     let names = md.enumeration_names(ty).unwrap();

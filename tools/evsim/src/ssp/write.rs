@@ -5,7 +5,7 @@
 //! `crate::mamba::system()`, a datasheet car's is `crate::datasheet`'s.
 
 use super::Value;
-use crate::md::{self, Causality, Kind, ModelDescription};
+use fmi_import::md::{self, Causality, Kind, ModelDescription};
 use fmi_schema::escape;
 use std::collections::BTreeMap;
 use std::path::Path;

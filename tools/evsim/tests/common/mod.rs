@@ -4,11 +4,11 @@
 //! and check what the FMU logged.
 #![allow(dead_code)]
 
-use evsim::fmu::{self, Instance, Library, LogCapture, LogLine};
-pub use evsim::md::Causality;
-use evsim::md::{self, Kind, ModelDescription, ScalarVariable};
+pub use fmi_import::md::Causality;
+use fmi_import::md::{self, Kind, ModelDescription, ScalarVariable};
+use fmi_import::{Instance, Library, LogCapture, LogLine};
 use fmi_sys::fmi2::*;
-use std::ffi::{c_char, c_void, CStr};
+use std::ffi::{c_void, CStr};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -77,16 +77,16 @@ pub fn fmu(id: &str) -> &'static Fmu {
         "{}: modelIdentifier",
         path.display()
     );
-    let so = fmu::binary_path(&dir, id);
+    let so = fmi_import::binary_path(&dir, id);
     assert!(
         so.is_file(),
         "{}: no binaries/{}/{id}.{}",
         path.display(),
-        fmu::PLATFORM,
-        fmu::LIBRARY_EXTENSION
+        fmi_import::PLATFORM,
+        fmi_import::LIBRARY_EXTENSION
     );
     let lib = Library::load(&so).unwrap_or_else(|e| panic!("{e}"));
-    let resource_uri = fmu::file_uri(&dir.join("resources"));
+    let resource_uri = fmi_import::file_uri(&dir.join("resources"));
     let f: &'static Fmu = Box::leak(Box::new(Fmu {
         id: id.to_string(),
         path,
@@ -217,7 +217,7 @@ impl Fmu {
         inst: &Instance,
         name: &str,
         value: Value,
-    ) -> Result<u32, fmu::CallError> {
+    ) -> Result<u32, fmi_import::CallError> {
         let vr = [self.vr(name)];
         match value {
             Value::Real(v) => inst.set_real(&vr, &[v]),
@@ -285,8 +285,8 @@ pub fn assert_status(got: u32, want: u32, what: &str) {
     assert!(
         got == want,
         "{what}: returned {} ({got}), expected {} ({want})",
-        fmu::status_name(got),
-        fmu::status_name(want)
+        fmi_import::status_name(got),
+        fmi_import::status_name(want)
     );
 }
 
@@ -304,7 +304,7 @@ pub fn find_log(lines: &[LogLine], status: u32, needles: &[&str]) -> LogLine {
         .find(|l| l.status == status && needles.iter().all(|n| l.message.contains(n)));
     match found {
         Some(l) => {
-            if status == fmu::ERROR {
+            if status == fmi_import::ERROR {
                 assert_eq!(
                     l.category, "logStatusError",
                     "error logged under the wrong category: {l:?}"
@@ -314,31 +314,18 @@ pub fn find_log(lines: &[LogLine], status: u32, needles: &[&str]) -> LogLine {
         }
         None => panic!(
             "no {} log line containing {needles:?}; logged: {:#?}",
-            fmu::status_name(status),
+            fmi_import::status_name(status),
             lines
                 .iter()
                 .map(|l| format!(
                     "{} {} {}",
-                    fmu::status_name(l.status),
+                    fmi_import::status_name(l.status),
                     l.category,
                     l.message
                 ))
                 .collect::<Vec<_>>()
         ),
     }
-}
-
-extern "C" {
-    // The importer's C logger (tools/evsim/csrc/logger.c): formats with vsnprintf and hands the
-    // text to the LogCapture passed as componentEnvironment.
-    fn evsim_fmi2_logger(
-        env: *mut c_void,
-        instance: *const c_char,
-        status: fmi2Status,
-        category: *const c_char,
-        format: *const c_char,
-        ...
-    );
 }
 
 /// fmi2Instantiate with arbitrary (possibly NULL) arguments. Returns whether a component came
@@ -352,7 +339,7 @@ pub fn raw_instantiate(
 ) -> (bool, Vec<LogLine>) {
     let log = Box::new(LogCapture::default());
     let callbacks = fmi2CallbackFunctions {
-        logger: Some(evsim_fmi2_logger),
+        logger: fmi_import::LOGGER,
         allocateMemory: None,
         freeMemory: None,
         stepFinished: None,
@@ -361,7 +348,7 @@ pub fn raw_instantiate(
     let ptr = |s: Option<&CStr>| s.map_or(std::ptr::null(), |s| s.as_ptr());
     // SAFETY: every pointer is NULL or valid for the call; the FMU copies what it keeps.
     let c = unsafe {
-        lib.api.instantiate.unwrap()(
+        (lib.api.instantiate)(
             ptr(name),
             fmu_type,
             ptr(guid),
@@ -374,7 +361,7 @@ pub fn raw_instantiate(
     let created = !c.is_null();
     if created {
         // SAFETY: a component just returned by this library.
-        unsafe { lib.api.free_instance.unwrap()(c) };
+        unsafe { (lib.api.free_instance)(c) };
     }
     let lines = log.lines.lock().map(|l| l.clone()).unwrap_or_default();
     (created, lines)
@@ -387,13 +374,13 @@ pub fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
 
 /// Expects an fmi2Error whose log names every one of `needles`; returns that message.
 #[track_caller]
-pub fn expect_error<T>(result: Result<T, fmu::CallError>, needles: &[&str]) -> String {
+pub fn expect_error<T>(result: Result<T, fmi_import::CallError>, needles: &[&str]) -> String {
     match result {
         Ok(_) => {
             panic!("expected fmi2Error with a message containing {needles:?}, the call succeeded")
         }
         Err(e) => {
-            assert_eq!(e.status, fmu::ERROR, "{e}");
+            assert_eq!(e.status, fmi_import::ERROR, "{e}");
             e.messages
                 .iter()
                 .find(|m| needles.iter().all(|n| m.contains(n)))
@@ -452,12 +439,12 @@ pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
     );
     assert_status(
         inst.setup_experiment(0.0, None).unwrap(),
-        fmu::OK,
+        fmi_import::OK,
         "fmi2SetupExperiment after refusals",
     );
     assert_status(
         inst.enter_initialization_mode().unwrap(),
-        fmu::OK,
+        fmi_import::OK,
         "fmi2EnterInitializationMode",
     );
 
@@ -481,7 +468,7 @@ pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
     );
     assert_status(
         inst.exit_initialization_mode().unwrap(),
-        fmu::OK,
+        fmi_import::OK,
         "fmi2ExitInitializationMode",
     );
 
@@ -543,12 +530,12 @@ pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
     }
     assert_status(
         inst.do_step(0.0, 1.0).unwrap(),
-        fmu::OK,
+        fmi_import::OK,
         "fmi2DoStep after refusals",
     );
 
     // Terminated.
-    assert_status(inst.terminate().unwrap(), fmu::OK, "fmi2Terminate");
+    assert_status(inst.terminate().unwrap(), fmi_import::OK, "fmi2Terminate");
     expect_error(inst.do_step(1.0, 1.0), &["fmi2DoStep", "'terminated'"]);
     expect_error(
         inst.set_real(&[f.vr(input)], &[0.0]),
@@ -564,7 +551,11 @@ pub fn check_wrong_state_refusals(f: &Fmu, inputs: &[(&str, Value)]) {
         !inst.terminated().unwrap(),
         "fmi2Terminated is false without an early stop"
     );
-    assert_status(inst.reset().unwrap(), fmu::OK, "fmi2Reset from terminated");
+    assert_status(
+        inst.reset().unwrap(),
+        fmi_import::OK,
+        "fmi2Reset from terminated",
+    );
     expect_error(
         inst.get_real(&output_vr, &mut out),
         &["fmi2GetReal", "'instantiated'"],

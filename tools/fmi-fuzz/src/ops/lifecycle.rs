@@ -1,11 +1,11 @@
 //! Instantiate and free, fmi2SetupExperiment, the mode changes, fmi2Reset and fmi2DoStep; calls
 //! with NULL or another FMU's component; the platform and version strings.
 
-use crate::callbacks::{alloc_callback, evsim_fmi2_logger, free_callback, step_finished_callback};
+use crate::callbacks::{alloc_callback, free_callback, step_finished_callback};
 use crate::oracle::*;
 use crate::seq::{fmt_f, Seq};
 use crate::target::Val;
-use evsim::fmu::{LogCapture, LogLine, DISCARD, ERROR, FATAL, OK, WARNING};
+use fmi_import::{LogCapture, LogLine, DISCARD, ERROR, FATAL, OK, WARNING};
 use fmi_sys::fmi2::*;
 use std::ffi::{c_int, c_void, CStr, CString};
 
@@ -55,11 +55,7 @@ impl Seq<'_> {
         let logging_on = self.rng.chance(0.3);
         let log = Box::new(LogCapture::default());
         let callbacks = Box::new(fmi2CallbackFunctions {
-            logger: if has_logger {
-                Some(evsim_fmi2_logger)
-            } else {
-                None
-            },
+            logger: if has_logger { fmi_import::LOGGER } else { None },
             allocateMemory: if with_memory {
                 Some(alloc_callback)
             } else {
@@ -83,7 +79,7 @@ impl Seq<'_> {
             .as_ref()
             .map(|r| CString::new(r.clone()).expect("no NUL"));
         let api = &self.t.lib.api;
-        let instantiate = api.instantiate.expect("resolved");
+        let instantiate = api.instantiate;
         let visible = self.rng.pick(&[0, 1, -3]);
         let comp = self.call(0, "fmi2Instantiate", || unsafe {
             instantiate(
@@ -172,7 +168,7 @@ impl Seq<'_> {
 
     pub(crate) fn op_free_instance(&mut self, k: usize) {
         let inst = self.insts.remove(k);
-        let free = self.t.lib.api.free_instance.expect("resolved");
+        let free = self.t.lib.api.free_instance;
         self.call(1, "fmi2FreeInstance", || unsafe { free(inst.comp) });
         self.record(format!("[{k}] fmi2FreeInstance"));
         // The freed instance's handles: never dereferenced by the runtime, only looked up.
@@ -221,7 +217,7 @@ impl Seq<'_> {
         } else {
             Want::Ok
         };
-        let f = self.t.lib.api.setup_experiment.expect("resolved");
+        let f = self.t.lib.api.setup_experiment;
         let c = inst.comp;
         let tol_def = self.rng.pick(&[0, 1, 5]);
         let got = self.call(2, "fmi2SetupExperiment", || unsafe {
@@ -248,22 +244,24 @@ impl Seq<'_> {
 
     pub(crate) fn simple_call(&mut self, k: usize, which: usize) {
         let api = &self.t.lib.api;
-        let (name, f, allowed): (&'static str, fmi2EnterInitializationModeTYPE, &[Phase]) =
-            match which {
-                0 => (
-                    "fmi2EnterInitializationMode",
-                    api.enter_initialization_mode,
-                    MASK_ENTER_INITIALIZATION_MODE,
-                ),
-                1 => (
-                    "fmi2ExitInitializationMode",
-                    api.exit_initialization_mode,
-                    MASK_EXIT_INITIALIZATION_MODE,
-                ),
-                2 => ("fmi2Terminate", api.terminate, MASK_TERMINATE),
-                _ => ("fmi2Reset", api.reset, &[]),
-            };
-        let f = f.expect("resolved");
+        let (name, f, allowed): (
+            &'static str,
+            unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+            &[Phase],
+        ) = match which {
+            0 => (
+                "fmi2EnterInitializationMode",
+                api.enter_initialization_mode,
+                MASK_ENTER_INITIALIZATION_MODE,
+            ),
+            1 => (
+                "fmi2ExitInitializationMode",
+                api.exit_initialization_mode,
+                MASK_EXIT_INITIALIZATION_MODE,
+            ),
+            2 => ("fmi2Terminate", api.terminate, MASK_TERMINATE),
+            _ => ("fmi2Reset", api.reset, &[]),
+        };
         let inst = &self.insts[k];
         let c = inst.comp;
         let is_reset = which == 3;
@@ -385,7 +383,7 @@ impl Seq<'_> {
             Want::Step
         };
         let c = inst.comp;
-        let f = self.t.lib.api.do_step.expect("resolved");
+        let f = self.t.lib.api.do_step;
         let no_prior = self.rng.pick(&[0, 1, 7]);
         let got = self.call(9, "fmi2DoStep", || unsafe { f(c, t, h, no_prior) });
         let call = format!("fmi2DoStep(t {}, h {})", fmt_f(t), fmt_f(h));
@@ -470,21 +468,21 @@ impl Seq<'_> {
         let mut state: fmi2FMUstate = std::ptr::null_mut();
         let got = self.call(14, "bad component", || unsafe {
             match which {
-                0 => api.setup_experiment.unwrap()(c, 0, 0.0, 0.0, 0, 0.0),
-                1 => api.enter_initialization_mode.unwrap()(c),
-                2 => api.do_step.unwrap()(c, 0.0, 0.1, 1),
-                3 => api.get_real.unwrap()(c, vr.as_ptr(), 1, r.as_mut_ptr()),
-                4 => api.set_real.unwrap()(c, vr.as_ptr(), 1, r.as_ptr()),
-                5 => api.reset.unwrap()(c),
-                6 => api.get_fmu_state.unwrap()(c, &mut state),
-                7 => api.set_debug_logging.unwrap()(c, 1, 0, std::ptr::null()),
-                8 => api.get_real_status.unwrap()(c, 2, r.as_mut_ptr()),
-                9 => api.terminate.unwrap()(c),
-                10 => api.cancel_step.unwrap()(c),
+                0 => (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0),
+                1 => (api.enter_initialization_mode)(c),
+                2 => (api.do_step)(c, 0.0, 0.1, 1),
+                3 => (api.get_real)(c, vr.as_ptr(), 1, r.as_mut_ptr()),
+                4 => (api.set_real)(c, vr.as_ptr(), 1, r.as_ptr()),
+                5 => (api.reset)(c),
+                6 => (api.get_fmu_state)(c, &mut state),
+                7 => (api.set_debug_logging)(c, 1, 0, std::ptr::null()),
+                8 => (api.get_real_status)(c, 2, r.as_mut_ptr()),
+                9 => (api.terminate)(c),
+                10 => (api.cancel_step)(c),
                 _ => {
                     if !foreign {
                         // fmi2FreeInstance(NULL) is a no-op.
-                        api.free_instance.unwrap()(c);
+                        (api.free_instance)(c);
                     }
                     ERROR
                 }
@@ -510,10 +508,7 @@ impl Seq<'_> {
     pub(crate) fn op_platform(&mut self) {
         let api = &self.t.lib.api;
         let (p, v) = self.call(14, "fmi2GetTypesPlatform/Version", || unsafe {
-            (
-                api.get_types_platform.unwrap()(),
-                api.get_version.unwrap()(),
-            )
+            ((api.get_types_platform)(), (api.get_version)())
         });
         let p = unsafe { CStr::from_ptr(p) }.to_bytes();
         let v = unsafe { CStr::from_ptr(v) }.to_bytes();

@@ -2,7 +2,7 @@
 
 use crate::oracle::*;
 use crate::seq::Seq;
-use evsim::fmu::{FATAL, OK};
+use fmi_import::{FATAL, OK};
 use fmi_sys::fmi2::*;
 use std::ffi::{c_int, CString};
 
@@ -49,7 +49,7 @@ impl Seq<'_> {
         };
         let want = if inst.known() { want } else { Want::Any };
         let c = inst.comp;
-        let f = self.t.lib.api.set_debug_logging.expect("resolved");
+        let f = self.t.lib.api.set_debug_logging;
         let p = if null_array || (n == 0 && self.rng.chance(0.5)) {
             std::ptr::null()
         } else {

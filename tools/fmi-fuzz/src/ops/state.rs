@@ -5,7 +5,7 @@ use crate::dist::fnv1a;
 use crate::oracle::*;
 use crate::rng::Rng;
 use crate::seq::Seq;
-use evsim::fmu::{FATAL, OK};
+use fmi_import::{FATAL, OK};
 use fmi_sys::fmi2::*;
 
 /// A blob with one payload byte changed and the checksum recomputed (layout of
@@ -88,7 +88,7 @@ impl Seq<'_> {
             Want::Ok
         };
         let c = inst.comp;
-        let f = self.t.lib.api.get_fmu_state.expect("resolved");
+        let f = self.t.lib.api.get_fmu_state;
         let mut handle = into as fmi2FMUstate;
         let p = if null_ptr {
             std::ptr::null_mut()
@@ -156,7 +156,7 @@ impl Seq<'_> {
             Want::Ok
         };
         let c = inst.comp;
-        let f = self.t.lib.api.set_fmu_state.expect("resolved");
+        let f = self.t.lib.api.set_fmu_state;
         let got = self.call(12, "fmi2SetFMUstate", || unsafe { f(c, h as fmi2FMUstate) });
         self.check(k, &format!("fmi2SetFMUstate({h:#x})"), got, want);
         let inst = &mut self.insts[k];
@@ -186,7 +186,7 @@ impl Seq<'_> {
             Want::Any
         };
         let c = inst.comp;
-        let f = self.t.lib.api.free_fmu_state.expect("resolved");
+        let f = self.t.lib.api.free_fmu_state;
         let mut handle = h as fmi2FMUstate;
         let p = if null_ptr {
             std::ptr::null_mut()
@@ -221,7 +221,7 @@ impl Seq<'_> {
 
     pub(crate) fn size_call(&mut self, k: usize, h: usize, null_size: bool) -> (u32, usize) {
         let c = self.insts[k].comp;
-        let f = self.t.lib.api.serialized_fmu_state_size.expect("resolved");
+        let f = self.t.lib.api.serialized_fmu_state_size;
         let mut size = 0usize;
         let p = if null_size {
             std::ptr::null_mut()
@@ -303,7 +303,7 @@ impl Seq<'_> {
             w => w,
         };
         let c = self.insts[k].comp;
-        let f = self.t.lib.api.serialize_fmu_state.expect("resolved");
+        let f = self.t.lib.api.serialize_fmu_state;
         let p = if null_buffer {
             std::ptr::null_mut()
         } else {
@@ -436,7 +436,7 @@ impl Seq<'_> {
             Want::Ok
         };
         let c = inst.comp;
-        let f = self.t.lib.api.deserialize_fmu_state.expect("resolved");
+        let f = self.t.lib.api.deserialize_fmu_state;
         let mut handle = into as fmi2FMUstate;
         let p = if null_ptr {
             std::ptr::null_mut()

@@ -3,7 +3,7 @@
 
 use crate::oracle::*;
 use crate::seq::Seq;
-use evsim::fmu::{FATAL, OK};
+use fmi_import::{FATAL, OK};
 use fmi_sys::fmi2::*;
 use std::ffi::c_int;
 
@@ -12,7 +12,7 @@ impl Seq<'_> {
 
     pub(crate) fn real_status(&mut self, k: usize, kind: fmi2StatusKind) -> (u32, f64) {
         let c = self.insts[k].comp;
-        let f = self.t.lib.api.get_real_status.expect("resolved");
+        let f = self.t.lib.api.get_real_status;
         let mut v = f64::NAN;
         let st = self.call(10, "fmi2GetRealStatus", || unsafe { f(c, kind, &mut v) });
         (st, v)
@@ -20,7 +20,7 @@ impl Seq<'_> {
 
     pub(crate) fn boolean_status(&mut self, k: usize, kind: fmi2StatusKind) -> (u32, c_int) {
         let c = self.insts[k].comp;
-        let f = self.t.lib.api.get_boolean_status.expect("resolved");
+        let f = self.t.lib.api.get_boolean_status;
         let mut v: c_int = -7;
         let st = self.call(10, "fmi2GetBooleanStatus", || unsafe { f(c, kind, &mut v) });
         (st, v)
@@ -50,7 +50,7 @@ impl Seq<'_> {
         let mut str_out: fmi2String = std::ptr::null();
         let (name, got) = match which {
             0 => {
-                let f = api.get_status.expect("resolved");
+                let f = api.get_status;
                 let p = if null {
                     std::ptr::null_mut()
                 } else {
@@ -62,7 +62,7 @@ impl Seq<'_> {
                 )
             }
             1 => {
-                let f = api.get_real_status.expect("resolved");
+                let f = api.get_real_status;
                 let p = if null {
                     std::ptr::null_mut()
                 } else {
@@ -74,7 +74,7 @@ impl Seq<'_> {
                 )
             }
             2 => {
-                let f = api.get_integer_status.expect("resolved");
+                let f = api.get_integer_status;
                 let p = if null {
                     std::ptr::null_mut()
                 } else {
@@ -86,7 +86,7 @@ impl Seq<'_> {
                 )
             }
             3 => {
-                let f = api.get_boolean_status.expect("resolved");
+                let f = api.get_boolean_status;
                 let p = if null {
                     std::ptr::null_mut()
                 } else {
@@ -98,7 +98,7 @@ impl Seq<'_> {
                 )
             }
             _ => {
-                let f = api.get_string_status.expect("resolved");
+                let f = api.get_string_status;
                 let p = if null {
                     std::ptr::null_mut()
                 } else {
@@ -154,7 +154,7 @@ impl Seq<'_> {
         let n = self.rng.pick(&[0usize, 2]);
         let (name, got) = match which {
             0 => {
-                let f = api.get_directional_derivative.expect("resolved");
+                let f = api.get_directional_derivative;
                 (
                     "fmi2GetDirectionalDerivative",
                     self.call(13, "fmi2GetDirectionalDerivative", || unsafe {
@@ -171,7 +171,7 @@ impl Seq<'_> {
                 )
             }
             1 => {
-                let f = api.set_real_input_derivatives.expect("resolved");
+                let f = api.set_real_input_derivatives;
                 (
                     "fmi2SetRealInputDerivatives",
                     self.call(13, "fmi2SetRealInputDerivatives", || unsafe {
@@ -180,7 +180,7 @@ impl Seq<'_> {
                 )
             }
             2 => {
-                let f = api.get_real_output_derivatives.expect("resolved");
+                let f = api.get_real_output_derivatives;
                 (
                     "fmi2GetRealOutputDerivatives",
                     self.call(13, "fmi2GetRealOutputDerivatives", || unsafe {
@@ -189,7 +189,7 @@ impl Seq<'_> {
                 )
             }
             _ => {
-                let f = api.cancel_step.expect("resolved");
+                let f = api.cancel_step;
                 (
                     "fmi2CancelStep",
                     self.call(13, "fmi2CancelStep", || unsafe { f(c) }),

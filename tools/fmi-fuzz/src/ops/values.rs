@@ -5,7 +5,7 @@
 use crate::oracle::*;
 use crate::seq::{fmt_f, Seq};
 use crate::target::{Base, Val, Var};
-use evsim::fmu::{ERROR, FATAL, OK};
+use fmi_import::{ERROR, FATAL, OK};
 use fmi_sys::fmi2::*;
 use std::ffi::{c_int, CStr, CString};
 
@@ -75,7 +75,7 @@ impl Seq<'_> {
         let mut strs: Vec<fmi2String> = vec![std::ptr::null(); n];
         let (name, got) = match base {
             Base::Real => {
-                let f = api.get_real.expect("resolved");
+                let f = api.get_real;
                 let out = if null_values || null_at_zero {
                     std::ptr::null_mut()
                 } else {
@@ -93,13 +93,13 @@ impl Seq<'_> {
                     ints.as_mut_ptr()
                 };
                 if base == Base::Integer {
-                    let f = api.get_integer.expect("resolved");
+                    let f = api.get_integer;
                     (
                         "fmi2GetInteger",
                         self.call(7, "fmi2GetInteger", || unsafe { f(c, vr_ptr, n, out) }),
                     )
                 } else {
-                    let f = api.get_boolean.expect("resolved");
+                    let f = api.get_boolean;
                     (
                         "fmi2GetBoolean",
                         self.call(7, "fmi2GetBoolean", || unsafe { f(c, vr_ptr, n, out) }),
@@ -107,7 +107,7 @@ impl Seq<'_> {
                 }
             }
             Base::String => {
-                let f = api.get_string.expect("resolved");
+                let f = api.get_string;
                 let out = if null_values || null_at_zero {
                     std::ptr::null_mut()
                 } else {
@@ -393,7 +393,7 @@ impl Seq<'_> {
                 } else {
                     raw.as_ptr()
                 };
-                let f = api.set_real.expect("resolved");
+                let f = api.set_real;
                 self.call(8, "fmi2SetReal", || unsafe { f(c, vr_ptr, n, p) })
             }
             Base::Integer | Base::Boolean => {
@@ -413,10 +413,10 @@ impl Seq<'_> {
                     raw.as_ptr()
                 };
                 if base == Base::Integer {
-                    let f = api.set_integer.expect("resolved");
+                    let f = api.set_integer;
                     self.call(8, "fmi2SetInteger", || unsafe { f(c, vr_ptr, n, p) })
                 } else {
-                    let f = api.set_boolean.expect("resolved");
+                    let f = api.set_boolean;
                     self.call(8, "fmi2SetBoolean", || unsafe { f(c, vr_ptr, n, p) })
                 }
             }
@@ -438,7 +438,7 @@ impl Seq<'_> {
                 } else {
                     ptrs.as_ptr()
                 };
-                let f = api.set_string.expect("resolved");
+                let f = api.set_string;
                 let got = self.call(8, "fmi2SetString", || unsafe { f(c, vr_ptr, n, p) });
                 // The FMU copied the strings: overwrite ours before anything reads them back.
                 drop(owned);

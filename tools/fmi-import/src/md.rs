@@ -2,6 +2,7 @@
 //! and writer of the project), read once per FMU, with what a co-simulation import resolves
 //! up front (the modelIdentifier) and looks up by name (value references).
 
+use crate::error::Error;
 use std::ops::Deref;
 
 pub use fmi_schema::{
@@ -27,10 +28,13 @@ impl Deref for ModelDescription {
 
 impl ModelDescription {
     /// The value reference of `name`, or an error naming the FMU and the variable.
-    pub fn vr(&self, name: &str) -> Result<u32, String> {
+    pub fn vr(&self, name: &str) -> Result<u32, Error> {
         self.variable(name)
             .map(|v| v.value_reference)
-            .ok_or_else(|| format!("{} has no variable '{name}'", self.model_identifier))
+            .ok_or_else(|| Error::NoVariable {
+                model: self.model_identifier.clone(),
+                name: name.to_string(),
+            })
     }
 
     /// The names of Enumeration type `type_name`'s items, in declaration order.
@@ -57,11 +61,11 @@ impl ModelDescription {
 }
 
 /// Reads a co-simulation FMU's modelDescription.xml.
-pub fn parse(xml: &str) -> Result<ModelDescription, String> {
-    let schema = fmi_schema::parse(xml).map_err(|e| e.to_string())?;
+pub fn parse(xml: &str) -> Result<ModelDescription, Error> {
+    let schema = fmi_schema::parse(xml)?;
     let model_identifier = schema.model_identifier().to_string();
     if schema.guid.is_empty() || model_identifier.is_empty() {
-        return Err("modelDescription.xml lacks a guid or a CoSimulation modelIdentifier".into());
+        return Err(Error::NotCoSimulation);
     }
     Ok(ModelDescription {
         default_step: schema.default_step(),
