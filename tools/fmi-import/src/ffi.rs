@@ -7,7 +7,7 @@
 
 use crate::error::Error;
 use crate::log::{LogCapture, LogLine};
-use crate::status_name;
+use crate::status::{status_name, WARNING};
 use fmi_sys::fmi2::*;
 use std::ffi::{c_char, c_int, c_void, CStr};
 use std::path::{Path, PathBuf};
@@ -119,30 +119,12 @@ fn open(path: &Path) -> Result<libloading::Library, libloading::Error> {
 }
 
 impl Library {
-    /// Opens `path` and resolves every function. A binary that needs the Python C API of the
-    /// process (a PythonFMU) gets a libpython from `python` and is opened again.
-    pub fn load_with(path: &Path, python: &crate::LibPython) -> Result<Arc<Library>, Error> {
-        let lib = match open(path) {
-            Ok(lib) => lib,
-            Err(e) if crate::python::symbol_missing(&e.to_string()) => {
-                let loaded = python.preload().map_err(|why| Error::NeedsPython {
-                    path: path.to_path_buf(),
-                    source: e,
-                    why: Box::new(why),
-                })?;
-                open(path).map_err(|source| Error::OpenWithPython {
-                    path: path.to_path_buf(),
-                    python: loaded,
-                    source,
-                })?
-            }
-            Err(source) => {
-                return Err(Error::Open {
-                    path: path.to_path_buf(),
-                    source,
-                })
-            }
-        };
+    /// Opens `path` (the loader's refusal is `Error::Open`) and resolves every function.
+    pub(crate) fn open(path: &Path) -> Result<Arc<Library>, Error> {
+        let lib = open(path).map_err(|source| Error::Open {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let api = Api::resolve(&lib, path)?;
         Ok(Arc::new(Library {
             api,
@@ -451,7 +433,7 @@ impl Component {
         let mut p: fmi2String = std::ptr::null();
         // SAFETY: one value reference and one slot for the pointer, the count passed.
         let status = unsafe { (self.lib.api.get_string)(self.ptr, &vr, 1, &mut p) };
-        let text = if p.is_null() || status > crate::WARNING {
+        let text = if p.is_null() || status > WARNING {
             String::new()
         } else {
             // SAFETY: a non-NULL fmi2String from the FMU is NUL-terminated and valid until

@@ -4,7 +4,7 @@
 use crate::error::Error;
 use crate::ffi::{Component, FmuState, Library};
 use crate::log::{LogCapture, LogLine};
-use crate::{status_name, DISCARD, ERROR, WARNING};
+use crate::status::{status_name, DISCARD, ERROR, WARNING};
 use fmi_sys::fmi2::{
     fmi2Component, fmi2StatusKind_fmi2LastSuccessfulTime, fmi2StatusKind_fmi2Terminated,
 };

@@ -6,8 +6,9 @@
 //! Layout: [`ffi`] holds every `unsafe` of the importer (the raw [`Api`], the [`Library`], the
 //! logger callback, the calls of a live component); [`Instance`] (instance.rs) is the safe
 //! master's view of one component; [`md`] reads modelDescription.xml into fmi-schema's types;
-//! [`LibPython`] (python.rs) provides a libpython to FMUs that embed an interpreter;
-//! paths.rs knows where an extracted FMU keeps its binary and how its resources are named.
+//! [`LibPython`] (python.rs) provides a libpython to FMUs that embed an interpreter and loads
+//! a library with it ([`Library::load`]); paths.rs knows where an extracted FMU keeps its
+//! binary and how its resources are named; error.rs, log.rs and status.rs are leaves.
 
 mod error;
 pub mod ffi;
@@ -16,6 +17,7 @@ mod log;
 pub mod md;
 mod paths;
 mod python;
+mod status;
 
 pub use error::Error;
 pub use ffi::{Api, FmuState, Library, FUNCTION_NAMES, LOGGER};
@@ -24,40 +26,12 @@ pub use log::{LogCapture, LogLine};
 pub use md::ModelDescription;
 pub use paths::{binary_path, file_uri, LIBRARY_EXTENSION, PLATFORM};
 pub use python::LibPython;
-
-use fmi_sys::fmi2::*;
-use std::path::Path;
-use std::sync::Arc;
-
-/// FMI status codes, as returned.
-pub const OK: u32 = fmi2Status_fmi2OK;
-pub const WARNING: u32 = fmi2Status_fmi2Warning;
-pub const DISCARD: u32 = fmi2Status_fmi2Discard;
-pub const ERROR: u32 = fmi2Status_fmi2Error;
-pub const FATAL: u32 = fmi2Status_fmi2Fatal;
-
-pub fn status_name(status: u32) -> &'static str {
-    match status {
-        OK => "fmi2OK",
-        WARNING => "fmi2Warning",
-        DISCARD => "fmi2Discard",
-        ERROR => "fmi2Error",
-        FATAL => "fmi2Fatal",
-        _ => "fmi2Pending/unknown",
-    }
-}
-
-impl Library {
-    /// Opens `path` and resolves every function; a PythonFMU gets the default [`LibPython`]
-    /// search (the interpreters on PATH, then `ldconfig`).
-    pub fn load(path: &Path) -> Result<Arc<Library>, Error> {
-        Library::load_with(path, &LibPython::default())
-    }
-}
+pub use status::{status_name, DISCARD, ERROR, FATAL, OK, WARNING};
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn a_library_without_the_fmi_functions_is_refused_by_the_first_missing_name() {

@@ -3,8 +3,9 @@
 //! Python process provides one before loading it.
 
 use crate::error::Error;
+use crate::ffi::Library;
 use std::path::Path;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 /// Where to look for a shared libpython, first hit wins: `library` (then the only candidate:
 /// a wrong explicit choice must not be papered over); the shared library of the first of
@@ -89,7 +90,43 @@ impl LibPython {
     }
 }
 
+impl Library {
+    /// Opens `path` and resolves every function; a PythonFMU gets the default [`LibPython`]
+    /// search (the interpreters on PATH, then `ldconfig`).
+    pub fn load(path: &Path) -> Result<Arc<Library>, Error> {
+        Library::load_with(path, &LibPython::default())
+    }
+
+    /// Opens `path` and resolves every function. A binary that needs the Python C API of the
+    /// process (a PythonFMU) gets a libpython from `python` and is opened again.
+    pub fn load_with(path: &Path, python: &LibPython) -> Result<Arc<Library>, Error> {
+        match Library::open(path) {
+            Err(Error::Open { path, source }) if symbol_missing(&source.to_string()) => {
+                let loaded = match python.preload() {
+                    Ok(loaded) => loaded,
+                    Err(why) => {
+                        return Err(Error::NeedsPython {
+                            path,
+                            source,
+                            why: Box::new(why),
+                        })
+                    }
+                };
+                Library::open(&path).map_err(|e| match e {
+                    Error::Open { path, source } => Error::OpenWithPython {
+                        path,
+                        python: loaded,
+                        source,
+                    },
+                    other => other,
+                })
+            }
+            other => other,
+        }
+    }
+}
+
 /// Whether the loader's refusal is an undefined symbol of the Python C API.
-pub(crate) fn symbol_missing(error: &str) -> bool {
+fn symbol_missing(error: &str) -> bool {
     error.contains("undefined symbol: Py") || error.contains("undefined symbol: _Py")
 }
