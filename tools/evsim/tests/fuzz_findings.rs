@@ -17,7 +17,7 @@ use fmi_import::{Instance, ERROR};
 
 const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
 
-/// The runtime's refusal of a non-finite value (tools/fmi-export/src/instance.rs): a cause
+/// The runtime's refusal of a non-finite value (tools/fmi-export/src/instance/access.rs): a cause
 /// the model let through. Every message containing it fails these tests.
 const GUARD: &str = "not a finite number, refused";
 

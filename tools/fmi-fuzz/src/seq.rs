@@ -116,7 +116,7 @@ impl<'a> Seq<'a> {
     }
 
     /// Whether the last call was refused by the runtime's non-finite check (its message,
-    /// tools/fmi-export/src/instance.rs `refuse_non_finite`).
+    /// tools/fmi-export/src/instance/access.rs `refuse_non_finite`).
     pub(crate) fn refused_non_finite(&self) -> bool {
         self.trace
             .last()
