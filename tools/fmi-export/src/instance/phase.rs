@@ -16,6 +16,17 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// Every phase, in the enum's order (the order a refusal lists them in).
+    pub const ALL: [Phase; 7] = [
+        Phase::Instantiated,
+        Phase::InitializationMode,
+        Phase::StepComplete,
+        Phase::StepFailed,
+        Phase::Terminated,
+        Phase::Error,
+        Phase::Fatal,
+    ];
+
     const fn bit(self) -> u8 {
         1 << (self as u8)
     }
@@ -95,18 +106,10 @@ pub const ANY_BUT_FATAL: Allowed = allowed(&[
 
 /// The phases of `mask`, for a refusal's message.
 pub fn describe_mask(mask: Allowed) -> String {
-    [
-        Instantiated,
-        InitializationMode,
-        StepComplete,
-        StepFailed,
-        Terminated,
-        Error,
-        Fatal,
-    ]
-    .iter()
-    .filter(|&&p| mask.contains(p))
-    .map(|p| p.describe())
-    .collect::<Vec<_>>()
-    .join(", ")
+    Phase::ALL
+        .iter()
+        .filter(|&&p| mask.contains(p))
+        .map(|p| p.describe())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
