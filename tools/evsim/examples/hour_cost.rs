@@ -31,7 +31,7 @@ fn hour(
     signal: fn(f64) -> Vec<f64>,
 ) -> std::time::Duration {
     let loaded =
-        fmi_fuzz::dist::load(&fmi_fuzz::dist::test_dist(), id).unwrap_or_else(|e| panic!("{e}"));
+        fmi_fuzz::dist::load(&packaging::dist::test_dist(), id).unwrap_or_else(|e| panic!("{e}"));
     let t = &loaded.target;
     let inst = Instance::instantiate(&t.lib, "hour", &t.guid, Some(&t.resource_uri), false, false)
         .unwrap_or_else(|e| panic!("{e}"));

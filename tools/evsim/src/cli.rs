@@ -426,9 +426,9 @@ fn package(a: PackageArgs) -> Result<ExitCode, String> {
         .platforms
         .unwrap_or_else(|| std::env::var("EVSIM_PLATFORMS").unwrap_or_default());
     let platforms = if platforms.trim().is_empty() {
-        crate::package::Platform::ALL.to_vec()
+        packaging::Platform::ALL.to_vec()
     } else {
-        crate::package::Platform::parse_list(&platforms)?
+        packaging::Platform::parse_list(&platforms)?
     };
     for path in crate::package::package(&a.out, !a.no_build, &platforms)? {
         let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);

@@ -890,6 +890,6 @@ pub fn swap(ssp: &Path, replacements: &[Replacement], out: &Path) -> Result<Swap
             *bytes = set.to_document().into_bytes();
         }
     }
-    crate::package::write_zip(out, &entries)?;
+    packaging::write_zip(out, &entries)?;
     Ok(report)
 }

@@ -1,5 +1,5 @@
 //! The C-ABI checks every FMU must pass, as one loop over the packaged FMUs (the list is
-//! `evsim::package::FMUS`), parametrized by a per-FMU table of valid changes and inputs, as
+//! `packaging::FMUS`), parametrized by a per-FMU table of valid changes and inputs, as
 //! Reference-FMUs' one test loop over its models:
 //! - the state machine: calls in the wrong state are refused with a message naming the state,
 //!   and leave the state as it was;

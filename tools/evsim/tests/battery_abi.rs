@@ -896,7 +896,7 @@ fn with_guid(blob: &[u8], guid: &str) -> Vec<u8> {
     out.extend_from_slice(&(guid.len() as u16).to_le_bytes());
     out.extend_from_slice(guid.as_bytes());
     out.extend_from_slice(&blob[14 + glen..blob.len() - 8]);
-    let sum = fmi_fuzz::dist::fnv1a(&out);
+    let sum = packaging::dist::fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
 }

@@ -465,7 +465,7 @@ fn forge(blob: &[u8], old: f64, new: f64) -> Vec<u8> {
     let mut out = blob.to_vec();
     out[at[0]..at[0] + 8].copy_from_slice(&new.to_le_bytes());
     let body = out.len() - 8;
-    let sum = fmi_fuzz::dist::fnv1a(&out[..body]);
+    let sum = packaging::dist::fnv1a(&out[..body]);
     out[body..].copy_from_slice(&sum.to_le_bytes());
     out
 }
@@ -592,7 +592,7 @@ fn a_forged_state_is_refused_by_name() {
     let mut forged = blob.clone();
     forged[at[0]..at[0] + 8].copy_from_slice(&0.0f64.to_le_bytes());
     let body = forged.len() - 8;
-    let sum = fmi_fuzz::dist::fnv1a(&forged[..body]);
+    let sum = packaging::dist::fnv1a(&forged[..body]);
     forged[body..].copy_from_slice(&sum.to_le_bytes());
     expect_refused(
         m,

@@ -20,7 +20,7 @@ fn private_copy(id: &str) -> PathBuf {
         .join("load-cycles")
         .join(format!("{id}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    fmi_fuzz::dist::extract_into(&common::fmu_path(id), &dir).unwrap_or_else(|e| panic!("{e}"));
+    packaging::dist::extract_into(&common::fmu_path(id), &dir).unwrap_or_else(|e| panic!("{e}"));
     dir
 }
 

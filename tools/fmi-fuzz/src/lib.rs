@@ -18,7 +18,8 @@
 //! Layout: [`rng`] (the seeded PRNG), [`target`] (what is fuzzed, from the model description),
 //! [`oracle`] (what each call must return), `seq` (one sequence, and the choice of its next
 //! call), `ops` (the calls, one module per family), [`watchdog`], [`cycles`] (load/unload),
-//! [`dist`] (the packaged FMUs, extracted; shared with the C-ABI tests), [`cli`].
+//! [`dist`] (the fuzzer's dist and its FMUs loaded; the packaging and extraction are the
+//! packaging crate's, shared with the C-ABI tests), [`cli`].
 //!
 //! The binary: `cargo run --release -p fmi-fuzz --bin evsim-fuzz -- --help`.
 
@@ -40,9 +41,9 @@ pub use seq::{panic_text, run_sequence, sample_blob, Config, Foreign};
 pub use stats::Stats;
 pub use target::{Base, Target, Val, Var};
 
-use evsim::package::FMUS;
+use packaging::FMUS;
 
-/// The model identifiers of the packaged FMUs, in `evsim::package::FMUS` order (an FMU's
+/// The model identifiers of the packaged FMUs, in `packaging::FMUS` order (an FMU's
 /// position is its number in the sequence seeds, so the order fixes the sequences).
 pub const FMU_IDS: [&str; FMUS.len()] = {
     let mut ids = [""; FMUS.len()];

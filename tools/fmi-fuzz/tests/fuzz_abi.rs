@@ -28,7 +28,7 @@ fn env_u64(name: &str, default: u64) -> u64 {
 }
 
 fn targets() -> Vec<Target> {
-    let dist = fmi_fuzz::dist::test_dist();
+    let dist = packaging::dist::test_dist();
     FMU_IDS
         .iter()
         .map(|id| {

@@ -125,7 +125,7 @@ pub fn run(spec: &Path, fmus: &Path, out: Option<&Path>) -> Result<String, Strin
         if let Some(dir) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         }
-        crate::package::write_zip(out, &entries)?;
+        packaging::write_zip(out, &entries)?;
         text.push_str(&format!("wrote {}\n", out.display()));
     }
     Ok(text)

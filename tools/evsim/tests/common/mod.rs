@@ -13,14 +13,17 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
 pub fn workspace_root() -> PathBuf {
-    evsim::package::workspace_root()
+    packaging::workspace_root()
 }
 
-/// Where the packaged FMUs are: $EVSIM_DIST (relative paths from the workspace root), else
-/// target/test-dist, built and packaged from the current sources once per test run
-/// (`fmi_fuzz::dist::test_dist`).
+/// Where the packaged FMUs and Mamba.ssp are: $EVSIM_DIST (relative paths from the workspace
+/// root), else target/test-dist, built and packaged from the current sources once per test
+/// run (`packaging::dist::test_dist_with`, the SSP written by `evsim::package::write_ssp`).
 pub fn dist_dir() -> PathBuf {
-    fmi_fuzz::dist::test_dist()
+    packaging::dist::test_dist_with(&packaging::dist::Extra {
+        files: &["Mamba.ssp"],
+        write: |dir| evsim::package::write_ssp(dir).map(|_| ()),
+    })
 }
 
 /// <dist>/<id>.fmu.
@@ -32,7 +35,7 @@ pub fn fmu_path(id: &str) -> PathBuf {
 
 /// Extracts the .fmu archive into a directory of the shared cache named by its content hash.
 fn extracted_dir(fmu: &Path) -> PathBuf {
-    fmi_fuzz::dist::extract_cached(fmu, &fmi_fuzz::dist::cache_dir())
+    packaging::dist::extract_cached(fmu, &packaging::dist::cache_dir())
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
