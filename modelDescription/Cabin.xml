@@ -220,7 +220,7 @@
       <Real unit="1" min="0" max="1" start="0.1672948274768393"/>
     </ScalarVariable>
     <ScalarVariable name="hvac.cop_dT_min" valueReference="46" description="Smallest temperature lift the ideal COP is computed with" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="K" min="0" start="5"/>
+      <Real unit="K" min="0.1" start="5"/>
     </ScalarVariable>
     <ScalarVariable name="hvac.heat_pump_T_min" valueReference="47" description="Ambient below which the heat pump hands over to resistance heating" causality="parameter" variability="fixed" initial="exact">
       <Real unit="K" displayUnit="degC" min="150" max="350" start="263.15"/>

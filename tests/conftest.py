@@ -6,6 +6,7 @@ test another directory. A missing FMU is a failure, never a skip.
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -39,6 +40,18 @@ def dist() -> Path:
     if not path.is_dir():
         pytest.fail(f"FMU directory {path} does not exist: {BUILD_HINT}", pytrace=False)
     return path
+
+
+def packaged_fmus() -> list[str]:
+    """The model identifiers `evsim package` writes, in order: read from the one list, `FMUS`
+    in tools/packaging/src/lib.rs, which the Rust side (packaging, the ABI tests, the fuzzer)
+    reads too. A new FMU is added there and nowhere else."""
+    source = (REPO / "tools" / "packaging" / "src" / "lib.rs").read_text()
+    block = re.search(r"pub const FMUS: &\[FmuCrate\] = &\[(.*?)\n\];", source, re.S)
+    assert block, "tools/packaging/src/lib.rs: no `pub const FMUS: &[FmuCrate] = &[ ... ];`"
+    ids = re.findall(r'model_identifier: "(\w+)"', block.group(1))
+    assert ids, "tools/packaging/src/lib.rs: FMUS names no model_identifier"
+    return ids
 
 
 def fmu_file(dist: Path, model_identifier: str) -> str:

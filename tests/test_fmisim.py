@@ -18,10 +18,10 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from conftest import REPO, fmu_file
+from conftest import REPO, fmu_file, packaged_fmus
 from test_battery import OUTPUTS, Pack, Reference, assert_close, start_values
 
-FMUS = ["Battery", "MotorDrive", "Vehicle", "Driver"]
+FMUS = packaged_fmus()
 
 
 @pytest.fixture(scope="session")

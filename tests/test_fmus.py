@@ -1,10 +1,10 @@
-"""Vehicle.fmu, Driver.fmu and MotorDrive.fmu through FMPy: validation, a stand-alone run of
-each over its default experiment, and the WLTC trace packaged inside Driver.fmu against an
-independent source, the `wltp` package (JRC; the tables of UN GTR No. 15). All four FMUs:
-FMU state get / set / serialize called by FMPy.
+"""Vehicle.fmu, Driver.fmu, MotorDrive.fmu and Cabin.fmu through FMPy: validation, a
+stand-alone run of each over its default experiment, and the WLTC trace packaged inside
+Driver.fmu against an independent source, the `wltp` package (JRC; the tables of UN GTR
+No. 15). Every FMU, the Battery too: FMU state get / set / serialize called by FMPy.
 
-All four FMUs are packaged in CI: a missing one fails its tests, naming the file.
-The C-ABI counterparts are tools/evsim/tests/{vehicle,driver}_abi.rs.
+Every FMU is packaged in CI: a missing one fails its tests, naming the file.
+The C-ABI counterparts are tools/evsim/tests/*_abi.rs and abi_conformance.rs.
 """
 
 import csv
@@ -17,9 +17,9 @@ import pytest
 from fmpy import read_model_description, simulate_fmu, supported_platforms
 from fmpy.validation import validate_fmu
 
-from conftest import fmu_file
+from conftest import fmu_file, packaged_fmus
 
-MODELS = ["Vehicle", "Driver", "MotorDrive"]
+MODELS = ["Vehicle", "Driver", "MotorDrive", "Cabin"]
 
 WLTC_ENTRY = "resources/wltc_class3b.csv"
 # UN GTR No. 15, WLTC class 3b: phase ends (s), sum of the 1801 speeds (km/h), phase
@@ -177,10 +177,11 @@ STATE_INPUTS = {
     "MotorDrive": {"T_ref": 120.0, "w_rotor": 300.0, "v_dc": 170.0},
     "Vehicle": {"T_motor_1": 80.0, "T_motor_2": 80.0},
     "Driver": {"v": 3.0, "soc": 0.9},
+    "Cabin": {"v": 15.0, "T_batt": 300.0, "Q_battery": 40.0},
 }
 
 
-@pytest.mark.parametrize("model", list(STATE_INPUTS))
+@pytest.mark.parametrize("model", packaged_fmus())
 def test_fmu_state_round_trip_through_fmpy(dist, tmp_path, model):
     """fmi2GetFMUstate, fmi2SerializeFMUstate / fmi2DeSerializeFMUstate and fmi2SetFMUstate
     called by FMPy: after stepping on, restoring the state (from the serialized bytes) and
@@ -188,6 +189,7 @@ def test_fmu_state_round_trip_through_fmpy(dist, tmp_path, model):
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
 
+    assert model in STATE_INPUTS, f"STATE_INPUTS has no inputs for {model}"
     path = fmu_file(dist, model)
     md = read_model_description(path)
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate

@@ -17,10 +17,10 @@ cd "$root"
 wine=/usr/lib/wine/wine64
 [ -x "$wine" ] || { echo "test-wine: no $wine (tools/setup.sh installs wine64)" >&2; exit 1; }
 python3 -c '
-import sys, zipfile
-for f in ("Battery", "MotorDrive", "Vehicle", "Driver"):
-    if f"binaries/win64/{f}.dll" not in zipfile.ZipFile(f"dist/{f}.fmu").namelist():
-        sys.exit(f"test-wine: dist/{f}.fmu has no binaries/win64/{f}.dll: package first")
+import pathlib, sys, zipfile
+for fmu in sorted(pathlib.Path("dist").glob("*.fmu")):
+    if f"binaries/win64/{fmu.stem}.dll" not in zipfile.ZipFile(fmu).namelist():
+        sys.exit(f"test-wine: {fmu} has no binaries/win64/{fmu.stem}.dll: package first")
 '
 
 win=target/win64

@@ -383,7 +383,9 @@ const VARIABLES: &[V] = &[
         |m| m.p.cycle.cop_dt_min,
     )
     .parameter(|m, v| m.p.cycle.cop_dt_min = v)
-    .above(0.0),
+    // The ideal COP is T / lift: a lift of 0.1 K already gives thousands, and a bound above 0
+    // alone let it overflow to infinity (found by tools/evsim/tests/fuzz_findings.rs).
+    .min(0.1),
     V::real(
         "hvac.heat_pump_T_min",
         "K",

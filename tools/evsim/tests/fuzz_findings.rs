@@ -15,7 +15,8 @@ use common::{fmu, Fmu, Value};
 use fmi_import::md::{Causality, Kind, ScalarVariable};
 use fmi_import::{Instance, ERROR};
 
-const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
+/// The packaged FMUs (`packaging::FMUS`).
+const FMUS: [&str; fmi_fuzz::FMU_IDS.len()] = fmi_fuzz::FMU_IDS;
 
 /// The runtime's refusal of a non-finite value (tools/fmi-export/src/instance/access.rs): a cause
 /// the model let through. Every message containing it fails these tests.

@@ -11,7 +11,8 @@ use common::*;
 use fmi_import::Library;
 use std::io::Read;
 
-const FMUS: [&str; 4] = ["Battery", "MotorDrive", "Vehicle", "Driver"];
+/// The packaged FMUs (`packaging::FMUS`).
+const FMUS: [&str; fmi_fuzz::FMU_IDS.len()] = fmi_fuzz::FMU_IDS;
 
 /// The archive's entries under binaries/, sorted.
 fn binaries(f: &Fmu) -> Vec<String> {

@@ -1,9 +1,22 @@
-//! The committed modelDescription/*.xml of the four FMUs read and written back byte for byte,
+//! The committed modelDescription/*.xml (every file there) read and written back byte for byte,
 //! and malformed documents refused with the element and attribute named.
 
 use fmi_schema::{parse, write, Causality, ErrorKind, Kind, Value, Variability};
 
-const MODELS: &[&str] = &["Battery", "MotorDrive", "Vehicle", "Driver"];
+/// The model identifiers of the committed descriptions, sorted.
+fn models() -> Vec<String> {
+    let dir = format!("{}/../../modelDescription", env!("CARGO_MANIFEST_DIR"));
+    let mut ids: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{dir}: {e}"))
+        .filter_map(|entry| {
+            let name = entry.ok()?.file_name().into_string().ok()?;
+            name.strip_suffix(".xml").map(str::to_string)
+        })
+        .collect();
+    ids.sort();
+    assert!(ids.len() >= 5, "{dir} holds {ids:?}");
+    ids
+}
 
 fn committed(id: &str) -> String {
     let path = format!(
@@ -15,10 +28,10 @@ fn committed(id: &str) -> String {
 
 #[test]
 fn committed_descriptions_round_trip_byte_for_byte() {
-    for id in MODELS {
+    for id in &models() {
         let xml = committed(id);
         let md = parse(&xml).unwrap_or_else(|e| panic!("{id}: {e}"));
-        assert_eq!(md.model_identifier(), *id);
+        assert_eq!(md.model_identifier(), id);
         assert!(!md.variables.is_empty());
         assert_eq!(write(&md), xml, "{id}: written back differently");
     }

@@ -109,6 +109,10 @@ pub const FMUS: &[FmuCrate] = &[
         package: "fmu-motor-drive",
         model_identifier: "MotorDrive",
     },
+    FmuCrate {
+        package: "fmu-cabin",
+        model_identifier: "Cabin",
+    },
 ];
 
 pub fn workspace_root() -> PathBuf {
