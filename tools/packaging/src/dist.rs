@@ -80,7 +80,8 @@ fn newest_under(dir: &Path) -> Option<SystemTime> {
 }
 
 /// Builds the FMU crates and packages them (and `extra`) into `out` unless `out` is newer
-/// than every built library and resource file and holds every archive. Holds `<out>.lock`
+/// than every built library and resource file and the running program, and holds every
+/// archive. Holds `<out>.lock`
 /// meanwhile; each archive is written beside and renamed into place, so that a reader never
 /// sees half of one.
 fn package_for_tests(out: &Path, extra: &Extra) -> Result<PathBuf, String> {
@@ -99,7 +100,10 @@ fn package_for_tests(out: &Path, extra: &Extra) -> Result<PathBuf, String> {
                 .max(newest_under(&f.source_dir().join("resources")))
         })
         .max()
-        .flatten();
+        .flatten()
+        // The extra files (the SSP and its study definition) come from the running test
+        // program's code: a rebuilt one writes them again.
+        .max(std::env::current_exe().ok().and_then(|exe| modified(&exe)));
     let complete = extra.files.iter().all(|name| out.join(name).is_file());
     let fresh = complete && matches!((modified(&stamp), inputs), (Some(s), Some(i)) if s >= i);
     if !fresh {
