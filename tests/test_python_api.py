@@ -206,7 +206,7 @@ def test_balance_sums_as_the_native_runner():
     assert b.groups["unused"] == v["battery.E_nom"] - v["battery.E_ocv"]
     accounted = (v["vehicle.E_rr"] + v["vehicle.E_aero"] + motor + v["vehicle.E_drivetrain"] + v["vehicle.E_brake"]
                  + inverter + hv_cable + v["battery.E_aux"] + v["battery.E_loss_internal"] + v["vehicle.E_kinetic"]
-                 + v["vehicle.E_grade"] + stored)
+                 + v["vehicle.E_grade"] + v["battery.E_hvac"] + stored)
     assert b.residual == (v["battery.E_ocv"] - accounted) / v["battery.E_ocv"]
     # the values tell the orders apart: a plain left fold gives other bits
     naive = {g.key: sum(t.sign * v[t.variable] for t in g.terms) for g in study.energy_groups}

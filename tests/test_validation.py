@@ -82,3 +82,30 @@ def test_fastsim_runs_beside_on_the_cars_it_has(validation):
     # FASTSim's own calibrated Model 3 RWD, chemical energy 94.18 Wh/km on the UDDS (measured
     # with fastsim 3.1.0), over the one charging efficiency.
     assert abs(m3["cycles"]["udds"]["fastsim"] * v["charge_efficiency"] - 94.18) < 0.05
+
+
+def test_the_weather_table_meets_its_goals_beside_fastsim(validation):
+    """The weather table (tools/validate_weather.py): the Leaf and the Bolt with their
+    [climate], soaked at -6.7, 22 and 35 degC, against FASTSim 3.1's thermal vehicles in the
+    same run. The issue's goal is 10 % on both the HVAC energy and the consumption; today's
+    worst are 8.5 % and 9.4 %, so the goal itself is the bound."""
+    v, text = validation
+    if v["fastsim"] != "fastsim==3.1.0":
+        pytest.skip(f"FASTSim not run: {v['fastsim']}")
+    w = json.loads((Path(v["out"]) / "weather.json").read_text())
+    assert "## Weather" in text
+    assert len(w["rows"]) == 12
+    for r in w["rows"]:
+        assert r["ours"]["verdict"] == "trusted", (r["preset"], r["cycle"], r["ambient_c"])
+        assert abs(r["wh_per_km_error_pct"]) < 10, r
+        if r["ambient_c"] == 22.0:
+            # At the set point the cabin all but idles in both models (below the 20 Wh under
+            # which the table compares no ratio).
+            assert r["ours"]["hvac_kwh"] < 0.02 and r["fastsim"]["hvac_kwh"] < 0.02
+        else:
+            assert abs(r["hvac_error_pct"]) < 10, r
+        if r["ambient_c"] < 0:
+            assert r["ours"]["cabin_heating_kwh"] > 0.5 and r["ours"]["cabin_cooling_kwh"] == 0.0
+        if r["ambient_c"] > 30:
+            assert r["ours"]["cabin_cooling_kwh"] > 0.05 and r["ours"]["cabin_heating_kwh"] == 0.0
+    assert w["failed"] == []

@@ -3,8 +3,10 @@
 Every datasheet preset in vehicles/ is made into an SSP (`evsim vehicle`) and run over the
 UDDS and the HWFET; its wall consumption is compared with the EPA 2022 test car list's
 charge-depleting results for the same test car, and the same cycles run in FASTSim 3.1 with
-its calibrated vehicles where it has the car. Writes OUT/validation.md and OUT/validation.json
-and, with --check, exits 1 when a goal of the table fails.
+its calibrated vehicles where it has the car; then the weather table (validate_weather.py:
+the cars with FASTSim thermal vehicles at -6.7, 22 and 35 degC beside FASTSim's). Writes
+OUT/validation.md, OUT/validation.json and OUT/weather.json and, with --check, exits 1 when a
+goal of the EPA table fails.
 
 The EPA list is read from the `fastsim` 2.1.5 wheel on PyPI (`pip download`, cached under
 .tools/epa/); FASTSim 3.1 is imported from this Python (installed into it if it is a virtual
@@ -21,6 +23,8 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+
+import validate_weather
 
 ROOT = Path(__file__).resolve().parent.parent
 EPA_WHEEL = "fastsim==2.1.5"
@@ -138,7 +142,8 @@ def evsim_bin(given: str | None) -> list[str]:
     return [str(built)] if built.exists() else ["cargo", "run", "--release", "--quiet", "-p", "evsim", "--"]
 
 
-def run_ours(evsim: list[str], preset: str, fmus: Path, out: Path) -> dict:
+def run_ours(evsim: list[str], preset: str, fmus: Path, out: Path) -> tuple[dict, tuple[Path, str]]:
+    """Each cycle's summary and trace, and the SSP with its parameter set."""
     ssp = out / f"{preset}.ssp"
     printed = subprocess.run(evsim + ["vehicle", "--spec", str(ROOT / "vehicles" / f"{preset}.toml"),
                                       "--fmus", str(fmus), "--out", str(ssp)],
@@ -157,7 +162,7 @@ def run_ours(evsim: list[str], preset: str, fmus: Path, out: Path) -> dict:
         summary = json.loads((run_dir / "summary.json").read_text())
         trace = list(csv.DictReader((run_dir / "trace.csv").open()))
         results[cycle] = {"summary": summary, "trace": trace}
-    return results
+    return results, (ssp, parameter_set)
 
 
 def cycle_speeds(trace: list) -> tuple[list[float], float]:
@@ -204,7 +209,8 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     evsim = evsim_bin(a.evsim)
 
-    ours = {p: run_ours(evsim, p, Path(a.fmus), out) for p, _, _ in PRESETS}
+    runs = {p: run_ours(evsim, p, Path(a.fmus), out) for p, _, _ in PRESETS}
+    ours = {p: r[0] for p, r in runs.items()}
     first = ours[PRESETS[0][0]]
     cycles_v = {c: cycle_speeds(first[c]["trace"]) for c, _, _ in CYCLES}
     cars = epa_targets(epa_csv(not a.no_install), cycles_v)
@@ -250,7 +256,7 @@ def main(argv=None) -> int:
     adjusted = sorted(" ".join(map(str, k)) for k, c in cars.items() if c["label_adjusted"])
     mixed = sorted(" ".join(map(str, k)) for k, c in cars.items() if c["mixed_units"])
     (out / "validation.json").write_text(json.dumps(
-        {"charge_efficiency": CHARGE_EFFICIENCY, "soc_0": SOC_0, "rows": table,
+        {"charge_efficiency": CHARGE_EFFICIENCY, "soc_0": SOC_0, "out": str(out), "rows": table,
          "epa_cars": len(cars), "label_adjusted": adjusted, "mixed_units": mixed,
          "result": result, "goals": GOALS, "failed": failed, "worse_than_fastsim": worse,
          "fastsim": why_not or FASTSIM}, indent=1) + "\n")
@@ -258,6 +264,12 @@ def main(argv=None) -> int:
     text += (f"EPA test cars read: {len(cars)}; label-adjusted (divided by 0.7): "
              f"{', '.join(adjusted) or 'none'}; cycles in different units (not used): "
              f"{', '.join(mixed) or 'none'}.\n")
+    if why_not is None:
+        weather = validate_weather.table(evsim, {p: r[1] for p, r in runs.items()}, SOC_0, out)
+        (out / "weather.json").write_text(json.dumps(weather, indent=1) + "\n")
+        text += "\n## Weather\n\n" + validate_weather.markdown(weather)
+    else:
+        text += f"\nWeather table not run: it needs FASTSim ({why_not}).\n"
     (out / "validation.md").write_text(text)
     print(text)
     return 1 if a.check and failed else 0

@@ -187,6 +187,11 @@ pub struct SystemArgs {
     /// 100km/h, 2.5bar); repeatable
     #[arg(long = "set", value_name = "INSTANCE.PARAMETER=VALUE", value_parser = parse_set)]
     pub sets: Vec<(String, String)>,
+    /// The weather: ambient air temperature, also the soak temperature of cabin and pack at
+    /// the start (e.g. -6.7degC, 95degF); sets cabin.weather.T_amb, so the system needs a
+    /// cabin (a datasheet car with [climate]; its parameter set <car>-climate runs the HVAC)
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub ambient: Option<String>,
     /// Exit 0 for an untrusted result too (it is written all the same)
     #[arg(long)]
     pub accept_untrusted: bool,
@@ -208,6 +213,17 @@ impl SystemArgs {
             opts.max_time = t;
         }
         opts.sets = self.sets.clone();
+        if let Some(t) = &self.ambient {
+            if self.sets.iter().any(|(name, _)| name == study::RUN.ambient) {
+                return Err(format!(
+                    "--ambient {t} and --set {}: give one of them",
+                    study::RUN.ambient
+                ));
+            }
+            // First, as the first --set: the sweep's configuration records it like one.
+            opts.sets
+                .insert(0, (study::RUN.ambient.to_string(), t.clone()));
+        }
         Ok(opts)
     }
 }

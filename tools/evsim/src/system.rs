@@ -382,10 +382,16 @@ fn resolve_assignments(
             split_name(qualified).map_err(|e| format!("{origin} {qualified}={text}: {e}"))?;
         let ci = index_of(components, inst).ok_or_else(|| {
             let names: Vec<&str> = components.iter().map(|c| c.name.as_str()).collect();
-            format!(
-                "{origin} {qualified}={text}: no instance '{inst}' (instances: {}){}",
-                names.join(", "),
+            let hint = if qualified == crate::study::RUN.ambient {
+                " (--ambient sets it: a system with a cabin has the weather, e.g. a datasheet \
+                 car's with [climate])"
+                    .to_string()
+            } else {
                 crate::suggest::did_you_mean_name(inst, names.iter().copied())
+            };
+            format!(
+                "{origin} {qualified}={text}: no instance '{inst}' (instances: {}){hint}",
+                names.join(", "),
             )
         })?;
         let md = &components[ci].md;

@@ -648,11 +648,13 @@ class System:
             return 0.0
 
     def value_or_zero(self, qualified):
-        if qualified in self.observables and self.instance(self.observables[qualified][0]).variable(
-                self.observables[qualified][1]).type == "Real":
-            return self.real(qualified)
-        inst, var = qualified.split(".", 1)
+        """The value, or 0 where the system has no such instance or variable (a trace column
+        of the study's that this system lacks, as the native runner writes it)."""
         try:
+            if qualified in self.observables and self.instance(self.observables[qualified][0]).variable(
+                    self.observables[qualified][1]).type == "Real":
+                return self.real(qualified)
+            inst, var = qualified.split(".", 1)
             return self.instance(inst).value(var)
         except HarnessError:
             return 0.0
@@ -706,7 +708,13 @@ def energies(system: System):
     def read(qualified, required):
         return system.real(qualified) if required else system.real_or_zero(qualified)
 
-    return system.study.balance(read, lambda name: system.instance(name).source)
+    def source_of(name):
+        # A term of an instance this system lacks (the cabin's in a system without one) reads
+        # as 0; it is a family of its own.
+        i = system.by_name.get(name)
+        return i.source if i is not None else name
+
+    return system.study.balance(read, source_of)
 
 
 def _mark(t, s):

@@ -3,6 +3,7 @@
 //! each constant says where it comes from; docs/datasheet.md lists them.
 
 use super::cells::{self, Cell};
+use super::climate;
 use super::{Datasheet, Resistance};
 
 /// The default auxiliary load on the high-voltage bus, W: a car's low-voltage loads on the
@@ -73,7 +74,10 @@ pub struct Derived {
     pub instances: Vec<(&'static str, &'static str)>,
     /// (from instance, output, to instance, input).
     pub connections: Vec<(&'static str, &'static str, &'static str, &'static str)>,
+    /// The car's parameter set.
     pub values: Vec<Assignment>,
+    /// With `[climate]`: the set `<car>-climate`, binding the same parameters as `values`.
+    pub climate_values: Option<Vec<Assignment>>,
 }
 
 /// The loss rules of the machine and the inverter, as fractions of the peak power at the
@@ -173,10 +177,24 @@ pub fn derive(d: &Datasheet) -> Derived {
     }
     driver(&mut b, d);
     battery(&mut b, d, cell, &pack);
+    let mut values = b.values;
+    let mut climate_values = None;
+    if let Some(c) = &d.climate {
+        // Last in the stepping order: the HVAC decides on the speed and pack temperature
+        // at the end of the step, and its load applies over the next one.
+        instances.push(("cabin", "Cabin"));
+        connections.extend_from_slice(climate::CONNECTIONS);
+        values.extend(climate::common(d, c));
+        let mut warm = values.clone();
+        warm.extend(climate::climate(c));
+        values.extend(climate::room());
+        climate_values = Some(warm);
+    }
     Derived {
         instances,
         connections,
-        values: b.values,
+        values,
+        climate_values,
     }
 }
 

@@ -5,10 +5,11 @@
 //! Every key is a quantity in the unit of the FMU variable it becomes (a bare number), or a
 //! string with a unit that unit accepts, exactly as `--set` takes it ("1950 kg", "4300 lb",
 //! "0.3449 lbf/mph"); every key is required or has a documented default; an unknown key or
-//! section is an error naming the closest known ones. A new section (a future `[climate]`)
-//! is rows in [`KEYS`] and a field read in [`Datasheet::from_table`].
+//! section is an error naming the closest known ones. A new section is rows in [`KEYS`] and a
+//! field read in [`Datasheet::from_table`], as `[climate]` is.
 
 pub mod cells;
+pub mod climate;
 pub mod derive;
 pub mod system;
 
@@ -72,6 +73,10 @@ use KeyKind::*;
 pub const CHEMISTRIES: &[&str] = &["NMC", "LFP", "NCA"];
 pub const AXLES: &[&str] = &["front", "rear", "both"];
 pub const SEMICONDUCTORS: &[&str] = &["IGBT", "SiC"];
+/// The cabin's heat sources (Cabin.fmu's `hvac.heater` items that heat).
+pub const CABIN_HEATERS: &[&str] = &["resistive", "heat_pump"];
+/// The pack's (Cabin.fmu's `battery.heater` items).
+pub const PACK_HEATERS: &[&str] = &["none", "resistive", "heat_pump"];
 
 /// The default charging efficiency, wall to cells: one value for every car (see
 /// docs/validation.md: it is the only efficiency the EPA result holds that the model does
@@ -241,7 +246,48 @@ pub const KEYS: &[Key] = &[
         "0.88 (DEFAULT_CHARGING_EFFICIENCY)",
         "Wall to cells: the wall energy is the cells' energy over this",
     ),
+    key(
+        "climate",
+        "hvac",
+        Choice(CABIN_HEATERS),
+        "required in [climate]; without the section the car has no cabin",
+        "The cabin heater (air conditioning is always there); the section adds Cabin.fmu and the parameter set <car>-climate",
+    ),
+    key(
+        "climate",
+        "heater_power",
+        Quantity("W"),
+        "5 kW: FASTSim 3.1's Bolt and Leaf",
+        "Most electric power the cabin's heating or cooling draws",
+    ),
+    key(
+        "climate",
+        "set_point",
+        Quantity("K"),
+        "22 degC: FASTSim 3.1's Bolt and Leaf",
+        "Cabin temperature the HVAC holds",
+    ),
+    key(
+        "climate",
+        "battery_heater",
+        Choice(PACK_HEATERS),
+        "resistive: FASTSim 3.1's Bolt",
+        "The pack's heat source when it is below its set point",
+    ),
 ];
+
+/// The `[climate]` section: the cabin and its HVAC. The rest of the cabin, the HVAC's
+/// controllers and the pack's thermal node are Cabin.fmu's and Battery.fmu's start values
+/// (FASTSim 3.1's 2020 Bolt), the pack's scaled by its energy (docs/datasheet.md).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Climate {
+    /// `resistive` or `heat_pump`.
+    pub hvac: String,
+    pub heater_power: f64,
+    pub set_point: f64,
+    /// `none`, `resistive` or `heat_pump`.
+    pub battery_heater: String,
+}
 
 /// The measured road load, SI.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -284,6 +330,7 @@ pub struct Datasheet {
     pub chemistry: String,
     pub aux_power: f64,
     pub charging_efficiency: f64,
+    pub climate: Option<Climate>,
 }
 
 /// A refused datasheet: where (the key) and what is wrong.
@@ -725,7 +772,36 @@ impl Sheet<'_> {
             chemistry: self.required_text("battery.chemistry")?,
             aux_power,
             charging_efficiency,
+            climate: self.climate()?,
         })
+    }
+
+    fn climate(&self) -> Result<Option<Climate>, DatasheetError> {
+        let any = KEYS
+            .iter()
+            .filter(|k| k.section == "climate")
+            .any(|k| self.given.contains_key(&qualified(k.section, k.name)));
+        if !any {
+            return Ok(None);
+        }
+        let heater_power = self.number("climate.heater_power").unwrap_or(5000.0);
+        let heater_power = self.positive("climate.heater_power", heater_power)?;
+        let set_point = self.number("climate.set_point").unwrap_or(295.15);
+        // Cabin.fmu's declared range of hvac.T_set, said here in the datasheet's terms.
+        if !(250.0..=320.0).contains(&set_point) {
+            return Err(error(
+                "climate.set_point",
+                format!("{set_point} K is outside 250 to 320 K (-23 to 47 degC)"),
+            ));
+        }
+        Ok(Some(Climate {
+            hvac: self.required_text("climate.hvac")?,
+            heater_power,
+            set_point,
+            battery_heater: self
+                .text("climate.battery_heater")
+                .unwrap_or_else(|| "resistive".into()),
+        }))
     }
 
     fn resistance(&self) -> Result<Resistance, DatasheetError> {

@@ -1,5 +1,6 @@
 //! `evsim vehicle`: a datasheet's car as an SSP of the project's FMUs (one or two motor
-//! drives as the car has), the car as the one parameter set named after it.
+//! drives as the car has, a cabin with `[climate]`), the car as the parameter set named
+//! after it, and `<car>-climate` beside it with `[climate]`.
 
 use super::derive::{self, Derived, ParamValue};
 use super::{Datasheet, Units};
@@ -26,6 +27,13 @@ fn value(v: &ParamValue) -> Value {
     }
 }
 
+fn set_values(values: &[super::derive::Assignment]) -> Vec<(String, Value)> {
+    values
+        .iter()
+        .map(|a| (a.name.clone(), value(&a.value)))
+        .collect()
+}
+
 /// The system of `d` and its derived values.
 pub fn system(d: &Datasheet, derived: &Derived) -> SystemSpec {
     let motors = if d.motors == 2 {
@@ -33,9 +41,40 @@ pub fn system(d: &Datasheet, derived: &Derived) -> SystemSpec {
     } else {
         "one motor drive"
     };
+    let cabin = if derived.climate_values.is_some() {
+        ", cabin"
+    } else {
+        ""
+    };
+    let car = set_name(&d.name);
+    let mut sets = vec![SetSpec {
+        name: car.clone(),
+        description: if cabin.is_empty() {
+            format!("{}, derived from its datasheet", d.name)
+        } else {
+            format!(
+                "{}, derived from its datasheet; climate off, as the dynamometer tests it",
+                d.name
+            )
+        },
+        values: set_values(&derived.values),
+    }];
+    if let Some(warm) = &derived.climate_values {
+        sets.push(SetSpec {
+            name: super::climate::set_name(&car),
+            description: format!(
+                "{} with its HVAC and the pack's temperature (the weather: --ambient)",
+                d.name
+            ),
+            values: set_values(warm),
+        });
+    }
     SystemSpec {
         name: d.name.clone(),
-        description: format!("{}: driver, {motors}, vehicle, battery", d.description),
+        description: format!(
+            "{}: driver, {motors}, vehicle, battery{cabin}",
+            d.description
+        ),
         instances: derived
             .instances
             .iter()
@@ -46,15 +85,7 @@ pub fn system(d: &Datasheet, derived: &Derived) -> SystemSpec {
             .iter()
             .map(|(a, b, c, e)| (a.to_string(), b.to_string(), c.to_string(), e.to_string()))
             .collect(),
-        sets: vec![SetSpec {
-            name: set_name(&d.name),
-            description: format!("{}, derived from its datasheet", d.name),
-            values: derived
-                .values
-                .iter()
-                .map(|a| (a.name.clone(), value(&a.value)))
-                .collect(),
-        }],
+        sets,
         step: crate::study::DEFAULT_STEP,
     }
 }
@@ -62,7 +93,7 @@ pub fn system(d: &Datasheet, derived: &Derived) -> SystemSpec {
 /// The unit definitions of the FMUs in `fmus` (the directory `evsim package` writes).
 pub fn units_of(fmus: &Path) -> Result<Units, String> {
     let mut models = Vec::new();
-    for id in ["Driver", "MotorDrive", "Vehicle", "Battery"] {
+    for id in ["Driver", "MotorDrive", "Vehicle", "Battery", "Cabin"] {
         let path = fmus.join(format!("{id}.fmu"));
         let bytes = std::fs::read(&path)
             .map_err(|e| format!("{}: {e} (the FMUs `evsim package` writes)", path.display()))?;
@@ -87,15 +118,28 @@ pub fn explain(d: &Datasheet, derived: &Derived) -> String {
         .map(|a| a.name.len())
         .max()
         .unwrap_or(0);
-    let mut out = format!("{}: parameter set {}\n", d.name, set_name(&d.name));
-    for a in &derived.values {
+    let line = |a: &super::derive::Assignment| {
         let v = match &a.value {
             ParamValue::Real(x) => format!("{x:.6e}"),
             ParamValue::Integer(i) => i.to_string(),
             ParamValue::Boolean(b) => b.to_string(),
             ParamValue::Enumeration(s) => s.to_string(),
         };
-        out.push_str(&format!("  {:<w$}  {v:>13}  {}\n", a.name, a.rule));
+        format!("  {:<w$}  {v:>13}  {}\n", a.name, a.rule)
+    };
+    let car = set_name(&d.name);
+    let mut out = format!("{}: parameter set {car}\n", d.name);
+    for a in &derived.values {
+        out.push_str(&line(a));
+    }
+    if let Some(warm) = &derived.climate_values {
+        out.push_str(&format!(
+            "parameter set {}: the same, except\n",
+            super::climate::set_name(&car)
+        ));
+        for a in warm.iter().filter(|a| !derived.values.contains(a)) {
+            out.push_str(&line(a));
+        }
     }
     out
 }

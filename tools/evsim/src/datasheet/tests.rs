@@ -8,6 +8,7 @@ fn models() -> BTreeMap<String, fmi_import::md::ModelDescription> {
         include_str!("../../../../modelDescription/MotorDrive.xml"),
         include_str!("../../../../modelDescription/Battery.xml"),
         include_str!("../../../../modelDescription/Driver.xml"),
+        include_str!("../../../../modelDescription/Cabin.xml"),
     ]
     .iter()
     .map(|t| {
@@ -62,7 +63,7 @@ fn every_derived_value_is_a_parameter_its_fmu_accepts() {
     for text in &sheets {
         let d = parse(text).unwrap();
         let x = derive::derive(&d);
-        for a in &x.values {
+        for a in x.values.iter().chain(x.climate_values.iter().flatten()) {
             let (instance, var) = a.name.split_once('.').unwrap();
             let id = x
                 .instances
@@ -252,7 +253,7 @@ fn the_derivation_builds_the_system_the_car_has() {
     let d = parse(LEAF).unwrap();
     let x = derive::derive(&d);
     let names: Vec<_> = x.instances.iter().map(|i| i.0).collect();
-    assert_eq!(names, ["driver", "motor_1", "vehicle", "battery"]);
+    assert_eq!(names, ["driver", "motor_1", "vehicle", "battery", "cabin"]);
     assert!(x
         .connections
         .iter()
@@ -285,8 +286,94 @@ fn the_derivation_builds_the_system_the_car_has() {
     let dual = with(LEAF, "driven_axle = \"front\"", "driven_axle = \"both\"");
     let d2 = parse(&with(&dual, "[motor]\n", "[motor]\ncount = 2\n")).unwrap();
     let x2 = derive::derive(&d2);
-    assert_eq!(x2.instances.len(), 5);
-    assert_eq!(x2.connections.len(), 15);
+    assert_eq!(x2.instances.len(), 6);
+    assert_eq!(x2.connections.len(), 15 + climate::CONNECTIONS.len());
+}
+
+/// `[climate]` adds the cabin and a second set over exactly the same parameters (a variant
+/// replaces the other's values only where both bind one); its defaults are documented ones;
+/// without the section there is no cabin and one set.
+#[test]
+fn the_climate_section_adds_a_cabin_and_a_set_over_the_same_parameters() {
+    let d = parse(LEAF).unwrap();
+    let c = d.climate.clone().expect("the Leaf preset has [climate]");
+    assert_eq!(
+        c,
+        Climate {
+            hvac: "resistive".into(),
+            heater_power: 5000.0,
+            set_point: 295.15,
+            battery_heater: "none".into(),
+        }
+    );
+    let x = derive::derive(&d);
+    let warm = x.climate_values.as_ref().unwrap();
+    let names = |v: &[derive::Assignment]| {
+        let mut n: Vec<String> = v.iter().map(|a| a.name.clone()).collect();
+        n.sort();
+        n
+    };
+    assert_eq!(names(&x.values), names(warm));
+    let value =
+        |v: &[derive::Assignment], n: &str| v.iter().find(|a| a.name == n).unwrap().value.clone();
+    assert_eq!(
+        value(&x.values, "cabin.hvac.mode"),
+        ParamValue::Enumeration("off")
+    );
+    assert_eq!(
+        value(warm, "cabin.hvac.mode"),
+        ParamValue::Enumeration("auto")
+    );
+    assert_eq!(
+        value(warm, "battery.thermal.model"),
+        ParamValue::Enumeration("lumped")
+    );
+    let ParamValue::Real(heat_capacity) = value(warm, "battery.thermal.C") else {
+        panic!()
+    };
+    // FASTSim's Bolt pack, 193.5 kJ/K at 66 kWh, scaled to the Leaf's 40 kWh.
+    assert!((heat_capacity - 193_522.101_650_110_4 * 40.0 / 66.0).abs() < 1e-9 * heat_capacity);
+    let system = system::system(&d, &x);
+    let sets: Vec<&str> = system.sets.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(
+        sets,
+        ["2022-nissan-leaf-40-kwh", "2022-nissan-leaf-40-kwh-climate"]
+    );
+    system.check().unwrap();
+
+    let bare = with(LEAF, "[climate]\n", "[unused]\n");
+    let bare = &bare[..bare.find("[unused]").unwrap()];
+    let d0 = parse(bare).unwrap();
+    assert_eq!(d0.climate, None);
+    let x0 = derive::derive(&d0);
+    assert!(x0.climate_values.is_none());
+    assert!(x0.instances.iter().all(|i| i.1 != "Cabin"));
+    assert_eq!(system::system(&d0, &x0).sets.len(), 1);
+
+    let heat_pump = with(
+        LEAF,
+        "hvac = \"resistive\"",
+        "hvac = \"heat_pump\"\nset_point = \"20 degC\"",
+    );
+    let c = parse(&heat_pump).unwrap().climate.unwrap();
+    assert_eq!(c.hvac, "heat_pump");
+    assert!((c.set_point - 293.15).abs() < 1e-9);
+    for (text, message) in [
+        ("battery_heater = \"none\"", "climate.hvac: is required"),
+        (
+            "hvac = \"resistive\"\nset_point = \"60 degC\"",
+            "outside 250 to 320 K",
+        ),
+        ("hvac = \"gas\"", "is not one of resistive, heat_pump"),
+    ] {
+        let text = with(
+            LEAF,
+            "hvac = \"resistive\"\nbattery_heater = \"none\"",
+            text,
+        );
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(e.contains(message), "{e}");
+    }
 }
 
 /// Every key of the format is in docs/datasheet.md's table, as KEYS says.

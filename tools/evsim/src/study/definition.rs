@@ -101,6 +101,17 @@ const fn optional(variable: &'static str) -> Term {
     }
 }
 
+/// A part of another group, outside the balance.
+const fn part(key: &'static str, label: &'static str, terms: &'static [Term]) -> EnergyGroup {
+    EnergyGroup {
+        key,
+        label,
+        kind: GroupKind::Other,
+        in_balance: false,
+        terms,
+    }
+}
+
 const fn group(
     key: &'static str,
     label: &'static str,
@@ -264,6 +275,15 @@ pub static DEFINITION: Definition = Definition {
             "shaft torque of motor 2",
         ),
         column("P_wheel", "W", "vehicle.P_wheel", "power at the wheels"),
+        // The weather's: 0 in a system without a cabin.
+        column("T_batt", "K", "battery.T_batt", "pack temperature"),
+        column("T_cabin", "K", "cabin.T_cabin", "cabin air temperature"),
+        column(
+            "P_hvac",
+            "W",
+            "cabin.P_hvac",
+            "electric power of the HVAC and the pack's conditioning",
+        ),
     ],
     // Summation order is part of the definition (see `Terms::sum`): the numbers are
     // reproducible to the last bit.
@@ -350,6 +370,29 @@ pub static DEFINITION: Definition = Definition {
             &[term("vehicle.E_kinetic")],
         ),
         group("grade", "grade work", Other, &[term("vehicle.E_grade")]),
+        // Last, so that a system without climate control (0 J) leaves the sums' bits alone.
+        group(
+            "climate",
+            "climate control",
+            Loss,
+            &[optional("battery.E_hvac")],
+        ),
+        // The cabin's split of it (not in the balance: the battery's E_hvac is).
+        part(
+            "cabin_heating",
+            "cabin heating",
+            &[optional("cabin.E_heating")],
+        ),
+        part(
+            "cabin_cooling",
+            "cabin cooling",
+            &[optional("cabin.E_cooling")],
+        ),
+        part(
+            "battery_conditioning",
+            "battery conditioning",
+            &[optional("cabin.E_conditioning")],
+        ),
     ],
     // Small stored terms: the RC capacitors and the motors' inductors.
     stored_terms: &[
@@ -455,6 +498,8 @@ pub struct RunVariables {
     pub trace_acceleration_max: &'static str,
     /// The Enumeration whose item names the summary's procedure.
     pub procedure: &'static str,
+    /// The parameter `--ambient` sets: the weather's air temperature.
+    pub ambient: &'static str,
 }
 
 pub const RUN: RunVariables = RunVariables {
@@ -466,6 +511,7 @@ pub const RUN: RunVariables = RunVariables {
     soc: "battery.soc",
     trace_acceleration_max: "driver.a_trace_max",
     procedure: "driver.procedure",
+    ambient: "cabin.weather.T_amb",
 };
 
 /// The definition as JSON (what `evsim package` writes to `resources/evsim-study.json`).
