@@ -204,6 +204,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-fastsim", action="store_true", help="leave FASTSim's column out")
     ap.add_argument("--no-install", action="store_true", help="download and install nothing")
     ap.add_argument("--check", action="store_true", help="exit 1 when a goal fails")
+    ap.add_argument("--full", action="store_true",
+                    help="also AAA's cold range test (multi-cycle to depletion, about 2 min)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -268,6 +270,10 @@ def main(argv=None) -> int:
         weather = validate_weather.table(evsim, {p: r[1] for p, r in runs.items()}, SOC_0, out)
         (out / "weather.json").write_text(json.dumps(weather, indent=1) + "\n")
         text += "\n## Weather\n\n" + validate_weather.markdown(weather)
+    if a.full:
+        cold = validate_weather.aaa(evsim, {p: r[1] for p, r in runs.items()}, out)
+        (out / "aaa.json").write_text(json.dumps(cold, indent=1) + "\n")
+        text += "\n## AAA's cold range test\n\n" + validate_weather.aaa_markdown(cold)
     else:
         text += f"\nWeather table not run: it needs FASTSim ({why_not}).\n"
     (out / "validation.md").write_text(text)

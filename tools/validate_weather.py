@@ -11,6 +11,12 @@ import json
 import subprocess
 from pathlib import Path
 
+# AAA's 2019 dynamometer study (five cars, the Bolt and the Leaf among them, SAE J1634
+# multi-cycle test to depletion, soaked at each temperature): the range at 20 degF with the
+# heater on against 75 degF, on average -41 %; -12 % with the HVAC off. Goal: within 8 points.
+AAA = {"cold_c": (20 - 32) / 1.8, "room_c": (75 - 32) / 1.8, "range_change_pct": -41.0,
+       "range_change_hvac_off_pct": -12.0, "goal_points": 8.0}
+
 AMBIENTS_C = [-6.7, 22.0, 35.0]
 CYCLES = [("udds", "udds.csv"), ("hwfet", "hwfet.csv")]
 GOAL_PCT = 10.0
@@ -114,4 +120,45 @@ def markdown(w: dict) -> str:
               f"{w['goal_pct']:g} each): "
               + ("both hold." if not w["failed"] else "failed: " + ", ".join(w["failed"]) + "."),
               ""]
+    return "\n".join(lines)
+
+
+def aaa(evsim: list[str], ssps: dict, out: Path) -> dict:
+    """The full-depletion multi-cycle test (mct) of each preset at AAA's 20 and 75 degF, with
+    the HVAC to its set point, and at 20 degF with it off: the relative range change against
+    AAA's averages. About 15 s per run."""
+    rows = []
+    for preset in PRESETS:
+        ssp, parameter_set = ssps[preset]
+        ranges = {}
+        for name, ambient_c, extra in [
+                ("room", AAA["room_c"], []),
+                ("cold", AAA["cold_c"], []),
+                ("cold_hvac_off", AAA["cold_c"], ["--set", "cabin.hvac.mode=off",
+                                                  "--set", "cabin.battery.heater=none"])]:
+            run_dir = out / f"{preset}-mct-{name}"
+            subprocess.run(evsim + ["range", "--ssp", str(ssp), "--parameter-set",
+                                    f"{parameter_set}-climate", "--procedure", "mct",
+                                    "--ambient", f"{ambient_c}degC", *extra, "--out", str(run_dir)],
+                           check=True, stdout=subprocess.DEVNULL)
+            ranges[name] = json.loads((run_dir / "summary.json").read_text())["range_km"]
+        rows.append({"preset": preset, "range_km": ranges,
+                     "change_pct": 100 * (ranges["cold"] / ranges["room"] - 1),
+                     "change_hvac_off_pct": 100 * (ranges["cold_hvac_off"] / ranges["room"] - 1)})
+    worst = max(abs(r["change_pct"] - AAA["range_change_pct"]) for r in rows)
+    return {"rows": rows, "aaa": AAA, "worst_points": worst,
+            "failed": worst > AAA["goal_points"]}
+
+
+def aaa_markdown(a: dict) -> str:
+    lines = ["| car | range at 75 degF | at 20 degF, heater on | change | AAA | at 20 degF, HVAC off "
+             "| change | AAA |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in a["rows"]:
+        km = r["range_km"]
+        lines.append(f"| {r['preset']} | {km['room']:.1f} km | {km['cold']:.1f} km | "
+                     f"{r['change_pct']:+.1f} % | {a['aaa']['range_change_pct']:+.0f} % | "
+                     f"{km['cold_hvac_off']:.1f} km | {r['change_hvac_off_pct']:+.1f} % | "
+                     f"{a['aaa']['range_change_hvac_off_pct']:+.0f} % |")
+    lines += ["", f"Largest distance from AAA's -41 %: {a['worst_points']:.1f} points (goal "
+              f"{a['aaa']['goal_points']:g}): " + ("holds." if not a["failed"] else "fails."), ""]
     return "\n".join(lines)
