@@ -7,6 +7,7 @@ The weather's physics against FASTSim 3.1 is tests/test_validation.py's weather 
 import csv
 import json
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -76,3 +77,28 @@ def test_ambient_needs_a_cabin_and_is_given_once(evsim_command, bolt_ssps, ssp):
                "--ambient", "0degC", "--set", "cabin.weather.T_amb=270")
     assert proc.returncode != 0
     assert "give one of them" in proc.stderr
+
+
+def test_the_report_shows_the_climate_of_a_run_with_a_cabin(evsim_command, bolt_ssps, tmp_path):
+    """A cold run's report has the climate figure (cabin and pack temperature, HVAC power); a
+    room-temperature run of the same car has it too (its cabin idles), the Mamba's none."""
+    from evsim.report import write_report
+
+    ssps, tmp = bolt_ssps
+    cold = tmp_path / "cold-udds"
+    proc = run(evsim_command, cold, "--ssp", str(ssps["climate"]), "--parameter-set", f"{SET}-climate",
+               "--procedure", "udds", "--ambient", "-6.7degC", "--set", "battery.soc_0=0.5")
+    assert proc.returncode == 0, proc.stderr
+    bare = tmp_path / "bare-udds"
+    proc = run(evsim_command, bare, "--ssp", str(ssps["bare"]), "--parameter-set", SET,
+               "--procedure", "udds", "--set", "battery.soc_0=0.5", "--max-time", "300")
+    assert proc.returncode == 0, proc.stderr
+    md, _ = write_report(tmp_path / "report", [cold, bare])
+    text = Path(md).read_text()
+    sections = text.split("\n## ")
+    cold_section = next(s for s in sections if s.startswith("cold-udds"))
+    bare_section = next(s for s in sections if s.startswith("bare-udds"))
+    assert "### Climate: cabin and pack temperature, HVAC power" in cold_section
+    assert "cold-udds_climate.png" in cold_section
+    assert (tmp_path / "report" / "cold-udds_climate.png").stat().st_size > 10_000
+    assert "Climate" not in bare_section

@@ -166,6 +166,10 @@ def run_parts(name, summary, trace, cyc, out):
                   ("h3-md", f"Power at the wheels, first {rp.ZOOM_S:.0f} s"),
                   ("img-md", (out / rp.plot_wheel_power(trace, name, out), "wheel power",
                            f"{name}-wheel-power"))]
+        if rp.has_cabin(trace):
+            parts += [("h3", "Climate: cabin and pack temperature, HVAC power"),
+                      ("img", (out / rp.plot_climate(trace, name, out), "climate",
+                               f"{name}-climate"))]
     parts.append(("h3", "Energy flow (Sankey)"))
     flows = sankey_flows(summary)
     if flows is None:

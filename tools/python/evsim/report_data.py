@@ -13,7 +13,8 @@ from .result import split_header
 
 # The trace columns the plots use; a trace without one of them gets NaN there.
 TRACE_COLUMNS = ("time", "v", "v_ref", "s", "soc", "v_bus", "v_terminal", "i_batt",
-                 "T_ref", "T_brake", "T_shaft_1", "T_shaft_2", "P_wheel")
+                 "T_ref", "T_brake", "T_shaft_1", "T_shaft_2", "P_wheel", "T_batt", "T_cabin",
+                 "P_hvac")
 # A flow below this share of the Sankey's source is listed in the table under it, not drawn:
 # at 0.5 % a band is under 3 pixels thick in a 110-dpi figure, too thin to see or to label.
 SANKEY_MIN_SHARE = 0.005

@@ -1,5 +1,5 @@
 """The report's static figures (PNG, matplotlib): speed per cycle and zoomed, battery, energy per
-cycle, regeneration, wheel power and the Sankey of the energy groups.
+cycle, regeneration, wheel power, the climate (with a cabin) and the Sankey of the energy groups.
 
 Colours hold one meaning everywhere: the actual speed is a wide light blue line and the
 reference a dashed red one drawn on top of it; the terminal voltage a wide orange line and the
@@ -215,6 +215,29 @@ def plot_regen(trace, cyc, name, out, later):
                      f"(SOC at start {100 * c.soc0:.1f} %)", loc="right", fontsize=10, pad=20)
         legend_above(ax, ax.get_lines()[:2] + ax2.get_lines(), ncol=3)
     return save(fig, out / f"{name}_regen.png")
+
+
+def has_cabin(trace):
+    """Whether the run's system had a cabin: its temperature is 0 (or absent) without one."""
+    t = trace["T_cabin"]
+    return bool(np.any(np.isfinite(t) & (t > 0.0)))
+
+
+def plot_climate(trace, name, out):
+    """Cabin and pack temperature (degC) and the HVAC's electric power (kW) over the run."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6.5), layout="constrained", sharex=True)
+    minutes = trace["time"] / 60.0
+    a1.plot(minutes, trace["T_cabin"] - 273.15, color="#d62728", lw=1.4, label="cabin air")
+    a1.plot(minutes, trace["T_batt"] - 273.15, color="#2ca02c", lw=1.4, label="pack")
+    legend_above(a1, ncol=2)
+    a1.set_ylabel("temperature (degC)")
+    a1.set_title(f"{name}: cabin and pack", loc="right", fontsize=10, pad=20)
+    a2.plot(minutes, trace["P_hvac"] / 1000.0, color="#9467bd", lw=0.9)
+    a2.set_xlabel("time (min)")
+    a2.set_ylabel("HVAC electric power (kW)")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    return save(fig, out / f"{name}_climate.png")
 
 
 def plot_wheel_power(trace, name, out):
