@@ -2,7 +2,7 @@
 pack (model.md section 1) computed here from the modelDescription start values.
 
 The same scenario (i_load_1 = 120 A for 600 s at 0.1 s) is checked against the same closed form
-through the C ABI in tools/evsim/tests/battery_abi.rs.
+through the C ABI in tools/evsim/tests/battery_abi/closed_form.rs.
 """
 
 import math

@@ -167,3 +167,14 @@ def test_the_code_map_names_every_crate_of_the_workspace():
     assert len(members) >= 9, members
     missing = [m for m in members if m not in text]
     assert not missing, f"ARCHITECTURE.md does not name the workspace's {missing}"
+
+
+def test_no_source_file_is_over_1000_lines():
+    """The team's rule: a file the next engineer reads in one pass. Every tracked Rust, Python
+    and shell file (generated ones are not tracked)."""
+    files = subprocess.run(["git", "ls-files", "*.rs", "*.py", "*.sh"], cwd=REPO, check=True,
+                           capture_output=True, text=True).stdout.split()
+    assert len(files) > 100, "git ls-files found the sources"
+    long = {f: n for f in files
+            if (n := len((REPO / f).read_text(encoding="utf-8").splitlines())) > 1000}
+    assert not long, f"over 1,000 lines: {long}"

@@ -214,15 +214,7 @@ impl SystemArgs {
         }
         opts.sets = self.sets.clone();
         if let Some(t) = &self.ambient {
-            if self.sets.iter().any(|(name, _)| name == study::RUN.ambient) {
-                return Err(format!(
-                    "--ambient {t} and --set {}: give one of them",
-                    study::RUN.ambient
-                ));
-            }
-            // First, as the first --set: the sweep's configuration records it like one.
-            opts.sets
-                .insert(0, (study::RUN.ambient.to_string(), t.clone()));
+            opts.set_ambient(t)?;
         }
         Ok(opts)
     }

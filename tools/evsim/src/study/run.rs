@@ -40,6 +40,20 @@ impl RunOptions {
             max_time: 1e6,
         }
     }
+
+    /// `--ambient T`: the weather's air temperature, as the first of the `--set`s (so that a
+    /// sweep's configuration records it like one); refused beside a `--set` of it.
+    pub fn set_ambient(&mut self, t: &str) -> Result<(), String> {
+        if self.sets.iter().any(|(name, _)| name == RUN.ambient) {
+            return Err(format!(
+                "--ambient {t} and --set {}: give one of them",
+                RUN.ambient
+            ));
+        }
+        self.sets
+            .insert(0, (RUN.ambient.to_string(), t.to_string()));
+        Ok(())
+    }
 }
 
 /// A (time s, distance km) mark of the driver.
