@@ -85,16 +85,17 @@ def test_fastsim_runs_beside_on_the_cars_it_has(validation):
 
 
 def test_the_weather_table_meets_its_goals_beside_fastsim(validation):
-    """The weather table (tools/validate_weather.py): the Leaf and the Bolt with their
-    [climate], soaked at -6.7, 22 and 35 degC, against FASTSim 3.1's thermal vehicles in the
-    same run. The issue's goal is 10 % on both the HVAC energy and the consumption; today's
-    worst are 8.5 % and 9.4 %, so the goal itself is the bound."""
+    """The weather table (tools/validate_weather.py): the Leaf, the Model 3 and the Bolt with
+    their [climate], soaked at -6.7, 22 and 35 degC, against FASTSim 3.1's thermal vehicles in
+    the same run. The issue's goal is 10 % on both the HVAC energy and the consumption; today's
+    worst are 8.5 % and 9.7 %, so the goal itself is the bound."""
     v, text = validation
     if v["fastsim"] != "fastsim==3.1.0":
         pytest.skip(f"FASTSim not run: {v['fastsim']}")
     w = json.loads((Path(v["out"]) / "weather.json").read_text())
     assert "## Weather" in text
-    assert len(w["rows"]) == 12
+    assert len(w["rows"]) == 18
+    assert {r["preset"] for r in w["rows"]} == {"leaf-2022-40kwh", "model3-rwd-2022", "bolt-ev-2022"}
     for r in w["rows"]:
         assert r["ours"]["verdict"] == "trusted", (r["preset"], r["cycle"], r["ambient_c"])
         assert abs(r["wh_per_km_error_pct"]) < 10, r

@@ -266,16 +266,17 @@ def main(argv=None) -> int:
     text += (f"EPA test cars read: {len(cars)}; label-adjusted (divided by 0.7): "
              f"{', '.join(adjusted) or 'none'}; cycles in different units (not used): "
              f"{', '.join(mixed) or 'none'}.\n")
+    ssps = {p: r[1] for p, r in runs.items()}
     if why_not is None:
-        weather = validate_weather.table(evsim, {p: r[1] for p, r in runs.items()}, SOC_0, out)
+        weather = validate_weather.table(evsim, ssps, SOC_0, out)
         (out / "weather.json").write_text(json.dumps(weather, indent=1) + "\n")
         text += "\n## Weather\n\n" + validate_weather.markdown(weather)
-    if a.full:
-        cold = validate_weather.aaa(evsim, {p: r[1] for p, r in runs.items()}, out)
-        (out / "aaa.json").write_text(json.dumps(cold, indent=1) + "\n")
-        text += "\n## AAA's cold range test\n\n" + validate_weather.aaa_markdown(cold)
     else:
         text += f"\nWeather table not run: it needs FASTSim ({why_not}).\n"
+    if a.full:
+        cold = validate_weather.aaa(evsim, ssps, out)
+        (out / "aaa.json").write_text(json.dumps(cold, indent=1) + "\n")
+        text += "\n## AAA's cold range test\n\n" + validate_weather.aaa_markdown(cold)
     (out / "validation.md").write_text(text)
     print(text)
     return 1 if a.check and failed else 0

@@ -16,6 +16,8 @@ from pathlib import Path
 # heater on against 75 degF, on average -41 %; -12 % with the HVAC off. Goal: within 8 points.
 AAA = {"cold_c": (20 - 32) / 1.8, "room_c": (75 - 32) / 1.8, "range_change_pct": -41.0,
        "range_change_hvac_off_pct": -12.0, "goal_points": 8.0}
+# The presets of cars AAA tested (resistance heaters, as most of AAA's five).
+AAA_PRESETS = ["leaf-2022-40kwh", "bolt-ev-2022"]
 
 AMBIENTS_C = [-6.7, 22.0, 35.0]
 CYCLES = [("udds", "udds.csv"), ("hwfet", "hwfet.csv")]
@@ -24,10 +26,17 @@ GOAL_PCT = 10.0
 PRESETS = {
     "leaf-2022-40kwh": (
         "2016 Nissan Leaf 30 kWh thrml.yaml",
-        ["--set", "cabin.hvac.P_electric_max=15kW"],
+        ["--set", "cabin.hvac.P_electric_max=15kW",
+         # FASTSim's Leaf cabin, scaled from its Bolt's with a 2.60 m wheelbase and 1.77 m width.
+         "--set", "cabin.cabin.C=74819.326984555", "--set", "cabin.cabin.length=5.71865475445812",
+         "--set", "cabin.cabin.width=1.77", "--set", "cabin.cabin.h_shell=15.06927062438351",
+         "--set", "cabin.cabin.h_stopped=235.4272739134386"],
         "FASTSim's LumpedCabin HVAC limits a resistance heater only by its 15 kW thermal limit "
-        "(its 5 kW electric limit is not applied to it), so ours gets 15 kW for the comparison",
+        "(its 5 kW electric limit is not applied to it), so ours gets 15 kW for the comparison; "
+        "and FASTSim's Leaf cabin is its Bolt's scaled to a 2.60 m wheelbase and 1.77 m width "
+        "(the Leaf's are 2.70 and 1.79 m), so ours gets that cabin",
     ),
+    "model3-rwd-2022": ("2022 Tesla Model 3 RWD thrml.yaml", [], ""),
     "bolt-ev-2022": ("2020 Chevrolet Bolt EV thrml.yaml", [], ""),
 }
 
@@ -128,7 +137,7 @@ def aaa(evsim: list[str], ssps: dict, out: Path) -> dict:
     the HVAC to its set point, and at 20 degF with it off: the relative range change against
     AAA's averages. About 15 s per run."""
     rows = []
-    for preset in PRESETS:
+    for preset in AAA_PRESETS:
         ssp, parameter_set = ssps[preset]
         ranges = {}
         for name, ambient_c, extra in [

@@ -209,6 +209,11 @@ pub struct Plant<'a> {
     pub cycle: &'a Cycle,
     pub p_thermal_max: f64,
     pub p_electric_max: f64,
+    /// The lowest temperature a heat pump delivers this loop's heat at: the body's own, or
+    /// that of another body the same refrigerant circuit heats at the same time (one circuit
+    /// condenses at the warmer load's temperature; FASTSim 3.1 likewise computes one COP at
+    /// the load furthest from the ambient).
+    pub t_delivery_min: f64,
 }
 
 /// The PID decision of one loop at a communication point: `t` the body's temperature now,
@@ -260,7 +265,9 @@ pub fn decide(
     // Derivative on the measurement, in the direction that opposes the loop's own action.
     let request = pid.kp * error + integral - sign * pid.kd * rate;
     let cop = if sign > 0.0 {
-        plant.cycle.heating_cop(plant.heater, t, t_amb)
+        plant
+            .cycle
+            .heating_cop(plant.heater, t.max(plant.t_delivery_min), t_amb)
     } else {
         plant.cycle.cooling_cop(t, t_amb)
     };

@@ -286,6 +286,7 @@ pub fn decide_all(p: &Params, state: &mut State, u: &Inputs, time: f64) {
         cycle: &p.cycle,
         p_thermal_max: p.hvac.p_thermal_max,
         p_electric_max: p.hvac.p_electric_max,
+        t_delivery_min: f64::NEG_INFINITY,
     };
     state.cabin_demand = decide(
         &mut state.cabin_loop,
@@ -301,6 +302,13 @@ pub fn decide_all(p: &Params, state: &mut State, u: &Inputs, time: f64) {
         cycle: &p.cycle,
         p_thermal_max: p.battery.p_thermal_max,
         p_electric_max: p.battery.p_electric_max,
+        // The pack's heat pump is the cabin's circuit: while it heats the cabin as well, the
+        // pack's heat is delivered at the cabin's temperature.
+        t_delivery_min: if p.hvac.heater == Heater::HeatPump && state.cabin_demand.thermal > 0.0 {
+            state.t_cabin
+        } else {
+            f64::NEG_INFINITY
+        },
     };
     state.battery_demand = decide(
         &mut state.battery_loop,

@@ -229,3 +229,47 @@ fn the_pack_is_conditioned_into_its_band() {
     assert_eq!(s.battery_demand.thermal, 0.0);
     assert_eq!(s.e_conditioning, 0.0);
 }
+
+/// One refrigerant circuit heats cabin and pack: while the cabin's heat pump runs, the pack's
+/// heat is delivered at the cabin's (warmer) temperature, so its COP is the one of that lift,
+/// f T_cabin / (T_cabin - T_amb); with the cabin idle, the pack's own lift counts again.
+#[test]
+fn a_heat_pump_heating_both_delivers_the_packs_heat_at_the_cabins_temperature() {
+    let mut p = Params::default();
+    p.weather.t_amb = 268.15;
+    p.hvac.heater = Heater::HeatPump;
+    p.battery.heater = Heater::HeatPump;
+    p.cycle.heat_pump_t_min = 250.0;
+    let u = Inputs {
+        t_batt: 270.0,
+        ..Inputs::default()
+    };
+    let mut s = State::initial(&p, 0.0, &u);
+    for _ in 0..200 {
+        comm_step(&p, &mut s, &u, 0.5);
+    }
+    assert!(s.cabin_demand.thermal > 0.0 && s.battery_demand.thermal > 0.0);
+    let lift = (s.t_cabin - p.weather.t_amb).max(p.cycle.cop_dt_min);
+    let shared = p.cycle.cop_fraction * s.t_cabin / lift;
+    let pack_cop = s.battery_demand.thermal / s.battery_demand.electric_heating;
+    assert!(
+        (pack_cop - shared.max(1.0)).abs() < 1e-9 * shared,
+        "{pack_cop} against {shared}"
+    );
+    // Its own lift (2 K, floored at cop_dT_min) would give several times that.
+    let own = p
+        .cycle
+        .heating_cop(Heater::HeatPump, u.t_batt, p.weather.t_amb);
+    assert!(own > 2.0 * pack_cop);
+
+    p.hvac.mode = HvacMode::Off;
+    let mut s = State::initial(&p, 0.0, &u);
+    for _ in 0..200 {
+        comm_step(&p, &mut s, &u, 0.5);
+    }
+    let pack_cop = s.battery_demand.thermal / s.battery_demand.electric_heating;
+    assert!(
+        (pack_cop - own).abs() < 1e-9 * own,
+        "{pack_cop} against {own}"
+    );
+}

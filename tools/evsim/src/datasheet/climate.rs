@@ -30,13 +30,64 @@ const BOLT_PACK: (f64, f64, f64) = (
 );
 const BOLT_PACK_ENERGY: f64 = 237.6e6;
 
-/// The values both sets bind (the datasheet's choices and the pack's thermal node).
+/// FASTSim 3.1's 2020 Bolt cabin (`2020 Chevrolet Bolt EV thrml.yaml`), which Cabin.fmu's start
+/// values are (a test holds them equal), and the car's size and test mass it is scaled from.
+pub struct ReferenceCabin {
+    pub wheelbase: f64,
+    pub width: f64,
+    /// The 2022 Bolt EV's EPA equivalent test weight, 3875 lb.
+    pub test_mass: f64,
+    pub length: f64,
+    pub h_shell: f64,
+    pub h_stopped: f64,
+    pub heat_capacity: f64,
+    /// Cabin.fmu's controller gains at that heat capacity.
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+}
+
+pub const BOLT: ReferenceCabin = ReferenceCabin {
+    wheelbase: 2.60096,
+    width: 1.765,
+    test_mass: 3875.0 * 0.453_592_37,
+    length: 5.703_381_446_317_97,
+    h_shell: 15.029_023_813_975_158,
+    h_stopped: 234.798_497_836_989_5,
+    heat_capacity: 74_366.532_013_512_84,
+    kp: 881.632_131_701_463_1,
+    ki: 3.2,
+    kd: 10.0,
+};
+
+/// The cabin of a car of this size and mass, by FASTSim's rule for its Leaf and Model 3: the
+/// shell's heat transfer coefficients and the cabin's length with wheelbase x width, the heat
+/// capacity and the controller's gains with the mass (here the test mass).
+fn cabin(d: &Datasheet, c: &Climate) -> Vec<Assignment> {
+    let area = c.wheelbase * c.width / (BOLT.wheelbase * BOLT.width);
+    let mass = d.test_mass / BOLT.test_mass;
+    let by_area = format!("FASTSim's Bolt cabin x wheelbase x width ({area:.4})");
+    let by_mass = format!("FASTSim's Bolt cabin x test mass ({mass:.4})");
+    vec![
+        real("cabin.cabin.length", BOLT.length * area, by_area.clone()),
+        real("cabin.cabin.width", c.width, "climate.width"),
+        real("cabin.cabin.h_shell", BOLT.h_shell * area, by_area.clone()),
+        real("cabin.cabin.h_stopped", BOLT.h_stopped * area, by_area),
+        real("cabin.cabin.C", BOLT.heat_capacity * mass, by_mass.clone()),
+        real("cabin.hvac.Kp", BOLT.kp * mass, by_mass.clone()),
+        real("cabin.hvac.Ki", BOLT.ki * mass, by_mass.clone()),
+        real("cabin.hvac.Kd", BOLT.kd * mass, by_mass),
+    ]
+}
+
+/// The values both sets bind (the datasheet's choices, the cabin and the pack's thermal node).
 pub fn common(d: &Datasheet, c: &Climate) -> Vec<Assignment> {
     let scale = d.energy / BOLT_PACK_ENERGY;
     let pack = |what: &str| {
         format!("FASTSim 3.1's 2020 Bolt pack {what}, scaled by energy (x {scale:.4})")
     };
-    vec![
+    let mut values = cabin(d, c);
+    values.extend([
         enumeration(
             "cabin.hvac.heater",
             word(CABIN_HEATERS, &c.hvac),
@@ -54,7 +105,8 @@ pub fn common(d: &Datasheet, c: &Climate) -> Vec<Assignment> {
             BOLT_PACK.2 * scale,
             pack("1.208 W/K"),
         ),
-    ]
+    ]);
+    values
 }
 
 /// The car's own set: as the dynamometer tests it. The power limits at 0 turn the HVAC off

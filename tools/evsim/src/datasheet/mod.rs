@@ -269,6 +269,20 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "climate",
+        "wheelbase",
+        Quantity("m"),
+        "2.60096 m: the Bolt's, FASTSim 3.1's reference cabin",
+        "Wheelbase: the cabin's shell scales with wheelbase x width, as FASTSim scales its cabins",
+    ),
+    key(
+        "climate",
+        "width",
+        Quantity("m"),
+        "1.765 m: the Bolt's",
+        "Body width (the cabin's width and, with the wheelbase, its shell)",
+    ),
+    key(
+        "climate",
         "battery_heater",
         Choice(PACK_HEATERS),
         "resistive: FASTSim 3.1's Bolt",
@@ -285,6 +299,8 @@ pub struct Climate {
     pub hvac: String,
     pub heater_power: f64,
     pub set_point: f64,
+    pub wheelbase: f64,
+    pub width: f64,
     /// `none`, `resistive` or `heat_pump`.
     pub battery_heater: String,
 }
@@ -794,10 +810,16 @@ impl Sheet<'_> {
                 format!("{set_point} K is outside 250 to 320 K (-23 to 47 degC)"),
             ));
         }
+        let wheelbase = self
+            .number("climate.wheelbase")
+            .unwrap_or(climate::BOLT.wheelbase);
+        let width = self.number("climate.width").unwrap_or(climate::BOLT.width);
         Ok(Some(Climate {
             hvac: self.required_text("climate.hvac")?,
             heater_power,
             set_point,
+            wheelbase: self.positive("climate.wheelbase", wheelbase)?,
+            width: self.positive("climate.width", width)?,
             battery_heater: self
                 .text("climate.battery_heater")
                 .unwrap_or_else(|| "resistive".into()),

@@ -303,6 +303,8 @@ fn the_climate_section_adds_a_cabin_and_a_set_over_the_same_parameters() {
             hvac: "resistive".into(),
             heater_power: 5000.0,
             set_point: 295.15,
+            wheelbase: 2.7,
+            width: 1.791,
             battery_heater: "none".into(),
         }
     );
@@ -383,5 +385,48 @@ fn the_documented_format_is_the_table() {
     for k in KEYS {
         let row = format!("| `{}` |", qualified(k.section, k.name));
         assert!(doc.contains(&row), "docs/datasheet.md lacks {row}");
+    }
+}
+
+/// The reference cabin the datasheet scales is Cabin.fmu's own start values (FASTSim's Bolt):
+/// one source, checked here against the committed modelDescription.
+#[test]
+fn the_reference_cabin_is_the_cabins_start_values() {
+    let models = models();
+    let cabin = &models["Cabin"];
+    let start = |name: &str| match cabin.variable(name).and_then(|v| v.start.clone()) {
+        Some(fmi_import::md::Value::Real(x)) => x,
+        other => panic!("Cabin {name}: start {other:?}"),
+    };
+    let r = &climate::BOLT;
+    for (name, x) in [
+        ("cabin.length", r.length),
+        ("cabin.width", r.width),
+        ("cabin.h_shell", r.h_shell),
+        ("cabin.h_stopped", r.h_stopped),
+        ("cabin.C", r.heat_capacity),
+        ("hvac.Kp", r.kp),
+        ("hvac.Ki", r.ki),
+        ("hvac.Kd", r.kd),
+    ] {
+        assert_eq!(start(name), x, "{name}");
+    }
+    // The Bolt preset is the reference car: its cabin is Cabin.fmu's, unscaled.
+    let bolt = parse(PRESETS[0].1).unwrap();
+    let x = derive::derive(&bolt);
+    for a in x
+        .values
+        .iter()
+        .filter(|a| a.name.starts_with("cabin.cabin."))
+    {
+        let ParamValue::Real(v) = a.value else {
+            panic!()
+        };
+        let want = start(a.name.strip_prefix("cabin.").unwrap());
+        assert!(
+            (v - want).abs() <= 1e-12 * want,
+            "{}: {v} against {want}",
+            a.name
+        );
     }
 }
