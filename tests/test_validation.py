@@ -1,7 +1,7 @@
 """tools/validate.py: the datasheet presets against the EPA's 2022 test cars and FASTSim 3.1.
 
-The whole table runs here (about 20 s: eight native runs, six FASTSim runs), so what
-docs/validation.md shows is what CI computes. The issue's goals (every error within 10 %, mean
+The whole table runs here (about 45 s: eight native runs and six FASTSim runs for the EPA table,
+18 of each for the weather table), so what docs/validation.md shows is what CI computes. The issue's goals (every error within 10 %, mean
 absolute error 5 %, HWFET/UDDS ratio within 6 %) do not all hold yet (docs/validation.md says
 where the difference comes from); the bounds below are what holds today, with a margin, so that
 a regression of the physics or of the data handling fails here.
